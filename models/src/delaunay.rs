@@ -1,0 +1,343 @@
+//! Periodic Delaunay triangulation of points in a [`PeriodicBox`], built with
+//! spade from ghost images of the points, and its dual (Voronoi) adjacency.
+//!
+//! Method: every point is inserted together with those of its eight periodic
+//! images that lie within `margin` of the box. A triangle of the ghost
+//! triangulation is a true periodic Delaunay triangle when its circumcircle
+//! lies inside the region covered by the ghosts (circumcentre in the box and
+//! circumradius below `margin`). Of the copies of one periodic triangle we keep
+//! exactly one: the copy whose circumcentre falls in the box, decided by
+//! integer image shifts so that floating-point rounding cannot keep two copies
+//! or none. The result is validated (`F = 2N` on the torus, every directed edge
+//! has its reverse); if the margin was too thin it is rebuilt with the full
+//! 3 x 3 tiling.
+
+use crate::{PeriodicBox, Vec2};
+use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
+use std::collections::HashMap;
+use thiserror::Error;
+
+/// Failure to build a periodic triangulation.
+#[derive(Debug, Error, PartialEq)]
+pub enum DelaunayError {
+    /// spade rejected a point (NaN or too large a coordinate).
+    #[error("point {index} at ({x}, {y}) cannot be triangulated: {reason}")]
+    BadPoint {
+        /// Index of the offending point.
+        index: usize,
+        /// Its x coordinate.
+        x: f64,
+        /// Its y coordinate.
+        y: f64,
+        /// spade's reason.
+        reason: String,
+    },
+    /// The points do not form a valid periodic triangulation (too few points,
+    /// or points so sparse that a circumcircle exceeds the 3 x 3 tiling).
+    #[error("no valid periodic Delaunay triangulation: {0}")]
+    Invalid(String),
+}
+
+/// One triangle of a periodic triangulation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Triangle {
+    /// Point indices of the three corners, counter-clockwise.
+    pub corners: [u32; 3],
+    /// Image shift of each corner (in box lengths) in the copy of the
+    /// triangle whose circumcentre lies in the box.
+    pub shifts: [[i32; 2]; 3],
+    /// The circumcentre, wrapped into the box.
+    pub circumcentre: Vec2,
+    /// For each edge `k` (corner `k` to corner `k+1`): the triangle on its
+    /// other side and the index of the same edge (reversed) in that triangle.
+    pub neighbours: [(u32, u8); 3],
+}
+
+/// A periodic Delaunay triangulation: `2 N` triangles for `N` points.
+#[derive(Clone, Debug)]
+pub struct PeriodicDelaunay {
+    /// The box.
+    pub periodic_box: PeriodicBox,
+    /// The points (wrapped into the box).
+    pub points: Vec<Vec2>,
+    /// The triangles.
+    pub triangles: Vec<Triangle>,
+}
+
+#[derive(Clone, Copy)]
+struct Site {
+    position: Point2<f64>,
+    id: u32,
+    shift: [i32; 2],
+}
+
+impl HasPosition for Site {
+    type Scalar = f64;
+    fn position(&self) -> Point2<f64> {
+        self.position
+    }
+}
+
+impl PeriodicDelaunay {
+    /// Triangulates `points` (any finite coordinates; they are wrapped) in
+    /// `periodic_box`. Needs at least 3 points; a handful of points in a large
+    /// box may have no valid periodic triangulation and gets an error.
+    pub fn new(periodic_box: PeriodicBox, points: &[Vec2]) -> Result<Self, DelaunayError> {
+        if points.len() < 3 {
+            return Err(DelaunayError::Invalid(format!(
+                "{} points, need at least 3",
+                points.len()
+            )));
+        }
+        for (index, p) in points.iter().enumerate() {
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                return Err(DelaunayError::BadPoint {
+                    index,
+                    x: p.x,
+                    y: p.y,
+                    reason: "not finite".into(),
+                });
+            }
+        }
+        let points: Vec<Vec2> = points.iter().map(|&p| periodic_box.wrap(p)).collect();
+        let thin = 4.0 * (periodic_box.area() / points.len() as f64).sqrt();
+        let full = periodic_box.lx().max(periodic_box.ly());
+        match Self::with_margin(periodic_box, &points, thin.min(full)) {
+            Ok(t) => Ok(t),
+            Err(_) if thin < full => Self::with_margin(periodic_box, &points, full),
+            Err(e) => Err(e),
+        }
+    }
+
+    fn with_margin(bx: PeriodicBox, points: &[Vec2], margin: f64) -> Result<Self, DelaunayError> {
+        let (lx, ly) = (bx.lx(), bx.ly());
+        let mut sites = Vec::with_capacity(points.len() * 3);
+        for (id, p) in points.iter().enumerate() {
+            for sx in -1..=1 {
+                for sy in -1..=1 {
+                    let q = Vec2::new(p.x + sx as f64 * lx, p.y + sy as f64 * ly);
+                    if q.x >= -margin && q.x < lx + margin && q.y >= -margin && q.y < ly + margin {
+                        sites.push(Site {
+                            position: Point2::new(q.x, q.y),
+                            id: id as u32,
+                            shift: [sx, sy],
+                        });
+                    }
+                }
+            }
+        }
+        let dt = DelaunayTriangulation::<Site>::bulk_load(sites).map_err(|e| {
+            DelaunayError::BadPoint {
+                index: 0,
+                x: f64::NAN,
+                y: f64::NAN,
+                reason: format!("{e:?}"),
+            }
+        })?;
+
+        let mut triangles = Vec::with_capacity(2 * points.len());
+        for face in dt.inner_faces() {
+            let s = face.vertices().map(|v| *v.data());
+            // Canonical corner: the one with the smallest id, so both copies of
+            // a periodic triangle compute the same numbers.
+            let k0 = (0..3).min_by_key(|&k| s[k].id).unwrap_or(0);
+            let [a, b, c] = [s[k0], s[(k0 + 1) % 3], s[(k0 + 2) % 3]];
+            let ra = points[a.id as usize];
+            let rel = |t: &Site| {
+                points[t.id as usize] - ra
+                    + Vec2::new(
+                        (t.shift[0] - a.shift[0]) as f64 * lx,
+                        (t.shift[1] - a.shift[1]) as f64 * ly,
+                    )
+            };
+            let cc = circumcentre(rel(&b), rel(&c));
+            let w = ra + cc;
+            let want = [-(w.x / lx).floor() as i32, -(w.y / ly).floor() as i32];
+            if a.shift != want {
+                continue;
+            }
+            if cc.norm() >= margin {
+                return Err(DelaunayError::Invalid(format!(
+                    "circumradius {:.3} exceeds the ghost margin {margin:.3}",
+                    cc.norm()
+                )));
+            }
+            triangles.push(Triangle {
+                corners: s.map(|t| t.id),
+                shifts: s.map(|t| t.shift),
+                circumcentre: bx.wrap(w),
+                neighbours: [(u32::MAX, 0); 3],
+            });
+        }
+        if triangles.len() != 2 * points.len() {
+            return Err(DelaunayError::Invalid(format!(
+                "{} triangles for {} points (a torus needs exactly 2N)",
+                triangles.len(),
+                points.len()
+            )));
+        }
+        link_neighbours(&mut triangles)?;
+        Ok(Self {
+            periodic_box: bx,
+            points: points.to_vec(),
+            triangles,
+        })
+    }
+
+    /// For each point, the triangles around it in counter-clockwise order
+    /// (the vertices of its Voronoi cell, counter-clockwise).
+    pub fn triangles_around_points(&self) -> Result<Vec<Vec<u32>>, DelaunayError> {
+        let n = self.points.len();
+        let mut first: Vec<Option<(u32, u8)>> = vec![None; n];
+        for (t, tri) in self.triangles.iter().enumerate() {
+            for k in 0..3 {
+                first[tri.corners[k] as usize].get_or_insert((t as u32, k as u8));
+            }
+        }
+        let mut around = Vec::with_capacity(n);
+        for (p, start) in first.into_iter().enumerate() {
+            let start = start
+                .ok_or_else(|| DelaunayError::Invalid(format!("point {p} is in no triangle")))?;
+            let mut ring = Vec::new();
+            let (mut t, mut k) = start;
+            loop {
+                ring.push(t);
+                // Next triangle counter-clockwise around corner k of t: across
+                // the edge from corner k+2 to corner k; in the neighbour that
+                // edge runs from our point, so our point is its start corner.
+                let (nt, ne) = self.triangles[t as usize].neighbours[(k as usize + 2) % 3];
+                (t, k) = (nt, ne);
+                if (t, k) == start {
+                    break;
+                }
+                if ring.len() > 3 * n {
+                    return Err(DelaunayError::Invalid(format!(
+                        "the triangles around point {p} do not close"
+                    )));
+                }
+            }
+            around.push(ring);
+        }
+        Ok(around)
+    }
+}
+
+/// Circumcentre of the triangle `(0, b, c)`.
+fn circumcentre(b: Vec2, c: Vec2) -> Vec2 {
+    let d = 2.0 * (b.x * c.y - b.y * c.x);
+    let (b2, c2) = (b.norm_squared(), c.norm_squared());
+    Vec2::new(c.y * b2 - b.y * c2, b.x * c2 - c.x * b2) / d
+}
+
+type EdgeKey = (u32, u32, [i32; 2]);
+
+fn link_neighbours(triangles: &mut [Triangle]) -> Result<(), DelaunayError> {
+    let key = |tri: &Triangle, k: usize| -> EdgeKey {
+        let (i, j) = (k, (k + 1) % 3);
+        let d = [
+            tri.shifts[j][0] - tri.shifts[i][0],
+            tri.shifts[j][1] - tri.shifts[i][1],
+        ];
+        (tri.corners[i], tri.corners[j], d)
+    };
+    let mut edges: HashMap<EdgeKey, (u32, u8)> = HashMap::with_capacity(3 * triangles.len());
+    for (t, tri) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            if edges.insert(key(tri, k), (t as u32, k as u8)).is_some() {
+                return Err(DelaunayError::Invalid(format!(
+                    "directed edge {:?} appears twice",
+                    key(tri, k)
+                )));
+            }
+        }
+    }
+    for t in 0..triangles.len() {
+        for k in 0..3 {
+            let (i, j, d) = key(&triangles[t], k);
+            let reverse = (j, i, [-d[0], -d[1]]);
+            let other = edges
+                .get(&reverse)
+                .ok_or_else(|| DelaunayError::Invalid(format!("edge {i}->{j} has no reverse")))?;
+            triangles[t].neighbours[k] = *other;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn random_points(n: usize, l: f64, seed: u64) -> Vec<Vec2> {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| Vec2::new(rng.random_range(0.0..l), rng.random_range(0.0..l)))
+            .collect()
+    }
+
+    #[test]
+    fn triangulation_is_periodic_delaunay() {
+        for (n, seed) in [(16, 1), (50, 2), (300, 3)] {
+            let l = (n as f64).sqrt();
+            let bx = PeriodicBox::new(l, l);
+            let pts = random_points(n, l, seed);
+            let dt = PeriodicDelaunay::new(bx, &pts).unwrap();
+            assert_eq!(dt.triangles.len(), 2 * n);
+            // Empty circumcircles, tested by brute force over all images.
+            for tri in &dt.triangles {
+                let c = tri.circumcentre;
+                let r = bx.delta(c, pts[tri.corners[0] as usize]).norm();
+                for (i, p) in pts.iter().enumerate() {
+                    if tri.corners.contains(&(i as u32)) {
+                        continue;
+                    }
+                    assert!(
+                        bx.delta(c, *p).norm() > r - 1e-9,
+                        "point {i} inside circumcircle"
+                    );
+                }
+            }
+            // Voronoi areas sum to the box area.
+            let rings = dt.triangles_around_points().unwrap();
+            let total: f64 = rings
+                .iter()
+                .enumerate()
+                .map(|(p, ring)| {
+                    let poly: Vec<Vec2> = ring
+                        .iter()
+                        .map(|&t| bx.delta(pts[p], dt.triangles[t as usize].circumcentre))
+                        .collect();
+                    crate::polygon::area(&poly)
+                })
+                .sum();
+            assert!(
+                (total - bx.area()).abs() < 1e-9 * bx.area(),
+                "{total} vs {}",
+                bx.area()
+            );
+        }
+    }
+
+    #[test]
+    fn rectangular_box() {
+        let bx = PeriodicBox::new(20.0, 5.0);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        let pts: Vec<Vec2> = (0..100)
+            .map(|_| Vec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..5.0)))
+            .collect();
+        let dt = PeriodicDelaunay::new(bx, &pts).unwrap();
+        assert_eq!(dt.triangles.len(), 200);
+    }
+
+    #[test]
+    fn rejects_nan() {
+        let bx = PeriodicBox::new(4.0, 4.0);
+        let mut pts = random_points(16, 4.0, 5);
+        pts[3].x = f64::NAN;
+        assert!(matches!(
+            PeriodicDelaunay::new(bx, &pts),
+            Err(DelaunayError::BadPoint { index: 3, .. })
+        ));
+    }
+}

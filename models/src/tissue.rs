@@ -1,0 +1,75 @@
+//! The trait through which the shared layer drives a tissue model.
+//!
+//! A model owns its degrees of freedom (vertices for the vertex models, cell
+//! centres for Voronoi models) and its topology. The shared layer gives it
+//! self-propulsion vectors per cell, asks for deterministic velocities of the
+//! degrees of freedom, moves them, and lets the model repair its topology.
+
+use crate::{PeriodicBox, Vec2};
+use thiserror::Error;
+
+/// A model's state became invalid; the message names the cell, edge or
+/// vertex and the cause.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ModelError {
+    /// An invariant of the mesh or triangulation broke.
+    #[error(transparent)]
+    Mesh(#[from] crate::vertex_mesh::MeshError),
+    /// A degree of freedom was moved to a non-finite position.
+    #[error("degree of freedom {index} moved to a non-finite position ({x}, {y})")]
+    NonFinite {
+        /// Index of the degree of freedom.
+        index: usize,
+        /// x after the move.
+        x: f64,
+        /// y after the move.
+        y: f64,
+    },
+}
+
+/// Arrays describing one state, for writing out (compressed-row polygons).
+#[derive(Clone, Debug, Default)]
+pub struct Snapshot {
+    /// Polygon corner positions (vertices, or Voronoi vertices), wrapped.
+    pub vertices: Vec<Vec2>,
+    /// `cell_offsets[a]..cell_offsets[a+1]` indexes `cell_vertices` for cell `a`.
+    pub cell_offsets: Vec<u64>,
+    /// Concatenated counter-clockwise corner indices of all cells.
+    pub cell_vertices: Vec<u64>,
+    /// Cell centres (centroids or Voronoi generators), wrapped.
+    pub centres: Vec<Vec2>,
+    /// Stable cell tags.
+    pub tags: Vec<u64>,
+}
+
+/// A tissue model as the shared layer sees it.
+pub trait Tissue: Send {
+    /// The periodic box.
+    fn periodic_box(&self) -> PeriodicBox;
+    /// Number of cells.
+    fn n_cells(&self) -> usize;
+    /// Stable tags of the cells, in the model's cell order.
+    fn cell_tags(&self) -> &[u64];
+    /// Number of degrees of freedom (2D points).
+    fn n_dof(&self) -> usize;
+    /// Velocity of every degree of freedom (friction 1): shape forces plus,
+    /// when given, each cell's self-propulsion vector `v0 n_a` (cell order).
+    fn velocities(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]);
+    /// Moves every degree of freedom; fails if a position is not finite.
+    fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError>;
+    /// Called after every step (`step` counts from 1); keeps the topology
+    /// valid (T1s when due, triangulation repair).
+    fn after_step(&mut self, step: u64);
+    /// Cell centres, wrapped into the box, in cell order.
+    fn cell_centres(&self, out: &mut Vec<Vec2>);
+    /// The shape energy `sum_a kA (A_a - A0_a)^2 + kP (P_a - P0_a)^2`.
+    fn shape_energy(&self) -> f64;
+    /// Mean over cells of `P_a / sqrt(A_a)`.
+    fn mean_shape_index(&self) -> f64;
+    /// Named event counters (for example `t1_count`).
+    fn counters(&self) -> Vec<(&'static str, u64)>;
+    /// Validates every invariant of the state.
+    fn sanity_check(&self) -> Result<(), ModelError>;
+    /// The state as arrays, for output.
+    fn snapshot(&self) -> Snapshot;
+}

@@ -1,0 +1,291 @@
+//! Shape forces and self-propulsion on the vertices of a [`VertexMesh`].
+//!
+//! Energy `E = sum_a kA (A_a - A0_a)^2 + kP (P_a - P0_a)^2` (no factor 1/2).
+//! The velocity of vertex `m` (friction 1) is
+//! `-dE/dr_m + sum_{a around m} motility_a(m)`, where the motility term is
+//! `(dC_a/dr_m)^T v0 n_a` for the paper's centroid rule and `v0 n_a / 3` for
+//! cellGPU's vertex-mean rule.
+//!
+//! Work is split as in cellGPU: a per-cell pass writes each (cell, corner)
+//! contribution into its own slot, then a per-vertex pass adds its three slots
+//! in a fixed order. Both passes are race-free and their floating-point
+//! results do not depend on the number of threads.
+
+use super::VertexMesh;
+use crate::polygon::{area_gradient, centroid_pull, cross, perimeter_gradient};
+use crate::Vec2;
+use rayon::prelude::*;
+
+/// Cells per parallel task in the per-cell pass.
+const CELL_CHUNK: usize = 256;
+/// Vertices per parallel task in the gather pass.
+const VERTEX_CHUNK: usize = 1024;
+
+/// How a cell's self-propulsion `v0 n_a` reaches its vertices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motility {
+    /// The paper's rule: the force propels the cell centroid,
+    /// `(dC_a/dr_m)^T v0 n_a` on vertex `m`; the forces on a cell's vertices
+    /// sum to `v0 n_a`.
+    Centroid,
+    /// cellGPU's rule: each vertex moves with the mean of its three cells'
+    /// `v0 n`, i.e. `v0 n_a / 3` from each cell.
+    VertexMean,
+}
+
+/// The area and perimeter moduli (`kA`, `kP`), shared by all cells.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShapeParams {
+    /// Area modulus `kA` (> 0).
+    pub ka: f64,
+    /// Perimeter modulus `kP` (>= 0).
+    pub kp: f64,
+}
+
+/// Per-cell target area and perimeter (`A0_a`, `P0_a`), in cell order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Targets {
+    /// Target areas.
+    pub a0: Vec<f64>,
+    /// Target perimeters.
+    pub p0: Vec<f64>,
+}
+
+/// Scratch memory for [`VertexMesh::velocities`], reused between steps so the
+/// step loop does not allocate.
+#[derive(Clone, Debug, Default)]
+pub struct ForceWorkspace {
+    slot_force: Vec<Vec2>,
+    cell_geometry: Vec<(f64, f64)>,
+}
+
+impl ForceWorkspace {
+    /// Area and perimeter of every cell as of the last force evaluation.
+    pub fn areas_perimeters(&self) -> &[(f64, f64)] {
+        &self.cell_geometry
+    }
+}
+
+impl VertexMesh {
+    /// Velocity of every vertex: shape forces plus, when `propulsion` is
+    /// given, each cell's self-propulsion vector `v0 n_a` (in cell order)
+    /// distributed by the motility rule. `out.len()` must equal
+    /// [`VertexMesh::n_vertices`].
+    pub fn velocities(
+        &self,
+        shape: ShapeParams,
+        targets: &Targets,
+        propulsion: Option<(&[Vec2], Motility)>,
+        ws: &mut ForceWorkspace,
+        out: &mut [Vec2],
+    ) {
+        let stride = self.stride;
+        ws.slot_force.resize(self.n_cells() * stride, Vec2::zeros());
+        ws.cell_geometry.resize(self.n_cells(), (0.0, 0.0));
+        ws.slot_force
+            .par_chunks_mut(stride * CELL_CHUNK)
+            .zip(ws.cell_geometry.par_chunks_mut(CELL_CHUNK))
+            .enumerate()
+            .for_each(|(chunk, (slots, geometry))| {
+                for (local, g) in geometry.iter_mut().enumerate() {
+                    let a = chunk * CELL_CHUNK + local;
+                    let prop = propulsion.map(|(p, rule)| (p[a], rule));
+                    *g = self.cell_forces(
+                        a,
+                        shape,
+                        targets,
+                        prop,
+                        &mut slots[local * stride..(local + 1) * stride],
+                    );
+                }
+            });
+        let slot_force = &ws.slot_force;
+        out.par_iter_mut()
+            .zip(self.vertex_slots.par_iter())
+            .with_min_len(VERTEX_CHUNK)
+            .for_each(|(v, s)| {
+                *v = slot_force[s[0] as usize]
+                    + slot_force[s[1] as usize]
+                    + slot_force[s[2] as usize];
+            });
+    }
+
+    /// Writes the force of cell `a` on each of its vertices into `out[k]`
+    /// (`k` = position in the cell) and returns the cell's (area, perimeter).
+    #[inline]
+    pub(crate) fn cell_forces(
+        &self,
+        a: usize,
+        shape: ShapeParams,
+        targets: &Targets,
+        propulsion: Option<(Vec2, Motility)>,
+        out: &mut [Vec2],
+    ) -> (f64, f64) {
+        let idx = self.cell(a);
+        let n = idx.len();
+        let bx = self.periodic_box;
+        let pos = &self.positions;
+        let origin = pos[idx[0] as usize];
+        let rel = |k: usize| {
+            if k == 0 || k == n {
+                Vec2::zeros()
+            } else {
+                bx.min_image(pos[idx[k] as usize] - origin)
+            }
+        };
+
+        let (mut twice_area, mut perimeter, mut s) = (0.0, 0.0, Vec2::zeros());
+        let mut cur = Vec2::zeros();
+        for k in 0..n {
+            let next = rel(k + 1);
+            let c = cross(cur, next);
+            twice_area += c;
+            perimeter += (next - cur).norm();
+            s += (cur + next) * c;
+            cur = next;
+        }
+        let area = 0.5 * twice_area;
+        let centroid = s / (3.0 * twice_area);
+        let pressure_term = 2.0 * shape.ka * (area - targets.a0[a]);
+        let tension = 2.0 * shape.kp * (perimeter - targets.p0[a]);
+
+        let mut prev = rel(n - 1);
+        let mut cur = Vec2::zeros();
+        for (k, f) in out[..n].iter_mut().enumerate() {
+            let next = rel(k + 1);
+            let mut force = -(area_gradient(prev, next) * pressure_term
+                + perimeter_gradient(prev, cur, next) * tension);
+            match propulsion {
+                Some((p, Motility::Centroid)) => {
+                    force += centroid_pull(prev, cur, next, area, centroid, p)
+                }
+                Some((p, Motility::VertexMean)) => force += p / 3.0,
+                None => {}
+            }
+            *f = force;
+            prev = cur;
+            cur = next;
+        }
+        (area, perimeter)
+    }
+
+    /// The shape energy `sum_a kA (A_a - A0_a)^2 + kP (P_a - P0_a)^2`, summed
+    /// in cell order (deterministic).
+    pub fn shape_energy(&self, shape: ShapeParams, targets: &Targets) -> f64 {
+        self.areas_perimeters()
+            .iter()
+            .enumerate()
+            .map(|(a, &(area, p))| {
+                shape.ka * (area - targets.a0[a]).powi(2) + shape.kp * (p - targets.p0[a]).powi(2)
+            })
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::polygon;
+    use crate::vertex_mesh::test_support::random_mesh;
+
+    fn targets(n: usize, p0: f64) -> Targets {
+        Targets {
+            a0: vec![1.0; n],
+            p0: vec![p0; n],
+        }
+    }
+
+    #[test]
+    fn forces_are_minus_energy_gradient() {
+        for seed in 0..4 {
+            let mesh = random_mesh(40, seed);
+            let n = mesh.n_cells();
+            let shape = ShapeParams { ka: 1.3, kp: 0.7 };
+            let t = targets(n, 3.7);
+            let prop: Vec<Vec2> = (0..n)
+                .map(|a| Vec2::new((a as f64 * 1.7).cos(), (a as f64 * 1.7).sin()) * 0.3)
+                .collect();
+            let mut ws = ForceWorkspace::default();
+            let mut vel = vec![Vec2::zeros(); mesh.n_vertices()];
+            mesh.velocities(
+                shape,
+                &t,
+                Some((&prop, Motility::Centroid)),
+                &mut ws,
+                &mut vel,
+            );
+            let h = 1e-6;
+            for v in (0..mesh.n_vertices()).step_by(7) {
+                for i in 0..2 {
+                    // Effective energy E_shape - sum_a p_a . C_a at vertex v
+                    // moved by dx; its negative gradient is the centroid-rule
+                    // velocity. Centroids are made absolute (unwrapped against
+                    // the unperturbed mesh) so that moving a cell's first
+                    // vertex, which shifts its frame, is accounted for.
+                    let energy_at = |dx: f64| {
+                        let mut m = mesh.clone();
+                        let mut p = m.positions().to_vec();
+                        p[v][i] += dx;
+                        m.set_positions(&p);
+                        let mut poly = Vec::new();
+                        let drive: f64 = (0..n)
+                            .map(|a| {
+                                let origin = m.cell_polygon(a, &mut poly);
+                                let reference = mesh.positions()[mesh.cell(a)[0] as usize];
+                                let o = reference + mesh.periodic_box().delta(reference, origin);
+                                prop[a].dot(&(o + polygon::centroid(&poly)))
+                            })
+                            .sum();
+                        m.shape_energy(shape, &t) - drive
+                    };
+                    let fd = -(energy_at(h) - energy_at(-h)) / (2.0 * h);
+                    assert!(
+                        (vel[v][i] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "vertex {v} comp {i}: {} vs {fd}",
+                        vel[v][i]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn motility_on_a_cell_sums_to_v0_n() {
+        let mesh = random_mesh(60, 3);
+        let shape = ShapeParams { ka: 0.0, kp: 0.0 };
+        let t = targets(mesh.n_cells(), 0.0);
+        let mut out = vec![Vec2::zeros(); 64];
+        for rule in [Motility::Centroid, Motility::VertexMean] {
+            for a in 0..mesh.n_cells() {
+                let p = Vec2::new(0.03 * a as f64, -0.05);
+                mesh.cell_forces(a, shape, &t, Some((p, rule)), &mut out);
+                let sum: Vec2 = out[..mesh.cell(a).len()].iter().sum();
+                let expected = match rule {
+                    Motility::Centroid => p,
+                    Motility::VertexMean => p * mesh.cell(a).len() as f64 / 3.0,
+                };
+                assert!(
+                    (sum - expected).norm() < 1e-12,
+                    "cell {a}: {sum:?} vs {expected:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn shape_forces_sum_to_zero() {
+        let mesh = random_mesh(80, 5);
+        let t = targets(mesh.n_cells(), 3.8);
+        let mut ws = ForceWorkspace::default();
+        let mut vel = vec![Vec2::zeros(); mesh.n_vertices()];
+        mesh.velocities(
+            ShapeParams { ka: 1.0, kp: 1.0 },
+            &t,
+            None,
+            &mut ws,
+            &mut vel,
+        );
+        let total: Vec2 = vel.iter().sum();
+        assert!(total.norm() < 1e-10, "{total:?}");
+    }
+}

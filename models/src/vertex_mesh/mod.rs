@@ -1,0 +1,245 @@
+//! The vertex-model mesh: a periodic tiling of the plane by polygonal cells
+//! whose corners (vertices) are each shared by exactly three cells.
+//!
+//! Storage follows spade's idea of topology without geometry: vertices and
+//! cells are `u32` indices into structure-of-arrays storage, positions sit in
+//! one array beside the topology. Each cell's vertices are stored
+//! counter-clockwise in a flat array with a fixed stride (grown when a cell
+//! outgrows it), so the force loop walks contiguous memory.
+//!
+//! The only topology edits are T1 flips ([`t1`]); every edit keeps the
+//! invariants that [`VertexMesh::sanity_check`] validates.
+//!
+//! Submodules: [`forces`] (shape and motility forces), [`t1`] (neighbour
+//! exchanges), [`sanity`] (invariant checks).
+
+pub mod forces;
+pub mod sanity;
+pub mod t1;
+
+use crate::delaunay::{DelaunayError, PeriodicDelaunay};
+use crate::polygon;
+use crate::{PeriodicBox, Vec2};
+
+pub use forces::{Motility, ShapeParams};
+pub use sanity::MeshError;
+
+/// A periodic vertex mesh with stable cell tags.
+///
+/// Invariants (checked by [`VertexMesh::sanity_check`]): every vertex is in
+/// exactly three distinct cells and has three distinct neighbours; every cell
+/// has at least three vertices, listed counter-clockwise; every edge is shared
+/// by exactly two cells with opposite orientations; `V - E + F = 0`; cell
+/// areas are positive and sum to the box area; no two edges cross; positions
+/// lie in the box.
+#[derive(Clone, Debug)]
+pub struct VertexMesh {
+    periodic_box: PeriodicBox,
+    /// Vertex positions, wrapped into the box.
+    positions: Vec<Vec2>,
+    /// The three cells around each vertex (no particular order).
+    vertex_cells: Vec<[u32; 3]>,
+    /// The three vertices joined to each vertex by an edge.
+    vertex_neighbours: Vec<[u32; 3]>,
+    /// Cell `a`'s vertices, counter-clockwise, at `a * stride ..`.
+    cell_vertices: Vec<u32>,
+    /// Number of vertices of each cell.
+    cell_len: Vec<u32>,
+    /// Capacity per cell in `cell_vertices`.
+    stride: usize,
+    /// Stable identity of each cell (survives reordering of the arrays).
+    cell_tags: Vec<u64>,
+    /// For each vertex, the three flat indices into `cell_vertices` where it
+    /// appears, ascending: the gather pattern of the force loop. Derived from
+    /// the cell lists; rebuilt after topology edits.
+    vertex_slots: Vec<[u32; 3]>,
+}
+
+impl VertexMesh {
+    /// The dual of a periodic Delaunay triangulation: one vertex per triangle
+    /// (at its circumcentre), one cell per point, so this is the Voronoi
+    /// tessellation of the points. Cell `i` gets tag `i`.
+    pub fn from_delaunay(dt: &PeriodicDelaunay) -> Result<Self, DelaunayError> {
+        let rings = dt.triangles_around_points()?;
+        let stride = (rings.iter().map(Vec::len).max().unwrap_or(3) + 4).next_power_of_two();
+        let n = rings.len();
+        let mut cell_vertices = vec![u32::MAX; n * stride];
+        let mut cell_len = Vec::with_capacity(n);
+        for (a, ring) in rings.iter().enumerate() {
+            cell_vertices[a * stride..a * stride + ring.len()].copy_from_slice(ring);
+            cell_len.push(ring.len() as u32);
+        }
+        let mut mesh = Self {
+            periodic_box: dt.periodic_box,
+            positions: dt.triangles.iter().map(|t| t.circumcentre).collect(),
+            vertex_cells: dt.triangles.iter().map(|t| t.corners).collect(),
+            vertex_neighbours: dt
+                .triangles
+                .iter()
+                .map(|t| t.neighbours.map(|(nt, _)| nt))
+                .collect(),
+            cell_vertices,
+            cell_len,
+            stride,
+            cell_tags: (0..n as u64).collect(),
+            vertex_slots: Vec::new(),
+        };
+        mesh.rebuild_vertex_slots();
+        Ok(mesh)
+    }
+
+    /// The box.
+    pub fn periodic_box(&self) -> PeriodicBox {
+        self.periodic_box
+    }
+
+    /// Number of cells.
+    pub fn n_cells(&self) -> usize {
+        self.cell_len.len()
+    }
+
+    /// Number of vertices.
+    pub fn n_vertices(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Vertex positions (wrapped into the box).
+    pub fn positions(&self) -> &[Vec2] {
+        &self.positions
+    }
+
+    /// Stable tags of the cells, in array order.
+    pub fn cell_tags(&self) -> &[u64] {
+        &self.cell_tags
+    }
+
+    /// The vertices of cell `a`, counter-clockwise.
+    pub fn cell(&self, a: usize) -> &[u32] {
+        &self.cell_vertices[a * self.stride..a * self.stride + self.cell_len[a] as usize]
+    }
+
+    /// The three cells around vertex `v`.
+    pub fn vertex_cells(&self, v: usize) -> [u32; 3] {
+        self.vertex_cells[v]
+    }
+
+    /// The three neighbours of vertex `v`.
+    pub fn vertex_neighbours(&self, v: usize) -> [u32; 3] {
+        self.vertex_neighbours[v]
+    }
+
+    /// Cell `a`'s vertices as minimum-image vectors relative to its first
+    /// vertex, followed by that vertex's absolute position.
+    pub fn cell_polygon(&self, a: usize, out: &mut Vec<Vec2>) -> Vec2 {
+        let idx = self.cell(a);
+        let origin = self.positions[idx[0] as usize];
+        out.clear();
+        out.extend(
+            idx.iter()
+                .map(|&v| self.periodic_box.delta(origin, self.positions[v as usize])),
+        );
+        origin
+    }
+
+    /// Area and perimeter of every cell.
+    pub fn areas_perimeters(&self) -> Vec<(f64, f64)> {
+        let mut poly = Vec::new();
+        (0..self.n_cells())
+            .map(|a| {
+                self.cell_polygon(a, &mut poly);
+                (polygon::area(&poly), polygon::perimeter(&poly))
+            })
+            .collect()
+    }
+
+    /// Centroid of every cell, wrapped into the box.
+    pub fn centroids(&self, out: &mut Vec<Vec2>) {
+        let mut poly = Vec::new();
+        out.clear();
+        for a in 0..self.n_cells() {
+            let origin = self.cell_polygon(a, &mut poly);
+            out.push(self.periodic_box.wrap(origin + polygon::centroid(&poly)));
+        }
+    }
+
+    /// Moves every vertex by `displacement[v]` and wraps it into the box.
+    pub fn displace(&mut self, displacement: &[Vec2]) {
+        let bx = self.periodic_box;
+        for (r, d) in self.positions.iter_mut().zip(displacement) {
+            *r = bx.wrap(*r + d);
+        }
+    }
+
+    /// Overwrites the vertex positions (wrapped into the box).
+    pub fn set_positions(&mut self, positions: &[Vec2]) {
+        let bx = self.periodic_box;
+        for (r, p) in self.positions.iter_mut().zip(positions) {
+            *r = bx.wrap(*p);
+        }
+    }
+
+    /// Cell lists as compressed rows: `offsets` (length `n_cells + 1`) and the
+    /// concatenated vertex indices, for output.
+    pub fn compressed_cells(&self) -> (Vec<u64>, Vec<u64>) {
+        let mut offsets = Vec::with_capacity(self.n_cells() + 1);
+        let mut indices = Vec::new();
+        offsets.push(0);
+        for a in 0..self.n_cells() {
+            indices.extend(self.cell(a).iter().map(|&v| v as u64));
+            offsets.push(indices.len() as u64);
+        }
+        (offsets, indices)
+    }
+
+    pub(crate) fn rebuild_vertex_slots(&mut self) {
+        let mut slots = vec![[u32::MAX; 3]; self.positions.len()];
+        let mut filled = vec![0u8; self.positions.len()];
+        for a in 0..self.n_cells() {
+            for k in 0..self.cell_len[a] as usize {
+                let flat = a * self.stride + k;
+                let v = self.cell_vertices[flat] as usize;
+                // A vertex in more than three slots is a broken mesh; the
+                // sanity check reports it, here we only avoid overflowing.
+                if let Some(f) = filled.get_mut(v).filter(|f| **f < 3) {
+                    slots[v][*f as usize] = flat as u32;
+                    *f += 1;
+                }
+            }
+        }
+        self.vertex_slots = slots;
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::VertexMesh;
+    use crate::delaunay::PeriodicDelaunay;
+    use crate::{PeriodicBox, Vec2};
+    use rand::{Rng, SeedableRng};
+
+    /// The Voronoi mesh of `n` random points at unit density.
+    pub(crate) fn voronoi_mesh(n: usize, seed: u64) -> VertexMesh {
+        let l = (n as f64).sqrt();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let pts: Vec<Vec2> = (0..n)
+            .map(|_| Vec2::new(rng.random_range(0.0..l), rng.random_range(0.0..l)))
+            .collect();
+        let dt = PeriodicDelaunay::new(PeriodicBox::new(l, l), &pts).expect("triangulation");
+        VertexMesh::from_delaunay(&dt).expect("mesh")
+    }
+
+    /// [`voronoi_mesh`] with every vertex then moved by up to 0.03, so the
+    /// mesh is no longer a Voronoi tessellation (energy tests need generic
+    /// shapes, not its special ones).
+    pub(crate) fn random_mesh(n: usize, seed: u64) -> VertexMesh {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x5eed);
+        let mut mesh = voronoi_mesh(n, seed);
+        let moved: Vec<Vec2> = mesh
+            .positions()
+            .iter()
+            .map(|p| p + Vec2::new(rng.random_range(-0.03..0.03), rng.random_range(-0.03..0.03)))
+            .collect();
+        mesh.set_positions(&moved);
+        mesh
+    }
+}

@@ -1,0 +1,362 @@
+//! Invariant checks of a [`VertexMesh`]: topology first, then geometry.
+//!
+//! The geometric part checks that every cell is a simple counter-clockwise
+//! polygon of positive area that is smaller than half the box (so minimum
+//! images are unambiguous), that the areas sum to the box area, and that no
+//! two edges of the whole mesh cross (a uniform grid makes that `O(E)`).
+
+use super::VertexMesh;
+use crate::polygon::{self, cross};
+use crate::Vec2;
+use std::collections::HashMap;
+use thiserror::Error;
+
+/// A broken invariant, naming the vertex, edge or cell.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum MeshError {
+    /// A topological invariant does not hold.
+    #[error("mesh topology: {0}")]
+    Topology(String),
+    /// A geometric invariant does not hold.
+    #[error("mesh geometry: {0}")]
+    Geometry(String),
+}
+
+fn topo(msg: String) -> Result<(), MeshError> {
+    Err(MeshError::Topology(msg))
+}
+
+fn geom(msg: String) -> Result<(), MeshError> {
+    Err(MeshError::Geometry(msg))
+}
+
+impl VertexMesh {
+    /// Validates every invariant; the first violation found is returned.
+    pub fn sanity_check(&self) -> Result<(), MeshError> {
+        self.check_topology()?;
+        self.check_geometry()
+    }
+
+    /// The combinatorial invariants alone (valid whatever the positions).
+    pub fn check_topology(&self) -> Result<(), MeshError> {
+        let (nv, nc) = (self.n_vertices(), self.n_cells());
+        if self.vertex_cells.len() != nv
+            || self.vertex_neighbours.len() != nv
+            || self.vertex_slots.len() != nv
+        {
+            return topo("per-vertex arrays have different lengths".into());
+        }
+        if self.cell_tags.len() != nc || self.cell_vertices.len() != nc * self.stride {
+            return topo("per-cell arrays have different lengths".into());
+        }
+        // Cells: at least three distinct, valid vertices.
+        let mut seen = vec![0u8; nv];
+        let mut slot_of = vec![Vec::with_capacity(3); nv];
+        for a in 0..nc {
+            let c = self.cell(a);
+            if c.len() < 3 || c.len() > self.stride {
+                return topo(format!(
+                    "cell {a} (tag {}) has {} vertices",
+                    self.cell_tags[a],
+                    c.len()
+                ));
+            }
+            for (k, &v) in c.iter().enumerate() {
+                if v as usize >= nv {
+                    return topo(format!("cell {a} lists vertex {v}, only {nv} exist"));
+                }
+                if c[..k].contains(&v) {
+                    return topo(format!("cell {a} lists vertex {v} twice"));
+                }
+                seen[v as usize] += 1;
+                slot_of[v as usize].push((a * self.stride + k) as u32);
+            }
+        }
+        for v in 0..nv {
+            if seen[v] != 3 {
+                return topo(format!("vertex {v} is in {} cells, must be in 3", seen[v]));
+            }
+            let mut cells = self.vertex_cells[v];
+            cells.sort_unstable();
+            if cells[0] == cells[1] || cells[1] == cells[2] {
+                return topo(format!(
+                    "vertex {v} lists a cell twice: {:?}",
+                    self.vertex_cells[v]
+                ));
+            }
+            for &c in &cells {
+                if c as usize >= nc || !self.cell(c as usize).contains(&(v as u32)) {
+                    return topo(format!(
+                        "vertex {v} claims cell {c}, which does not list it"
+                    ));
+                }
+            }
+            if self.vertex_slots[v] != slot_of[v].as_slice() {
+                return topo(format!("vertex {v}: stale gather slots"));
+            }
+            let nb = self.vertex_neighbours[v];
+            if nb[0] == nb[1] || nb[1] == nb[2] || nb[0] == nb[2] || nb.contains(&(v as u32)) {
+                return topo(format!("vertex {v} has neighbours {nb:?}"));
+            }
+            for &w in &nb {
+                if w as usize >= nv || !self.vertex_neighbours[w as usize].contains(&(v as u32)) {
+                    return topo(format!("edge {v}-{w} is not symmetric"));
+                }
+            }
+        }
+        // Edges: each directed edge of a cell once, with its reverse in
+        // another cell; each is a neighbour pair.
+        let mut directed: HashMap<(u32, u32), usize> = HashMap::with_capacity(3 * nv);
+        for a in 0..nc {
+            let c = self.cell(a);
+            for k in 0..c.len() {
+                let (u, w) = (c[k], c[(k + 1) % c.len()]);
+                if !self.vertex_neighbours[u as usize].contains(&w) {
+                    return topo(format!("cell {a} joins {u}-{w}, which are not neighbours"));
+                }
+                if let Some(b) = directed.insert((u, w), a) {
+                    return topo(format!("directed edge {u}->{w} in cells {b} and {a}"));
+                }
+            }
+        }
+        for (&(u, w), &a) in &directed {
+            match directed.get(&(w, u)) {
+                Some(&b) if b != a => {}
+                _ => {
+                    return topo(format!(
+                        "edge {u}->{w} of cell {a} has no opposite in another cell"
+                    ))
+                }
+            }
+        }
+        let edges = directed.len() / 2;
+        if nv + nc != edges {
+            return topo(format!(
+                "Euler characteristic V - E + F = {nv} - {edges} + {nc} != 0"
+            ));
+        }
+        let mut tags = self.cell_tags.clone();
+        tags.sort_unstable();
+        if tags.windows(2).any(|w| w[0] == w[1]) {
+            return topo("two cells share a tag".into());
+        }
+        Ok(())
+    }
+
+    /// The geometric invariants (assumes [`VertexMesh::check_topology`] holds).
+    pub fn check_geometry(&self) -> Result<(), MeshError> {
+        let bx = self.periodic_box;
+        for (v, r) in self.positions.iter().enumerate() {
+            if !bx.contains(*r) {
+                return geom(format!(
+                    "vertex {v} at ({}, {}) is not a finite position in the box",
+                    r.x, r.y
+                ));
+            }
+        }
+        let mut poly = Vec::new();
+        let mut total = 0.0;
+        for a in 0..self.n_cells() {
+            total += self.check_cell(a, &mut poly)?;
+        }
+        if (total - bx.area()).abs() > 1e-8 * bx.area() {
+            return geom(format!(
+                "cell areas sum to {total}, the box area is {}",
+                bx.area()
+            ));
+        }
+        self.check_no_crossing_edges()
+    }
+
+    /// Checks that cell `a` is a simple counter-clockwise polygon of positive
+    /// area whose vertices are within half a box of its first vertex (so its
+    /// minimum-image frame is unambiguous); returns its area.
+    pub(crate) fn check_cell(&self, a: usize, poly: &mut Vec<Vec2>) -> Result<f64, MeshError> {
+        let bx = self.periodic_box;
+        let (hx, hy) = (0.5 * bx.lx(), 0.5 * bx.ly());
+        self.cell_polygon(a, poly);
+        let c = self.cell(a);
+        let tag = self.cell_tags[a];
+        for k in 0..poly.len() {
+            let edge = bx.delta(
+                self.positions[c[k] as usize],
+                self.positions[c[(k + 1) % c.len()] as usize],
+            );
+            let through_frame = poly[(k + 1) % poly.len()] - poly[k];
+            if poly[k].x.abs() >= hx
+                || poly[k].y.abs() >= hy
+                || (edge - through_frame).norm() > 1e-9 * hx
+            {
+                return Err(MeshError::Geometry(format!(
+                    "cell {a} (tag {tag}) spans half the box or more; minimum images are ambiguous"
+                )));
+            }
+        }
+        let area = polygon::area(poly);
+        if !(area > 0.0) {
+            return Err(MeshError::Geometry(format!(
+                "cell {a} (tag {tag}) has area {area}: inverted or degenerate"
+            )));
+        }
+        if let Some((k, l)) = self_intersection(poly) {
+            return Err(MeshError::Geometry(format!(
+                "cell {a} (tag {tag}) is not simple: its edges from vertices {} and {} cross",
+                c[k], c[l]
+            )));
+        }
+        Ok(area)
+    }
+
+    /// No two edges of the mesh cross (edges sharing a vertex excepted).
+    fn check_no_crossing_edges(&self) -> Result<(), MeshError> {
+        let bx = self.periodic_box;
+        let mut edges: Vec<(u32, u32)> = Vec::with_capacity(3 * self.n_vertices() / 2);
+        let mut longest: f64 = 0.0;
+        for (u, nb) in self.vertex_neighbours.iter().enumerate() {
+            for &w in nb {
+                if (u as u32) < w {
+                    edges.push((u as u32, w));
+                    longest = longest.max(self.edge_length(u, w as usize));
+                }
+            }
+        }
+        // Grid with bins no smaller than the longest edge: two crossing edges
+        // have midpoints within one edge length, so in adjacent bins.
+        let nx = ((bx.lx() / longest.max(1e-12)).floor() as usize).clamp(1, 1 << 12);
+        let ny = ((bx.ly() / longest.max(1e-12)).floor() as usize).clamp(1, 1 << 12);
+        let bin_of = |r: Vec2| {
+            let i = ((r.x / bx.lx() * nx as f64) as usize).min(nx - 1);
+            let j = ((r.y / bx.ly() * ny as f64) as usize).min(ny - 1);
+            (i, j)
+        };
+        let midpoint = |&(u, w): &(u32, u32)| {
+            let p = self.positions[u as usize];
+            bx.wrap(p + 0.5 * bx.delta(p, self.positions[w as usize]))
+        };
+        let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+        for (e, edge) in edges.iter().enumerate() {
+            let (i, j) = bin_of(midpoint(edge));
+            bins[j * nx + i].push(e as u32);
+        }
+        for (e, &(u, w)) in edges.iter().enumerate() {
+            let p = self.positions[u as usize];
+            let d = bx.delta(p, self.positions[w as usize]);
+            let (i, j) = bin_of(midpoint(&(u, w)));
+            for dj in [ny - 1, 0, 1] {
+                for di in [nx - 1, 0, 1] {
+                    for &f in &bins[((j + dj) % ny) * nx + (i + di) % nx] {
+                        let (s, t) = edges[f as usize];
+                        if f as usize <= e || s == u || s == w || t == u || t == w {
+                            continue;
+                        }
+                        let q = bx.delta(p, self.positions[s as usize]);
+                        let q2 =
+                            q + bx.delta(self.positions[s as usize], self.positions[t as usize]);
+                        if segments_cross(Vec2::zeros(), d, q, q2) {
+                            return geom(format!("edges {u}-{w} and {s}-{t} cross"));
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Proper crossing of segments `p1-p2` and `q1-q2` (touching at an end point
+/// does not count).
+fn segments_cross(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool {
+    let d1 = cross(p2 - p1, q1 - p1);
+    let d2 = cross(p2 - p1, q2 - p1);
+    let d3 = cross(q2 - q1, p1 - q1);
+    let d4 = cross(q2 - q1, p2 - q1);
+    d1 * d2 < 0.0 && d3 * d4 < 0.0
+}
+
+/// First pair of non-adjacent edges (by start index) of a polygon that cross.
+fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
+    let n = poly.len();
+    for k in 0..n {
+        for l in k + 2..n {
+            if k == 0 && l == n - 1 {
+                continue;
+            }
+            if segments_cross(poly[k], poly[(k + 1) % n], poly[l], poly[(l + 1) % n]) {
+                return Some((k, l));
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::vertex_mesh::test_support::voronoi_mesh;
+    use proptest::prelude::*;
+
+    #[test]
+    fn voronoi_meshes_are_valid() {
+        for (n, seed) in [(16, 2), (36, 1), (100, 2), (1000, 3)] {
+            let mesh = voronoi_mesh(n, seed);
+            mesh.sanity_check().unwrap();
+            assert_eq!(mesh.n_vertices(), 2 * n);
+        }
+    }
+
+    #[test]
+    fn detects_an_inverted_cell() {
+        let mut mesh = voronoi_mesh(50, 4);
+        let cell = mesh.cell(7).to_vec();
+        let mut p = mesh.positions().to_vec();
+        // Swap two vertices of cell 7: its boundary becomes a bow-tie.
+        p.swap(cell[0] as usize, cell[1] as usize);
+        mesh.set_positions(&p);
+        assert!(mesh.check_topology().is_ok());
+        assert!(mesh.check_geometry().is_err());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        /// Long random sequences of T1s on arbitrary edges keep every
+        /// topological invariant. (A T1 on a long edge can fold the mesh
+        /// geometrically, so the geometric invariants are checked after every
+        /// step of dynamic runs instead, where T1s act on short edges.)
+        #[test]
+        fn random_t1_sequences_keep_topology(seed in 0u64..1000, picks in proptest::collection::vec((0usize..10_000, 0usize..3), 1..300)) {
+            let mut mesh = voronoi_mesh(30 + (seed % 50) as usize, seed);
+            let mut performed = 0;
+            for (v, k) in picks {
+                let i = v % mesh.n_vertices();
+                let j = mesh.vertex_neighbours(i)[k] as usize;
+                if mesh.flip(i, j, 1.5).is_ok() {
+                    performed += 1;
+                }
+                prop_assert!(mesh.check_topology().is_ok(), "{:?}", mesh.check_topology());
+            }
+            prop_assert!(performed > 0);
+        }
+
+        /// A T1 on a short edge of a valid mesh gives a valid mesh, geometry
+        /// included; sequences of them too.
+        #[test]
+        fn t1_on_short_edges_keeps_geometry(seed in 0u64..1000, picks in proptest::collection::vec((0usize..10_000, 0usize..3), 1..60)) {
+            let mut mesh = voronoi_mesh(60, seed);
+            for (v, k) in picks {
+                let i = v % mesh.n_vertices();
+                let j = mesh.vertex_neighbours(i)[k] as usize;
+                // Shrink the edge to 1/20 of its length about its midpoint,
+                // as the dynamics would before a T1, then flip it.
+                let before = mesh.clone();
+                mesh.shrink_edge(i, j, 0.05);
+                if mesh.check_geometry().is_err() {
+                    // Shrinking alone folded a neighbour: not a T1 matter.
+                    mesh = before;
+                    continue;
+                }
+                // A flip that would fold a cell is refused and undone.
+                let _ = mesh.flip(i, j, 2.0);
+                prop_assert!(mesh.sanity_check().is_ok(), "{:?}", mesh.sanity_check());
+            }
+        }
+    }
+}

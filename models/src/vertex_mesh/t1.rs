@@ -1,0 +1,307 @@
+//! T1 neighbour exchanges (`MODEL_SPEC.md`, "T1 transitions").
+//!
+//! Edge `i -> j` with cell `A` on its left and `B` on its right, `C` the third
+//! cell at `i` and `D` the third cell at `j`:
+//!
+//! ```text
+//!   A: .. a i j e ..      A: .. a j e ..        (A loses i)
+//!   B: .. c j i b ..  ->  B: .. c i b ..        (B loses j)
+//!   C: .. b i a ..        C: .. b i j a ..      (C gains j)
+//!   D: .. e j c ..        D: .. e j i c ..      (D gains i)
+//! ```
+//!
+//! `A` and `B` stop touching, `C` and `D` gain the edge. Geometrically the edge
+//! is rotated by `pi/2` about its midpoint (so `i` moves away from `A`, `j`
+//! away from `B`) and its length is multiplied by `lambda`.
+
+use super::VertexMesh;
+use crate::Vec2;
+
+/// Why a T1 on a given edge was not performed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum T1Refusal {
+    /// `i` and `j` are not joined by an edge.
+    NotAnEdge,
+    /// `A` or `B` would be left with fewer than three sides.
+    TooFewSides,
+    /// The four cells around the edge are not distinct (a tiny periodic
+    /// system where a cell meets itself).
+    DegenerateCells,
+    /// The flipped edge would fold one of the four cells (make it non-simple
+    /// or inverted), because a neighbouring edge is shorter than the new one;
+    /// the flip was undone.
+    WouldFold,
+}
+
+/// Counts of one T1 pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct T1Stats {
+    /// T1s performed.
+    pub performed: u64,
+    /// Short edges left alone because a T1 would leave a cell with fewer
+    /// than three sides (or the cells around the edge were not distinct).
+    pub refused: u64,
+    /// Short edges left alone because the flipped edge would fold a cell.
+    pub would_fold: u64,
+    /// Short edges skipped because a T1 on an edge sharing a vertex was
+    /// already performed in this pass.
+    pub deferred: u64,
+}
+
+impl std::ops::AddAssign for T1Stats {
+    fn add_assign(&mut self, o: Self) {
+        self.performed += o.performed;
+        self.refused += o.refused;
+        self.would_fold += o.would_fold;
+        self.deferred += o.deferred;
+    }
+}
+
+impl VertexMesh {
+    /// Length of the edge `i - j` (minimum image).
+    pub fn edge_length(&self, i: usize, j: usize) -> f64 {
+        self.periodic_box
+            .delta(self.positions[i], self.positions[j])
+            .norm()
+    }
+
+    /// Performs a T1 on every edge shorter than `threshold`, scanning edges in
+    /// vertex order; edges sharing a vertex with an edge already flipped in
+    /// this pass wait for the next pass.
+    pub fn t1_pass(&mut self, threshold: f64, lambda: f64) -> T1Stats {
+        let mut stats = T1Stats::default();
+        let mut touched: Vec<usize> = Vec::new();
+        let mut flipped_any = false;
+        let stride = self.stride;
+        for i in 0..self.n_vertices() {
+            for k in 0..3 {
+                let j = self.vertex_neighbours[i][k] as usize;
+                if j <= i || self.edge_length(i, j) >= threshold {
+                    continue;
+                }
+                if touched.contains(&i) || touched.contains(&j) {
+                    stats.deferred += 1;
+                    continue;
+                }
+                match self.flip_edge(i, j, lambda) {
+                    Ok(()) => {
+                        stats.performed += 1;
+                        touched.extend([i, j]);
+                        flipped_any = true;
+                    }
+                    Err(T1Refusal::WouldFold) => stats.would_fold += 1,
+                    Err(_) => stats.refused += 1,
+                }
+            }
+        }
+        if flipped_any || self.stride != stride {
+            self.rebuild_vertex_slots();
+        }
+        stats
+    }
+
+    /// T1 on the edge `i - j` with length factor `lambda`. On success the
+    /// mesh is valid again except for `vertex_slots`, which the caller must
+    /// rebuild ([`VertexMesh::t1_pass`] does; so does [`VertexMesh::flip`]).
+    pub(crate) fn flip_edge(&mut self, i: usize, j: usize, lambda: f64) -> Result<(), T1Refusal> {
+        if !self.vertex_neighbours[i].contains(&(j as u32)) {
+            return Err(T1Refusal::NotAnEdge);
+        }
+        let (iu, ju) = (i as u32, j as u32);
+        let shared: Vec<u32> = self.vertex_cells[i]
+            .iter()
+            .copied()
+            .filter(|c| self.vertex_cells[j].contains(c))
+            .collect();
+        if shared.len() != 2 {
+            return Err(T1Refusal::DegenerateCells);
+        }
+        let (cell_a, cell_b) = if self.next_in_cell(shared[0] as usize, iu) == Some(ju) {
+            (shared[0], shared[1])
+        } else {
+            (shared[1], shared[0])
+        };
+        let other = |v: usize| {
+            self.vertex_cells[v]
+                .iter()
+                .copied()
+                .find(|c| !shared.contains(c))
+        };
+        let (Some(cell_c), Some(cell_d)) = (other(i), other(j)) else {
+            return Err(T1Refusal::DegenerateCells);
+        };
+        if cell_c == cell_d
+            || self.next_in_cell(cell_a as usize, iu) != Some(ju)
+            || self.next_in_cell(cell_b as usize, ju) != Some(iu)
+        {
+            return Err(T1Refusal::DegenerateCells);
+        }
+        if self.cell_len[cell_a as usize] <= 3 || self.cell_len[cell_b as usize] <= 3 {
+            return Err(T1Refusal::TooFewSides);
+        }
+        let (Some(a), Some(c)) = (
+            self.prev_in_cell(cell_a as usize, iu),
+            self.prev_in_cell(cell_b as usize, ju),
+        ) else {
+            return Err(T1Refusal::DegenerateCells);
+        };
+
+        let saved = self.save_local(&[cell_a, cell_b, cell_c, cell_d], &[iu, ju, a, c]);
+        // Make room before inserting into C and D.
+        let need = self.cell_len[cell_c as usize].max(self.cell_len[cell_d as usize]) as usize + 1;
+        if need > self.stride {
+            self.grow_stride(need);
+        }
+        self.remove_from_cell(cell_a as usize, iu);
+        self.remove_from_cell(cell_b as usize, ju);
+        self.insert_after(cell_c as usize, iu, ju);
+        self.insert_after(cell_d as usize, ju, iu);
+
+        replace(&mut self.vertex_neighbours[i], a, c);
+        replace(&mut self.vertex_neighbours[j], c, a);
+        replace(&mut self.vertex_neighbours[a as usize], iu, ju);
+        replace(&mut self.vertex_neighbours[c as usize], ju, iu);
+        replace(&mut self.vertex_cells[i], cell_a, cell_d);
+        replace(&mut self.vertex_cells[j], cell_b, cell_c);
+
+        let bx = self.periodic_box;
+        let d = bx.delta(self.positions[i], self.positions[j]);
+        let mid = self.positions[i] + 0.5 * d;
+        let half_new = Vec2::new(-d.y, d.x) * (0.5 * lambda);
+        self.positions[i] = bx.wrap(mid - half_new);
+        self.positions[j] = bx.wrap(mid + half_new);
+
+        let mut poly = Vec::new();
+        if [cell_a, cell_b, cell_c, cell_d]
+            .iter()
+            .any(|&x| self.check_cell(x as usize, &mut poly).is_err())
+        {
+            self.restore_local(saved);
+            return Err(T1Refusal::WouldFold);
+        }
+        Ok(())
+    }
+
+    /// Copies of the cell lists of `cells` and the per-vertex data of
+    /// `vertices`, enough to undo one flip.
+    fn save_local(&self, cells: &[u32], vertices: &[u32]) -> LocalState {
+        LocalState {
+            cells: cells
+                .iter()
+                .map(|&x| (x, self.cell(x as usize).to_vec()))
+                .collect(),
+            vertices: vertices
+                .iter()
+                .map(|&v| {
+                    let v = v as usize;
+                    (
+                        v as u32,
+                        self.vertex_cells[v],
+                        self.vertex_neighbours[v],
+                        self.positions[v],
+                    )
+                })
+                .collect(),
+        }
+    }
+
+    fn restore_local(&mut self, saved: LocalState) {
+        for (x, list) in saved.cells {
+            let base = x as usize * self.stride;
+            self.cell_vertices[base..base + list.len()].copy_from_slice(&list);
+            self.cell_vertices[base + list.len()..base + self.stride].fill(u32::MAX);
+            self.cell_len[x as usize] = list.len() as u32;
+        }
+        for (v, cells, neighbours, position) in saved.vertices {
+            let v = v as usize;
+            self.vertex_cells[v] = cells;
+            self.vertex_neighbours[v] = neighbours;
+            self.positions[v] = position;
+        }
+    }
+
+    /// Public single T1 (used by tests and tools): flips edge `i - j` and
+    /// rebuilds the derived gather pattern.
+    pub fn flip(&mut self, i: usize, j: usize, lambda: f64) -> Result<(), T1Refusal> {
+        let result = self.flip_edge(i, j, lambda);
+        // Also after a refusal: the stride may have grown before the undo.
+        self.rebuild_vertex_slots();
+        result
+    }
+
+    fn position_in_cell(&self, cell: usize, v: u32) -> Option<usize> {
+        self.cell(cell).iter().position(|&x| x == v)
+    }
+
+    fn next_in_cell(&self, cell: usize, v: u32) -> Option<u32> {
+        let c = self.cell(cell);
+        self.position_in_cell(cell, v).map(|p| c[(p + 1) % c.len()])
+    }
+
+    fn prev_in_cell(&self, cell: usize, v: u32) -> Option<u32> {
+        let c = self.cell(cell);
+        self.position_in_cell(cell, v)
+            .map(|p| c[(p + c.len() - 1) % c.len()])
+    }
+
+    fn remove_from_cell(&mut self, cell: usize, v: u32) {
+        if let Some(p) = self.position_in_cell(cell, v) {
+            let base = cell * self.stride;
+            let len = self.cell_len[cell] as usize;
+            self.cell_vertices
+                .copy_within(base + p + 1..base + len, base + p);
+            self.cell_vertices[base + len - 1] = u32::MAX;
+            self.cell_len[cell] -= 1;
+        }
+    }
+
+    fn insert_after(&mut self, cell: usize, after: u32, v: u32) {
+        if let Some(p) = self.position_in_cell(cell, after) {
+            let base = cell * self.stride;
+            let len = self.cell_len[cell] as usize;
+            self.cell_vertices
+                .copy_within(base + p + 1..base + len, base + p + 2);
+            self.cell_vertices[base + p + 1] = v;
+            self.cell_len[cell] += 1;
+        }
+    }
+
+    /// Re-packs the cell lists with a larger stride (a power of two >= `need`).
+    fn grow_stride(&mut self, need: usize) {
+        let stride = need.next_power_of_two();
+        let mut packed = vec![u32::MAX; self.n_cells() * stride];
+        for a in 0..self.n_cells() {
+            let len = self.cell_len[a] as usize;
+            packed[a * stride..a * stride + len].copy_from_slice(self.cell(a));
+        }
+        self.cell_vertices = packed;
+        self.stride = stride;
+    }
+}
+
+/// What [`VertexMesh::save_local`] keeps: cell lists and, per vertex, its
+/// cells, neighbours and position.
+struct LocalState {
+    cells: Vec<(u32, Vec<u32>)>,
+    vertices: Vec<(u32, [u32; 3], [u32; 3], Vec2)>,
+}
+
+fn replace(list: &mut [u32; 3], old: u32, new: u32) {
+    if let Some(x) = list.iter_mut().find(|x| **x == old) {
+        *x = new;
+    }
+}
+
+#[cfg(test)]
+impl VertexMesh {
+    /// Moves the ends of edge `i - j` towards its midpoint so that its length
+    /// becomes `factor` times the old one (test helper: what the dynamics do
+    /// before a T1).
+    pub(crate) fn shrink_edge(&mut self, i: usize, j: usize, factor: f64) {
+        let bx = self.periodic_box;
+        let d = bx.delta(self.positions[i], self.positions[j]);
+        let mid = self.positions[i] + 0.5 * d;
+        self.positions[i] = bx.wrap(mid - 0.5 * factor * d);
+        self.positions[j] = bx.wrap(mid + 0.5 * factor * d);
+    }
+}

@@ -1,0 +1,155 @@
+//! The vertex model as a [`Tissue`]: a [`VertexMesh`] with its shape energy,
+//! motility rule and T1 protocol. Both the active (AVM) and the thermal (TVM)
+//! vertex models are this type; they differ only in the drive.
+
+use crate::tissue::{ModelError, Snapshot, Tissue};
+use crate::vertex_mesh::forces::{ForceWorkspace, Targets};
+use crate::vertex_mesh::t1::T1Stats;
+use crate::vertex_mesh::{Motility, ShapeParams, VertexMesh};
+use crate::{PeriodicBox, Vec2};
+
+/// The T1 protocol: every `interval_steps` steps, every edge shorter than
+/// `threshold` is flipped and its new length is `lambda` times the old.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct T1Protocol {
+    /// Edge length below which an edge is flipped (`l_c`, default 0.04).
+    pub threshold: f64,
+    /// Length factor of the flipped edge (`lambda_T1`, default 2).
+    pub lambda: f64,
+    /// Steps between T1 passes (`t_T1 / dt`, at least 1).
+    pub interval_steps: u64,
+}
+
+/// A vertex model: mesh, shape energy, motility rule, T1 protocol.
+#[derive(Clone, Debug)]
+pub struct VertexModel {
+    mesh: VertexMesh,
+    shape: ShapeParams,
+    targets: Targets,
+    motility: Motility,
+    t1: T1Protocol,
+    t1_stats: T1Stats,
+    workspace: ForceWorkspace,
+}
+
+impl VertexModel {
+    /// A model on `mesh` with uniform targets `a0`, `p0`.
+    pub fn new(
+        mesh: VertexMesh,
+        shape: ShapeParams,
+        a0: f64,
+        p0: f64,
+        motility: Motility,
+        t1: T1Protocol,
+    ) -> Self {
+        let n = mesh.n_cells();
+        Self {
+            mesh,
+            shape,
+            targets: Targets {
+                a0: vec![a0; n],
+                p0: vec![p0; n],
+            },
+            motility,
+            t1,
+            t1_stats: T1Stats::default(),
+            workspace: ForceWorkspace::default(),
+        }
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> &VertexMesh {
+        &self.mesh
+    }
+
+    /// T1 counts so far.
+    pub fn t1_stats(&self) -> T1Stats {
+        self.t1_stats
+    }
+}
+
+impl Tissue for VertexModel {
+    fn periodic_box(&self) -> PeriodicBox {
+        self.mesh.periodic_box()
+    }
+
+    fn n_cells(&self) -> usize {
+        self.mesh.n_cells()
+    }
+
+    fn cell_tags(&self) -> &[u64] {
+        self.mesh.cell_tags()
+    }
+
+    fn n_dof(&self) -> usize {
+        self.mesh.n_vertices()
+    }
+
+    fn velocities(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
+        let prop = propulsion.map(|p| (p, self.motility));
+        self.mesh
+            .velocities(self.shape, &self.targets, prop, &mut self.workspace, out);
+    }
+
+    fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {
+        if let Some((index, d)) = displacement
+            .iter()
+            .enumerate()
+            .find(|(_, d)| !(d.x.is_finite() && d.y.is_finite()))
+        {
+            let r = self.mesh.positions()[index] + d;
+            return Err(ModelError::NonFinite {
+                index,
+                x: r.x,
+                y: r.y,
+            });
+        }
+        self.mesh.displace(displacement);
+        Ok(())
+    }
+
+    fn after_step(&mut self, step: u64) {
+        if step % self.t1.interval_steps == 0 {
+            self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
+        }
+    }
+
+    fn cell_centres(&self, out: &mut Vec<Vec2>) {
+        self.mesh.centroids(out);
+    }
+
+    fn shape_energy(&self) -> f64 {
+        self.mesh.shape_energy(self.shape, &self.targets)
+    }
+
+    fn mean_shape_index(&self) -> f64 {
+        let ap = self.mesh.areas_perimeters();
+        ap.iter().map(|&(a, p)| p / a.sqrt()).sum::<f64>() / ap.len() as f64
+    }
+
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        vec![
+            ("t1_count", self.t1_stats.performed),
+            ("t1_refused", self.t1_stats.refused),
+            ("t1_deferred", self.t1_stats.deferred),
+            ("t1_would_fold", self.t1_stats.would_fold),
+        ]
+    }
+
+    fn sanity_check(&self) -> Result<(), ModelError> {
+        Ok(self.mesh.sanity_check()?)
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let (cell_offsets, cell_vertices) = self.mesh.compressed_cells();
+        let mut centres = Vec::new();
+        self.mesh.centroids(&mut centres);
+        Snapshot {
+            vertices: self.mesh.positions().to_vec(),
+            cell_offsets,
+            cell_vertices,
+            centres,
+            tags: self.mesh.cell_tags().to_vec(),
+        }
+    }
+}

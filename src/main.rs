@@ -1,0 +1,138 @@
+//! The `tissue` command line: parse, call the library, report. Exit status 0
+//! on success, 2 on bad input (nothing written), 1 when a run fails.
+
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use tissue::run::run_scene;
+use tissue::scene::{Scene, SceneError, DEFAULT_SCENE};
+use tissue::simulation::Simulation;
+
+#[derive(Parser)]
+#[command(
+    name = "tissue",
+    version,
+    about = "Simulator and benchmark of 2D confluent tissues"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene (the embedded default AVM scene when none is given).
+    Run {
+        /// Scene file (TOML).
+        scene: Option<PathBuf>,
+        /// Output directory (must not exist or be empty); default runs/<model>-<UTC time>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene field, for example --set model.s0=3.9 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Validate a scene and build its initial state; run nothing, write nothing.
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Override a scene field (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+fn load(scene: Option<&Path>, set: &[String]) -> Result<(Scene, String), SceneError> {
+    match scene {
+        Some(p) => Ok((Scene::from_file(p, set)?, p.display().to_string())),
+        None => Ok((
+            Scene::from_text(DEFAULT_SCENE, "embedded default scene", set)?,
+            "embedded default scene".into(),
+        )),
+    }
+}
+
+fn input_error(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Check { scene, set } => {
+            let (scene, _) = match load(Some(&scene), &set) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            match Simulation::new(&scene) {
+                Ok(sim) => {
+                    let m = sim.model();
+                    println!(
+                        "ok: {} with {} cells, {} degrees of freedom, {} steps of dt = {}",
+                        scene.model.kind.name(),
+                        m.n_cells(),
+                        m.n_dof(),
+                        scene.steps(),
+                        scene.run.dt
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => input_error(e),
+            }
+        }
+        Command::Run { scene, out, set } => {
+            let (scene, source) = match load(scene.as_deref(), &set) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            let out = out.unwrap_or_else(|| {
+                let stamp = tissue::output::utc_now().replace([':', '-'], "");
+                PathBuf::from("runs").join(format!("{}-{stamp}", scene.model.kind.name()))
+            });
+            if out.exists()
+                && std::fs::read_dir(&out)
+                    .map(|mut d| d.next().is_some())
+                    .unwrap_or(true)
+            {
+                return input_error(format!(
+                    "output directory {} already exists and is not empty; choose another --out",
+                    out.display()
+                ));
+            }
+            let sim = match Simulation::new(&scene) {
+                Ok(sim) => sim,
+                Err(e) => return input_error(e),
+            };
+            match run_scene(&scene, sim, &out, &source) {
+                Ok(s) => {
+                    println!(
+                        "{}: {} cells, {} steps of dt = {} in {:.2} s ({:.0} steps/s, {:.3} us per cell-step), {} T1s",
+                        s.model,
+                        s.n_cells,
+                        s.steps,
+                        s.dt,
+                        s.loop_seconds,
+                        s.steps_per_second,
+                        s.microseconds_per_cell_step,
+                        s.counters.get("t1_count").copied().unwrap_or(0)
+                    );
+                    println!(
+                        "end: energy per cell {:.5}, mean shape index {:.4}",
+                        s.energy_per_cell, s.mean_shape_index
+                    );
+                    println!("results in {}", out.display());
+                    if let Some(e) = &s.error {
+                        eprintln!("error: the run failed: {e}");
+                        return ExitCode::from(1);
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+    }
+}

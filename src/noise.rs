@@ -1,0 +1,174 @@
+//! Counter-based random numbers: every random number is a pure function of
+//! (seed, step, stable id, purpose), as in HOOMD-blue's `RandomNumbers.h`.
+//!
+//! The generator is Philox4x32-10 (Salmon et al., SC'11, "Parallel random
+//! numbers: as easy as 1, 2, 3"), checked against the Random123 known-answer
+//! vectors. Because no generator state is carried from one draw to the next,
+//! results do not depend on the number of threads, on the order in which cells
+//! are visited, or on where a run was resumed.
+
+use rand::RngCore;
+
+/// What a stream of random numbers is for; part of the counter, so two
+/// purposes never share numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Purpose {
+    /// Initial cell centres (id = cell index).
+    InitialCentre = 1,
+    /// Initial polarity angles (id = cell tag).
+    InitialPolarity = 2,
+    /// Rotational diffusion of polarities (id = cell tag).
+    PolarityNoise = 3,
+}
+
+const M0: u32 = 0xD251_1F53;
+const M1: u32 = 0xCD9E_8D57;
+const W0: u32 = 0x9E37_79B9;
+const W1: u32 = 0xBB67_AE85;
+
+/// The Philox4x32-10 bijection of a 128-bit counter under a 64-bit key.
+#[inline]
+pub fn philox4x32_10(mut ctr: [u32; 4], key: [u32; 2]) -> [u32; 4] {
+    let (mut k0, mut k1) = (key[0], key[1]);
+    for round in 0..10 {
+        if round > 0 {
+            k0 = k0.wrapping_add(W0);
+            k1 = k1.wrapping_add(W1);
+        }
+        let p0 = u64::from(M0) * u64::from(ctr[0]);
+        let p1 = u64::from(M1) * u64::from(ctr[2]);
+        ctr = [
+            (p1 >> 32) as u32 ^ ctr[1] ^ k0,
+            p1 as u32,
+            (p0 >> 32) as u32 ^ ctr[3] ^ k1,
+            p0 as u32,
+        ];
+    }
+    ctr
+}
+
+/// A short stream of random numbers for one (seed, step, id, purpose),
+/// usable with any `rand` distribution. It yields 256 blocks of 128 bits
+/// (enough for hundreds of normal deviates); a stream is meant for a handful
+/// of draws.
+#[derive(Clone, Debug)]
+pub struct Stream {
+    key: [u32; 2],
+    ctr: [u32; 4],
+    block: [u32; 4],
+    used: usize,
+}
+
+impl Stream {
+    /// The stream for `(seed, step, id, purpose)`; `id` up to 2^48.
+    #[inline]
+    pub fn new(seed: u64, step: u64, id: u64, purpose: Purpose) -> Self {
+        let ctr = [
+            id as u32,
+            ((id >> 32) as u32 & 0xFFFF) | (u32::from(purpose as u8) << 16),
+            step as u32,
+            (step >> 32) as u32,
+        ];
+        Self {
+            key: [seed as u32, (seed >> 32) as u32],
+            ctr,
+            block: [0; 4],
+            used: 4,
+        }
+    }
+
+    #[inline]
+    fn refill(&mut self) {
+        self.block = philox4x32_10(self.ctr, self.key);
+        // The top byte of ctr[1] counts blocks within the stream.
+        self.ctr[1] = self.ctr[1].wrapping_add(1 << 24);
+        self.used = 0;
+    }
+}
+
+impl RngCore for Stream {
+    #[inline]
+    fn next_u32(&mut self) -> u32 {
+        if self.used == 4 {
+            self.refill();
+        }
+        self.used += 1;
+        self.block[self.used - 1]
+    }
+
+    #[inline]
+    fn next_u64(&mut self) -> u64 {
+        if self.used > 2 {
+            self.refill();
+        }
+        let v = u64::from(self.block[self.used]) | (u64::from(self.block[self.used + 1]) << 32);
+        self.used += 2;
+        v
+    }
+
+    fn fill_bytes(&mut self, dest: &mut [u8]) {
+        for chunk in dest.chunks_mut(4) {
+            let w = self.next_u32().to_le_bytes();
+            chunk.copy_from_slice(&w[..chunk.len()]);
+        }
+    }
+}
+
+/// A standard normal deviate from `stream` (rand_distr's ziggurat).
+#[inline]
+pub fn standard_normal(stream: &mut Stream) -> f64 {
+    use rand_distr::Distribution;
+    rand_distr::StandardNormal.sample(stream)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Known-answer vectors of Random123 (`kat_vectors`, philox4x32 10).
+    #[test]
+    fn philox_known_answers() {
+        assert_eq!(
+            philox4x32_10([0; 4], [0; 2]),
+            [0x6627e8d5, 0xe169c58d, 0xbc57ac4c, 0x9b00dbd8]
+        );
+        assert_eq!(
+            philox4x32_10([u32::MAX; 4], [u32::MAX; 2]),
+            [0x408f276d, 0x41c83b0e, 0xa20bc7c6, 0x6d5451fd]
+        );
+        assert_eq!(
+            philox4x32_10(
+                [0x243f6a88, 0x85a308d3, 0x13198a2e, 0x03707344],
+                [0xa4093822, 0x299f31d0]
+            ),
+            [0xd16cfe09, 0x94fdcceb, 0x5001e420, 0x24126ea1]
+        );
+    }
+
+    #[test]
+    fn streams_differ_by_every_key_part() {
+        let first = |s, t, i, p| Stream::new(s, t, i, p).next_u64();
+        let base = first(1, 2, 3, Purpose::PolarityNoise);
+        assert_ne!(base, first(2, 2, 3, Purpose::PolarityNoise));
+        assert_ne!(base, first(1, 3, 3, Purpose::PolarityNoise));
+        assert_ne!(base, first(1, 2, 4, Purpose::PolarityNoise));
+        assert_ne!(base, first(1, 2, 3, Purpose::InitialPolarity));
+        assert_eq!(base, first(1, 2, 3, Purpose::PolarityNoise));
+    }
+
+    /// Mean and variance of 200k normals from distinct streams: the standard
+    /// errors are 1/sqrt(n) = 0.0022 and sqrt(2/n) = 0.0032; 5 of them bound
+    /// the tolerance, so a correct generator fails with probability < 1e-6.
+    #[test]
+    fn normals_have_unit_variance() {
+        let n = 200_000;
+        let xs: Vec<f64> = (0..n)
+            .map(|i| standard_normal(&mut Stream::new(9, i, 7, Purpose::PolarityNoise)))
+            .collect();
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+        assert!(mean.abs() < 5.0 * 0.0023, "mean {mean}");
+        assert!((var - 1.0).abs() < 5.0 * 0.0032, "variance {var}");
+    }
+}

@@ -1,0 +1,210 @@
+//! The run directory: resolved scene, metadata, summary and final state.
+//!
+//! Every file is written to a temporary name in the same directory and then
+//! renamed, so a reader never sees half a file. Arrays are `.npy` files
+//! (NumPy's own format, version 1.0), which `numpy.load` reads with no other
+//! package.
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use tissue_models::tissue::Snapshot;
+use tissue_models::Vec2;
+
+/// Creates `dir` for a new run. Refuses an existing non-empty directory so
+/// that no earlier result is overwritten.
+pub fn create_run_dir(dir: &Path) -> Result<()> {
+    if dir.exists() {
+        let empty = dir.is_dir()
+            && std::fs::read_dir(dir)
+                .map(|mut d| d.next().is_none())
+                .unwrap_or(false);
+        if !empty {
+            anyhow::bail!(
+                "output directory {} already exists and is not empty; choose another --out",
+                dir.display()
+            );
+        }
+    }
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))
+}
+
+/// Writes `bytes` to `path` atomically (temporary file + rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = tmp_name(path);
+    let mut f =
+        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    f.write_all(bytes)
+        .and_then(|_| f.sync_all())
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
+fn tmp_name(path: &Path) -> PathBuf {
+    let mut name = path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// Writes a value as pretty JSON, atomically.
+pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
+
+/// An array element type that `.npy` can describe.
+pub trait NpyElement: Copy {
+    /// NumPy dtype string, little-endian.
+    const DESCR: &'static str;
+    /// Little-endian bytes of the value.
+    fn put(self, out: &mut Vec<u8>);
+}
+
+impl NpyElement for f64 {
+    const DESCR: &'static str = "<f8";
+    fn put(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+}
+
+impl NpyElement for u64 {
+    const DESCR: &'static str = "<u8";
+    fn put(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+}
+
+/// Encodes a C-ordered array of the given shape as `.npy` (format 1.0).
+pub fn npy_bytes<T: NpyElement>(shape: &[usize], data: &[T]) -> Vec<u8> {
+    debug_assert_eq!(shape.iter().product::<usize>(), data.len());
+    let dims = match shape {
+        [n] => format!("({n},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    let mut header = format!(
+        "{{'descr': '{}', 'fortran_order': False, 'shape': {dims}, }}",
+        T::DESCR
+    );
+    // Magic (6) + version (2) + length (2) + header + '\n' is a multiple of 64.
+    let total = 10 + header.len() + 1;
+    header.extend(std::iter::repeat_n(' ', (64 - total % 64) % 64));
+    header.push('\n');
+    let mut out = Vec::with_capacity(10 + header.len() + 8 * data.len());
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    for &x in data {
+        x.put(&mut out);
+    }
+    out
+}
+
+/// Writes a `.npy` file atomically.
+pub fn write_npy<T: NpyElement>(path: &Path, shape: &[usize], data: &[T]) -> Result<()> {
+    write_atomic(path, &npy_bytes(shape, data))
+}
+
+fn flatten(points: &[Vec2]) -> Vec<f64> {
+    points.iter().flat_map(|p| [p.x, p.y]).collect()
+}
+
+/// Writes a state into `dir` (created if needed): `vertices.npy` (V x 2),
+/// `cell_offsets.npy` (N + 1), `cell_vertices.npy`, `centres.npy` (N x 2),
+/// `tags.npy` (N), `box.npy` ([Lx, Ly]) and, when given, `polarity.npy` (N).
+pub fn write_state(
+    dir: &Path,
+    snap: &Snapshot,
+    box_sides: [f64; 2],
+    polarity: Option<&[f64]>,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    write_npy(
+        &dir.join("vertices.npy"),
+        &[snap.vertices.len(), 2],
+        &flatten(&snap.vertices),
+    )?;
+    write_npy(
+        &dir.join("cell_offsets.npy"),
+        &[snap.cell_offsets.len()],
+        &snap.cell_offsets,
+    )?;
+    write_npy(
+        &dir.join("cell_vertices.npy"),
+        &[snap.cell_vertices.len()],
+        &snap.cell_vertices,
+    )?;
+    write_npy(
+        &dir.join("centres.npy"),
+        &[snap.centres.len(), 2],
+        &flatten(&snap.centres),
+    )?;
+    write_npy(&dir.join("tags.npy"), &[snap.tags.len()], &snap.tags)?;
+    write_npy(&dir.join("box.npy"), &[2], &box_sides)?;
+    if let Some(p) = polarity {
+        write_npy(&dir.join("polarity.npy"), &[p.len()], p)?;
+    }
+    Ok(())
+}
+
+/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ`.
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil-from-days (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn npy_header_is_aligned_and_parsable() {
+        let b = npy_bytes(&[2, 2], &[1.0f64, 2.0, 3.0, 4.0]);
+        let hlen = u16::from_le_bytes([b[8], b[9]]) as usize;
+        assert_eq!((10 + hlen) % 64, 0);
+        let header = std::str::from_utf8(&b[10..10 + hlen]).unwrap();
+        assert!(header.contains("'shape': (2, 2)") && header.ends_with('\n'));
+        assert_eq!(b.len(), 10 + hlen + 32);
+        let one = npy_bytes(&[3], &[1u64, 2, 3]);
+        assert!(std::str::from_utf8(&one[10..74]).unwrap().contains("(3,)"));
+    }
+
+    #[test]
+    fn utc_now_is_plausible() {
+        let t = utc_now();
+        assert_eq!(t.len(), 20);
+        assert!(t.starts_with("20") && t.ends_with('Z'));
+    }
+}

@@ -1,0 +1,204 @@
+//! One whole run, scene to run directory: what `tissue run` does.
+//!
+//! Layout of a run directory:
+//!
+//! * `scene.toml`: the resolved scene (every default filled in, overrides applied);
+//! * `meta.json`: program version, git revision, seed, date, command line;
+//! * `summary.json`: status, sizes, timings and end-of-run observables;
+//! * `final/`: the final state as `.npy` arrays (see [`crate::output::write_state`]).
+
+use crate::output::{create_run_dir, utc_now, write_atomic, write_json, write_state};
+use crate::scene::Scene;
+use crate::simulation::{RunError, Simulation};
+use anyhow::Result;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use tissue_models::Tissue;
+
+/// What `summary.json` holds.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// `"complete"`, or `"failed"` with `error` set.
+    pub status: &'static str,
+    /// Why the run failed (step, cell or edge, cause), when it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// Model name (`avm`).
+    pub model: &'static str,
+    /// Number of cells.
+    pub n_cells: usize,
+    /// Number of degrees of freedom (vertices for vertex models).
+    pub n_dof: usize,
+    /// Time step.
+    pub dt: f64,
+    /// Steps of the run proper (relaxation excluded).
+    pub steps: u64,
+    /// Simulated time of the run proper.
+    pub duration: f64,
+    /// Relaxation steps at v0 = 0 before the run.
+    pub relax_steps: u64,
+    /// Whole command, setup and output included (s).
+    pub wall_seconds: f64,
+    /// Relaxation loop (s).
+    pub relax_seconds: f64,
+    /// Time-stepping loop of the run proper only (s).
+    pub loop_seconds: f64,
+    /// `steps / loop_seconds`.
+    pub steps_per_second: f64,
+    /// `loop_seconds / (steps * n_cells)` in microseconds.
+    pub microseconds_per_cell_step: f64,
+    /// Rayon worker threads.
+    pub threads: usize,
+    /// Model event counters (`t1_count`, `t1_refused`, `t1_deferred`, `t1_would_fold`),
+    /// over relaxation and run.
+    #[serde(flatten)]
+    pub counters: BTreeMap<String, u64>,
+    /// T1s of the run proper per cell per unit time.
+    pub t1_rate: f64,
+    /// Shape energy per cell at the end.
+    pub energy_per_cell: f64,
+    /// Mean of P / sqrt(A) over cells at the end.
+    pub mean_shape_index: f64,
+}
+
+#[derive(Serialize)]
+struct Meta<'a> {
+    program: &'static str,
+    version: &'static str,
+    git_revision: Option<&'static str>,
+    seed: u64,
+    date_utc: String,
+    scene_source: &'a str,
+    command_line: Vec<String>,
+}
+
+/// Runs `scene` into `out` (which must not exist or be empty). Bad input must
+/// have been rejected before: the scene is valid and the simulation built.
+/// Returns the summary; a run that became invalid is reported in the
+/// summary (status `"failed"`), not as an `Err`.
+pub fn run_scene(
+    scene: &Scene,
+    mut sim: Simulation,
+    out: &Path,
+    scene_source: &str,
+) -> Result<Summary> {
+    let wall = Instant::now();
+    create_run_dir(out)?;
+    write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
+    let rev = option_env!("TISSUE_GIT_REVISION").filter(|r| !r.is_empty());
+    write_json(
+        &out.join("meta.json"),
+        &Meta {
+            program: "tissue",
+            version: env!("CARGO_PKG_VERSION"),
+            git_revision: rev,
+            seed: scene.seed,
+            date_utc: utc_now(),
+            scene_source,
+            command_line: std::env::args().collect(),
+        },
+    )?;
+
+    let bar = progress_bar(scene.relax_steps() + scene.steps());
+    let relax_start = Instant::now();
+    let mut result = sim.relax(&mut |s| tick(&bar, s));
+    let relax_seconds = relax_start.elapsed().as_secs_f64();
+    let loop_start = Instant::now();
+    if result.is_ok() {
+        let offset = scene.relax_steps();
+        result = sim.run(&mut |s| tick(&bar, offset + s));
+    }
+    let loop_seconds = loop_start.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+
+    let model = sim.model();
+    let box_sides = [model.periodic_box().lx(), model.periodic_box().ly()];
+    write_state(
+        &out.join("final"),
+        &sim.snapshot(),
+        box_sides,
+        sim.polarity(),
+    )?;
+    let summary = summarise(
+        scene,
+        model,
+        result.err(),
+        relax_seconds,
+        loop_seconds,
+        wall,
+    );
+    write_json(&out.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+fn summarise(
+    scene: &Scene,
+    model: &dyn Tissue,
+    error: Option<RunError>,
+    relax_seconds: f64,
+    loop_seconds: f64,
+    wall: Instant,
+) -> Summary {
+    let steps = scene.steps();
+    let n = model.n_cells();
+    let counters: BTreeMap<String, u64> = model
+        .counters()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    let t1 = counters.get("t1_count").copied().unwrap_or(0);
+    Summary {
+        status: if error.is_some() {
+            "failed"
+        } else {
+            "complete"
+        },
+        error: error.map(|e| e.to_string()),
+        model: scene.model.kind.name(),
+        n_cells: n,
+        n_dof: model.n_dof(),
+        dt: scene.run.dt,
+        steps,
+        duration: steps as f64 * scene.run.dt,
+        relax_steps: scene.relax_steps(),
+        wall_seconds: wall.elapsed().as_secs_f64(),
+        relax_seconds,
+        loop_seconds,
+        steps_per_second: steps as f64 / loop_seconds,
+        microseconds_per_cell_step: 1e6 * loop_seconds / (steps as f64 * n as f64),
+        threads: rayon::current_num_threads(),
+        counters,
+        t1_rate: t1 as f64 / (n as f64 * (steps + scene.relax_steps()) as f64 * scene.run.dt),
+        energy_per_cell: model.shape_energy() / n as f64,
+        mean_shape_index: model.mean_shape_index(),
+    }
+}
+
+/// A progress bar on stderr that appears only after two seconds and only on
+/// a terminal.
+fn progress_bar(total: u64) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} steps ({per_sec}, eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+fn tick(bar: &ProgressBar, step: u64) {
+    if step % 256 != 0 {
+        return;
+    }
+    if bar.is_hidden() && bar.elapsed() > Duration::from_secs(2) && std::io::stderr().is_terminal()
+    {
+        bar.set_draw_target(ProgressDrawTarget::stderr());
+    }
+    bar.set_position(step);
+}

@@ -1,0 +1,504 @@
+//! Scenes: the TOML description of one run, with a default for every field.
+//!
+//! Parsing goes text -> TOML table -> `--set` overrides applied to the table
+//! -> typed [`Scene`] (unknown fields rejected, with the dotted path of the
+//! offending field) -> range validation. Every error is one line that names
+//! the field, the value and what is allowed.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use thiserror::Error;
+
+/// The default scene (`configs/avm.toml`), embedded so that `tissue run`
+/// needs no file.
+pub const DEFAULT_SCENE: &str = include_str!("../configs/avm.toml");
+
+/// Smallest tissue accepted. Random Voronoi cells at unit density reach a
+/// diameter of about 2, and a cell must stay within half a box of its first
+/// vertex for minimum images to be unambiguous, so the box side must be 4 or
+/// more.
+pub const MIN_CELLS: u64 = 16;
+/// Smallest box side accepted (see [`MIN_CELLS`]).
+pub const MIN_BOX_SIDE: f64 = 4.0;
+
+/// A bad scene: the message names the field, the value and what is allowed.
+#[derive(Debug, Error)]
+pub enum SceneError {
+    /// The scene file could not be read.
+    #[error("cannot read scene file {path}: {reason}")]
+    Io {
+        /// The path given.
+        path: String,
+        /// The operating system's reason.
+        reason: String,
+    },
+    /// The text is not valid TOML.
+    #[error("{source_name}: TOML syntax error at line {line}, column {column}: {message}")]
+    Syntax {
+        /// File name (or "embedded default scene").
+        source_name: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// A field is unknown or has the wrong type.
+    #[error("{source_name}: field `{field}`: {message}")]
+    Field {
+        /// File name.
+        source_name: String,
+        /// Dotted path of the field.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("field `{field}` = {value} is not allowed: must be {allowed}")]
+    Invalid {
+        /// Dotted path of the field.
+        field: &'static str,
+        /// The value given.
+        value: String,
+        /// The allowed range.
+        allowed: String,
+    },
+    /// A `--set` argument is malformed.
+    #[error("--set `{argument}`: {message}")]
+    Override {
+        /// The argument as given.
+        argument: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Which model a scene runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelKind {
+    /// Active vertex model: vertex mesh, self-propelled cells.
+    Avm,
+}
+
+impl ModelKind {
+    /// The name used in scenes and outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Avm => "avm",
+        }
+    }
+}
+
+/// The motility rule of the vertex models (see `tissue_models::vertex_mesh::Motility`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MotilityRule {
+    /// The paper's rule: self-propulsion acts on the centroid.
+    Centroid,
+    /// cellGPU's rule: each vertex moves with the mean of its cells' `v0 n`.
+    VertexMean,
+}
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Seed of every random number of the run (default 1).
+    #[serde(default = "defaults::seed")]
+    pub seed: u64,
+    /// The model and its parameters.
+    #[serde(default)]
+    pub model: ModelSection,
+    /// The T1 protocol of the vertex models.
+    #[serde(default)]
+    pub t1: T1Section,
+    /// Time stepping.
+    #[serde(default)]
+    pub run: RunSection,
+}
+
+/// `[model]`: which model, how many cells, the energy and the drive.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSection {
+    /// `"avm"` (default).
+    #[serde(default = "defaults::kind")]
+    pub kind: ModelKind,
+    /// Number of cells N (>= 16, default 300). The box area is N (unit density).
+    #[serde(default = "defaults::n_cells")]
+    pub n_cells: u64,
+    /// Box aspect ratio Lx / Ly (default 1): Lx = sqrt(N aspect), Ly = sqrt(N / aspect).
+    #[serde(default = "defaults::one")]
+    pub aspect: f64,
+    /// Target shape index s0 = P0 / sqrt(A0) (default 3.95, fluid at v0 = 0.05).
+    #[serde(default = "defaults::s0")]
+    pub s0: f64,
+    /// Area modulus kA (> 0, default 1).
+    #[serde(default = "defaults::one")]
+    pub ka: f64,
+    /// Perimeter modulus kP (>= 0, default 1).
+    #[serde(default = "defaults::one")]
+    pub kp: f64,
+    /// Target area A0 (> 0, default 1).
+    #[serde(default = "defaults::one")]
+    pub a0: f64,
+    /// Self-propulsion speed v0 (>= 0, default 0.05).
+    #[serde(default = "defaults::v0")]
+    pub v0: f64,
+    /// Rotational diffusion constant Dr of the polarities (>= 0, default 1).
+    #[serde(default = "defaults::one")]
+    pub dr: f64,
+    /// `"centroid"` (default, the paper's) or `"vertex-mean"` (cellGPU's).
+    #[serde(default = "defaults::motility")]
+    pub motility: MotilityRule,
+}
+
+/// `[t1]`: T1 transitions of the vertex models.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct T1Section {
+    /// Edges shorter than this are flipped (l_c, >= 0, default 0.04; 0 disables T1s).
+    #[serde(default = "defaults::threshold")]
+    pub threshold: f64,
+    /// New edge length = lambda x old (lambda_T1, > 0, default 2).
+    #[serde(default = "defaults::lambda")]
+    pub lambda: f64,
+    /// Time between T1 passes (t_T1 >= dt, default 0.05); rounded to whole steps.
+    #[serde(default = "defaults::interval")]
+    pub interval: f64,
+}
+
+/// `[run]`: time stepping.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Time step dt (> 0, default 0.01).
+    #[serde(default = "defaults::dt")]
+    pub dt: f64,
+    /// Simulated time after relaxation (> 0, default 2000); steps = round(duration / dt).
+    #[serde(default = "defaults::duration")]
+    pub duration: f64,
+    /// Relaxation at v0 = 0 before the run (>= 0, default 0; not counted in steps).
+    #[serde(default)]
+    pub relax: f64,
+    /// Steps between full sanity checks of the state (0 = only at the end; default 1000).
+    #[serde(default = "defaults::sanity_every")]
+    pub sanity_every: u64,
+}
+
+mod defaults {
+    use super::{ModelKind, MotilityRule};
+    pub fn seed() -> u64 {
+        1
+    }
+    pub fn kind() -> ModelKind {
+        ModelKind::Avm
+    }
+    pub fn n_cells() -> u64 {
+        300
+    }
+    pub fn one() -> f64 {
+        1.0
+    }
+    pub fn s0() -> f64 {
+        3.95
+    }
+    pub fn v0() -> f64 {
+        0.05
+    }
+    pub fn motility() -> MotilityRule {
+        MotilityRule::Centroid
+    }
+    pub fn threshold() -> f64 {
+        0.04
+    }
+    pub fn lambda() -> f64 {
+        2.0
+    }
+    pub fn interval() -> f64 {
+        0.05
+    }
+    pub fn dt() -> f64 {
+        0.01
+    }
+    pub fn duration() -> f64 {
+        2000.0
+    }
+    pub fn sanity_every() -> u64 {
+        1000
+    }
+}
+
+macro_rules! section_default {
+    ($t:ty) => {
+        impl Default for $t {
+            fn default() -> Self {
+                toml::from_str("").expect("every field has a default")
+            }
+        }
+    };
+}
+section_default!(ModelSection);
+section_default!(T1Section);
+section_default!(RunSection);
+
+impl Scene {
+    /// Reads a scene file, applies `--set` overrides and validates.
+    pub fn from_file(path: &Path, overrides: &[String]) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        Self::from_text(&text, &path.display().to_string(), overrides)
+    }
+
+    /// Parses scene text (named `source_name` in errors), applies overrides
+    /// and validates.
+    pub fn from_text(
+        text: &str,
+        source_name: &str,
+        overrides: &[String],
+    ) -> Result<Self, SceneError> {
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            let (line, column) = e
+                .span()
+                .map(|s| line_column(text, s.start))
+                .unwrap_or((1, 1));
+            SceneError::Syntax {
+                source_name: source_name.to_string(),
+                line,
+                column,
+                message: e.message().replace('\n', " "),
+            }
+        })?;
+        for o in overrides {
+            apply_override(&mut table, o)?;
+        }
+        let scene: Scene =
+            serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+                SceneError::Field {
+                    source_name: source_name.to_string(),
+                    field: e.path().to_string(),
+                    message: e.inner().message().replace('\n', " "),
+                }
+            })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// The scene as TOML with every default filled in.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene always serialises")
+    }
+
+    /// Number of time steps of the run proper.
+    pub fn steps(&self) -> u64 {
+        (self.run.duration / self.run.dt).round() as u64
+    }
+
+    /// Number of relaxation steps.
+    pub fn relax_steps(&self) -> u64 {
+        (self.run.relax / self.run.dt).round() as u64
+    }
+
+    /// Steps between T1 passes (at least 1).
+    pub fn t1_interval_steps(&self) -> u64 {
+        ((self.t1.interval / self.run.dt).round() as u64).max(1)
+    }
+
+    /// Box sides (Lx, Ly) at unit density.
+    pub fn box_sides(&self) -> (f64, f64) {
+        let n = self.model.n_cells as f64;
+        (
+            (n * self.model.aspect).sqrt(),
+            (n / self.model.aspect).sqrt(),
+        )
+    }
+
+    /// Range checks of every field.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let m = &self.model;
+        if !(MIN_CELLS..=10_000_000).contains(&m.n_cells) {
+            return Err(invalid(
+                "model.n_cells",
+                m.n_cells,
+                format!("an integer from {MIN_CELLS} to 10000000"),
+            ));
+        }
+        positive("model.aspect", m.aspect)?;
+        let (lx, ly) = self.box_sides();
+        if lx.min(ly) < MIN_BOX_SIDE {
+            return Err(invalid(
+                "model.aspect",
+                m.aspect,
+                format!("such that both box sides are >= {MIN_BOX_SIDE} (they would be {lx:.3} x {ly:.3})"),
+            ));
+        }
+        non_negative("model.s0", m.s0)?;
+        positive("model.ka", m.ka)?;
+        non_negative("model.kp", m.kp)?;
+        positive("model.a0", m.a0)?;
+        non_negative("model.v0", m.v0)?;
+        non_negative("model.dr", m.dr)?;
+        non_negative("t1.threshold", self.t1.threshold)?;
+        positive("t1.lambda", self.t1.lambda)?;
+        positive("run.dt", self.run.dt)?;
+        positive("run.duration", self.run.duration)?;
+        non_negative("run.relax", self.run.relax)?;
+        if !(self.t1.interval.is_finite() && self.t1.interval >= self.run.dt) {
+            return Err(invalid(
+                "t1.interval",
+                self.t1.interval,
+                format!("a finite number >= run.dt = {}", self.run.dt),
+            ));
+        }
+        let total = (self.run.duration + self.run.relax) / self.run.dt;
+        if total > 1e13 {
+            return Err(invalid(
+                "run.duration",
+                self.run.duration,
+                "at most 1e13 steps (duration / dt)".into(),
+            ));
+        }
+        if self.steps() == 0 {
+            return Err(invalid(
+                "run.duration",
+                self.run.duration,
+                format!("at least one step (>= dt/2 = {})", self.run.dt / 2.0),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn invalid(field: &'static str, value: impl std::fmt::Display, allowed: String) -> SceneError {
+    SceneError::Invalid {
+        field,
+        value: value.to_string(),
+        allowed,
+    }
+}
+
+fn positive(field: &'static str, x: f64) -> Result<(), SceneError> {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, x, "a finite number > 0".into()))
+    }
+}
+
+fn non_negative(field: &'static str, x: f64) -> Result<(), SceneError> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, x, "a finite number >= 0".into()))
+    }
+}
+
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// Applies `key.path=value` to the table. The value is read as a TOML value
+/// (`3.9`, `true`, `"text"`, `[1, 2]`); anything that is not valid TOML is
+/// taken as a string, so `model.kind=avm` works unquoted.
+fn apply_override(table: &mut toml::Table, argument: &str) -> Result<(), SceneError> {
+    let fail = |message: &str| SceneError::Override {
+        argument: argument.to_string(),
+        message: message.to_string(),
+    };
+    let (key, raw) = argument
+        .split_once('=')
+        .ok_or_else(|| fail("expected KEY=VALUE, for example model.s0=3.9"))?;
+    let path: Vec<&str> = key.trim().split('.').collect();
+    if path.iter().any(|p| p.is_empty()) {
+        return Err(fail(
+            "the key must be a dotted path of names, for example model.s0",
+        ));
+    }
+    let value = match format!("v = {}", raw.trim()).parse::<toml::Table>() {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(raw.to_string())),
+        Err(_) => toml::Value::String(raw.trim().to_string()),
+    };
+    let (last, parents) = path.split_last().ok_or_else(|| fail("empty key"))?;
+    let mut cur = table;
+    for p in parents {
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| fail(&format!("`{p}` is a value, not a table")))?;
+    }
+    cur.insert(last.to_string(), value);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str, overrides: &[&str]) -> Result<Scene, SceneError> {
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        Scene::from_text(text, "test.toml", &o)
+    }
+
+    #[test]
+    fn embedded_default_is_valid_and_complete() {
+        let s = parse(DEFAULT_SCENE, &[]).unwrap();
+        assert_eq!(s.model.n_cells, 300);
+        assert_eq!(s.model.v0, 0.05);
+        assert_eq!(s.run.dt, 0.01);
+        // The resolved scene parses back to itself.
+        assert_eq!(parse(&s.to_toml(), &[]).unwrap(), s);
+    }
+
+    #[test]
+    fn overrides_apply_and_validate() {
+        let s = parse(
+            "",
+            &["model.s0=3.9", "seed=7", "model.motility=vertex-mean"],
+        )
+        .unwrap();
+        assert_eq!(
+            (s.model.s0, s.seed, s.model.motility),
+            (3.9, 7, MotilityRule::VertexMean)
+        );
+        let e = parse("", &["model.ka=-1"]).unwrap_err().to_string();
+        assert!(
+            e.contains("model.ka") && e.contains("-1") && e.contains("> 0"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn errors_name_field_value_and_range() {
+        let cases: &[(&str, &[&str], &[&str])] = &[
+            ("[model]\nfoo = 1\n", &[], &["model.foo", "unknown field"]),
+            ("[run]\ndt = 0\n", &[], &["run.dt", "0", "> 0"]),
+            ("[run]\ndt = -0.1\n", &[], &["run.dt", "-0.1"]),
+            ("[model]\nn_cells = 5\n", &[], &["model.n_cells", "5", "16"]),
+            ("[model]\ns0 = nan\n", &[], &["model.s0", "NaN", "finite"]),
+            ("[model]\nkp = \"x\"\n", &[], &["model.kp", "invalid type"]),
+            ("[model\n", &[], &["line 1"]),
+            ("", &["model.s0"], &["--set", "KEY=VALUE"]),
+            ("", &["model..s0=1"], &["--set", "dotted"]),
+            ("", &["seed.x=1"], &["--set", "not a table"]),
+            ("", &["model.bogus=1"], &["model.bogus", "unknown field"]),
+        ];
+        for (text, overrides, needles) in cases {
+            let e = parse(text, overrides).unwrap_err().to_string();
+            assert!(!e.contains('\n'), "multi-line error: {e}");
+            for n in *needles {
+                assert!(e.contains(n), "error `{e}` lacks `{n}`");
+            }
+        }
+    }
+}
