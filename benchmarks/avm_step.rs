@@ -1,1 +1,60 @@
-fn main() {}
+//! One AVM time step (forces, Euler-Maruyama move, polarity noise, and the T1
+//! pass when due) at N = 300 and N = 3000, single-threaded, for both motility
+//! rules. Parameters match the cellGPU reference of issue 2: dt = 0.01,
+//! p0 = 3.8, v0 = 0.1, Dr = 1, T1 threshold 0.04, t_T1 = 0.05 (a T1 pass
+//! every 5th step, as in the real run). Full sanity checks are off, as in
+//! cellGPU. Criterion reports time per step and, through the element
+//! throughput, cells per second: microseconds per cell-step = 1e6 / that.
+//!
+//! Run: `cargo bench --bench avm_step`.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use tissue::scene::Scene;
+use tissue::simulation::Simulation;
+
+fn scene(n: usize, motility: &str) -> Scene {
+    let overrides: Vec<String> = [
+        format!("model.n_cells={n}"),
+        "model.s0=3.8".into(),
+        "model.v0=0.1".into(),
+        format!("model.motility={motility}"),
+        "run.sanity_every=0".into(),
+    ]
+    .into();
+    Scene::from_text(tissue::scene::DEFAULT_SCENE, "benchmark", &overrides)
+        .expect("valid benchmark scene")
+}
+
+fn avm_step(c: &mut Criterion) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool");
+    let mut group = c.benchmark_group("avm_step_1thread");
+    for n in [300, 3000] {
+        for motility in ["vertex-mean", "centroid"] {
+            let mut sim = Simulation::new(&scene(n, motility)).expect("initial state");
+            let mut step = 0u64;
+            // Leave the Voronoi start behind: 20 time units of dynamics.
+            pool.install(|| {
+                for _ in 0..2000 {
+                    step += 1;
+                    sim.step(step).expect("stable warm-up");
+                }
+            });
+            group.throughput(Throughput::Elements(n as u64));
+            group.bench_function(format!("N{n}/{motility}"), |b| {
+                pool.install(|| {
+                    b.iter(|| {
+                        step += 1;
+                        sim.step(step).expect("stable step");
+                    })
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, avm_step);
+criterion_main!(benches);

@@ -104,15 +104,21 @@ pub fn run_scene(
     )?;
 
     let bar = progress_bar(scene.relax_steps() + scene.steps());
-    let relax_start = Instant::now();
-    let mut result = sim.relax(&mut |s| tick(&bar, s));
-    let relax_seconds = relax_start.elapsed().as_secs_f64();
-    let loop_start = Instant::now();
-    if result.is_ok() {
-        let offset = scene.relax_steps();
-        result = sim.run(&mut |s| tick(&bar, offset + s));
-    }
-    let loop_seconds = loop_start.elapsed().as_secs_f64();
+    // The loop runs on a worker of a pool (sized by RAYON_NUM_THREADS as the
+    // global one would be), so parallel loops do not hand work across threads
+    // at every step: measured 20% of a single-threaded step otherwise.
+    let pool = rayon::ThreadPoolBuilder::new().build()?;
+    let (result, relax_seconds, loop_seconds) = pool.install(|| {
+        let relax_start = Instant::now();
+        let mut result = sim.relax(&mut |s| tick(&bar, s));
+        let relax_seconds = relax_start.elapsed().as_secs_f64();
+        let loop_start = Instant::now();
+        if result.is_ok() {
+            let offset = scene.relax_steps();
+            result = sim.run(&mut |s| tick(&bar, offset + s));
+        }
+        (result, relax_seconds, loop_start.elapsed().as_secs_f64())
+    });
     bar.finish_and_clear();
 
     let model = sim.model();
@@ -121,7 +127,7 @@ pub fn run_scene(
         &out.join("final"),
         &sim.snapshot(),
         box_sides,
-        sim.polarity(),
+        sim.polarity().as_deref(),
     )?;
     let summary = summarise(
         scene,

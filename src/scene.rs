@@ -490,7 +490,8 @@ mod tests {
             ("[model\n", &[], &["line 1"]),
             ("", &["model.s0"], &["--set", "KEY=VALUE"]),
             ("", &["model..s0=1"], &["--set", "dotted"]),
-            ("", &["seed.x=1"], &["--set", "not a table"]),
+            ("seed = 3", &["seed.x=1"], &["--set", "not a table"]),
+            ("", &["seed.x=1"], &["seed", "invalid type"]),
             ("", &["model.bogus=1"], &["model.bogus", "unknown field"]),
         ];
         for (text, overrides, needles) in cases {

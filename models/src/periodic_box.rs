@@ -79,6 +79,15 @@ fn fold(d: f64, l: f64) -> f64 {
 
 #[inline]
 fn wrap1(x: f64, l: f64) -> f64 {
+    // A moved position is almost always within one box of the box: fold it
+    // with compares (floor is a library call on baseline x86-64).
+    if (0.0..l).contains(&x) {
+        return x;
+    }
+    let folded = if x < 0.0 { x + l } else { x - l };
+    if (0.0..l).contains(&folded) {
+        return folded;
+    }
     let mut w = x - l * (x / l).floor();
     // floor can leave w == l when x is a tiny negative number.
     if w >= l {

@@ -58,10 +58,24 @@ pub struct VertexMesh {
 impl VertexMesh {
     /// The dual of a periodic Delaunay triangulation: one vertex per triangle
     /// (at its circumcentre), one cell per point, so this is the Voronoi
-    /// tessellation of the points. Cell `i` gets tag `i`.
+    /// tessellation of the points. Cell `i` gets tag `i`. Vertices are
+    /// numbered in order of first appearance along the cells, so spatially
+    /// sorted points give a cache-friendly mesh.
     pub fn from_delaunay(dt: &PeriodicDelaunay) -> Result<Self, DelaunayError> {
-        let rings = dt.triangles_around_points()?;
-        let stride = (rings.iter().map(Vec::len).max().unwrap_or(3) + 4).next_power_of_two();
+        let mut rings = dt.triangles_around_points()?;
+        let mut number = vec![u32::MAX; dt.triangles.len()];
+        let mut order = Vec::with_capacity(dt.triangles.len());
+        for ring in &mut rings {
+            for t in ring.iter_mut() {
+                if number[*t as usize] == u32::MAX {
+                    number[*t as usize] = order.len() as u32;
+                    order.push(*t as usize);
+                }
+                *t = number[*t as usize];
+            }
+        }
+        let tri = |v: usize| &dt.triangles[order[v]];
+        let stride = rings.iter().map(Vec::len).max().unwrap_or(3) + 2;
         let n = rings.len();
         let mut cell_vertices = vec![u32::MAX; n * stride];
         let mut cell_len = Vec::with_capacity(n);
@@ -71,12 +85,10 @@ impl VertexMesh {
         }
         let mut mesh = Self {
             periodic_box: dt.periodic_box,
-            positions: dt.triangles.iter().map(|t| t.circumcentre).collect(),
-            vertex_cells: dt.triangles.iter().map(|t| t.corners).collect(),
-            vertex_neighbours: dt
-                .triangles
-                .iter()
-                .map(|t| t.neighbours.map(|(nt, _)| nt))
+            positions: (0..order.len()).map(|v| tri(v).circumcentre).collect(),
+            vertex_cells: (0..order.len()).map(|v| tri(v).corners).collect(),
+            vertex_neighbours: (0..order.len())
+                .map(|v| tri(v).neighbours.map(|(nt, _)| number[nt as usize]))
                 .collect(),
             cell_vertices,
             cell_len,

@@ -73,10 +73,17 @@ impl VertexMesh {
         let mut touched: Vec<usize> = Vec::new();
         let mut flipped_any = false;
         let stride = self.stride;
+        let threshold2 = threshold * threshold;
         for i in 0..self.n_vertices() {
             for k in 0..3 {
                 let j = self.vertex_neighbours[i][k] as usize;
-                if j <= i || self.edge_length(i, j) >= threshold {
+                if j <= i
+                    || self
+                        .periodic_box
+                        .delta(self.positions[i], self.positions[j])
+                        .norm_squared()
+                        >= threshold2
+                {
                     continue;
                 }
                 if touched.contains(&i) || touched.contains(&j) {
@@ -266,9 +273,9 @@ impl VertexMesh {
         }
     }
 
-    /// Re-packs the cell lists with a larger stride (a power of two >= `need`).
+    /// Re-packs the cell lists with a larger stride (`need` plus headroom).
     fn grow_stride(&mut self, need: usize) {
-        let stride = need.next_power_of_two();
+        let stride = need + 2;
         let mut packed = vec![u32::MAX; self.n_cells() * stride];
         for a in 0..self.n_cells() {
             let len = self.cell_len[a] as usize;
