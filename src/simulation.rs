@@ -45,6 +45,18 @@ pub struct Simulation {
     displacement: Vec<Vec2>,
 }
 
+/// Scales every displacement longer than `cap` down to length `cap`.
+/// Relaxation only: it is a descent, not dynamics, so the cap changes where
+/// the descent goes only through which T1s it meets.
+fn cap_displacements(displacement: &mut [Vec2], cap: f64) {
+    for d in displacement {
+        let len = d.norm();
+        if len > cap {
+            *d *= cap / len;
+        }
+    }
+}
+
 /// The `N` initial cell centres for `seed`, uniform in the box, listed along
 /// a Hilbert curve so that cells close in space are close in memory (the
 /// force loops then stay in cache; the order is deterministic).
@@ -148,7 +160,8 @@ impl Simulation {
         self.drive.as_ref().map(|d| d.angles())
     }
 
-    /// Relaxes at v0 = 0 (no polarity noise) for `run.relax`, with T1s.
+    /// Relaxes at v0 = 0 (no polarity noise) for `run.relax`, with T1s and
+    /// capped moves (see `relax_cap`).
     pub fn relax(&mut self, progress: &mut dyn FnMut(u64)) -> Result<(), RunError> {
         for step in 1..=self.scene.relax_steps() {
             self.advance(step, false)
@@ -189,6 +202,10 @@ impl Simulation {
         };
         self.model.velocities(propulsion, &mut self.velocity);
         euler_displacement(&self.velocity, dt, &mut self.displacement);
+        if !active {
+            let cap = self.relax_cap();
+            cap_displacements(&mut self.displacement, cap);
+        }
         self.model.displace(&self.displacement)?;
         if active {
             if let Some(d) = self.drive.as_mut() {
@@ -203,10 +220,24 @@ impl Simulation {
         Ok(())
     }
 
+    /// Largest move of a degree of freedom in one relaxation step: a quarter
+    /// of the T1 threshold per T1 interval, so that no edge can shrink
+    /// through zero length between two T1 passes. A random Voronoi start has
+    /// vertex speeds near 10 (cells far from their targets), which at
+    /// dt = 0.01 would fold cells in the first steps.
+    fn relax_cap(&self) -> f64 {
+        0.25 * self.scene.t1.threshold.max(0.01) / self.scene.t1_interval_steps() as f64
+    }
+
     /// One step of the run proper, for benchmarks and tests that drive the
     /// loop themselves (`step` counts from 1).
     pub fn step(&mut self, step: u64) -> Result<(), ModelError> {
         self.advance(step, true)
+    }
+
+    /// Gives up the simulation, keeping its model.
+    pub fn into_model(self) -> Box<dyn Tissue> {
+        self.model
     }
 
     /// The current state as arrays.

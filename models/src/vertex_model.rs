@@ -33,7 +33,10 @@ pub struct VertexModel {
 }
 
 impl VertexModel {
-    /// A model on `mesh` with uniform targets `a0`, `p0`.
+    /// A model on `mesh` with uniform targets `a0`, `p0`. A first T1 pass
+    /// runs at once: a random Voronoi start has edges far shorter than the
+    /// threshold, which the first move could otherwise push through zero
+    /// length before the first scheduled pass.
     pub fn new(
         mesh: VertexMesh,
         shape: ShapeParams,
@@ -43,6 +46,8 @@ impl VertexModel {
         t1: T1Protocol,
     ) -> Self {
         let n = mesh.n_cells();
+        let mut mesh = mesh;
+        let t1_stats = mesh.t1_pass(t1.threshold, t1.lambda);
         Self {
             mesh,
             shape,
@@ -52,7 +57,7 @@ impl VertexModel {
             },
             motility,
             t1,
-            t1_stats: T1Stats::default(),
+            t1_stats,
             workspace: ForceWorkspace::default(),
         }
     }

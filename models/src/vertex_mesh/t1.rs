@@ -12,7 +12,8 @@
 //!
 //! `A` and `B` stop touching, `C` and `D` gain the edge. Geometrically the edge
 //! is rotated by `pi/2` about its midpoint (so `i` moves away from `A`, `j`
-//! away from `B`) and its length is multiplied by `lambda`.
+//! away from `B`) and its length is multiplied by `lambda`. A flip that would
+//! leave one of the four cells non-simple or inverted is undone and counted.
 
 use super::VertexMesh;
 use crate::Vec2;
@@ -171,22 +172,27 @@ impl VertexMesh {
         replace(&mut self.vertex_cells[i], cell_a, cell_d);
         replace(&mut self.vertex_cells[j], cell_b, cell_c);
 
+        // The new edge is perpendicular to the old one, with `i` on B's side
+        // and `j` on A's. For an edge that shrank through zero length between
+        // T1 passes (its ends crossed) that is the opposite rotation, so the
+        // other sense is tried when the first folds a cell.
         let bx = self.periodic_box;
         let d = bx.delta(self.positions[i], self.positions[j]);
         let mid = self.positions[i] + 0.5 * d;
         let half_new = Vec2::new(-d.y, d.x) * (0.5 * lambda);
-        self.positions[i] = bx.wrap(mid - half_new);
-        self.positions[j] = bx.wrap(mid + half_new);
-
         let mut poly = Vec::new();
-        if [cell_a, cell_b, cell_c, cell_d]
-            .iter()
-            .any(|&x| self.check_cell(x as usize, &mut poly).is_err())
-        {
-            self.restore_local(saved);
-            return Err(T1Refusal::WouldFold);
+        for sense in [1.0, -1.0] {
+            self.positions[i] = bx.wrap(mid - sense * half_new);
+            self.positions[j] = bx.wrap(mid + sense * half_new);
+            if [cell_a, cell_b, cell_c, cell_d]
+                .iter()
+                .all(|&x| self.check_cell(x as usize, &mut poly).is_ok())
+            {
+                return Ok(());
+            }
         }
-        Ok(())
+        self.restore_local(saved);
+        Err(T1Refusal::WouldFold)
     }
 
     /// Copies of the cell lists of `cells` and the per-vertex data of
