@@ -132,7 +132,7 @@ pub struct ModelSection {
     /// Box aspect ratio Lx / Ly (default 1): Lx = sqrt(N aspect), Ly = sqrt(N / aspect).
     #[serde(default = "defaults::one")]
     pub aspect: f64,
-    /// Target shape index s0 = P0 / sqrt(A0) (default 3.95, fluid at v0 = 0.05).
+    /// Target shape index s0 = P0 / sqrt(A0) (default 3.85, on the fluid side of 3.81).
     #[serde(default = "defaults::s0")]
     pub s0: f64,
     /// Area modulus kA (> 0, default 1).
@@ -150,6 +150,10 @@ pub struct ModelSection {
     /// Rotational diffusion constant Dr of the polarities (>= 0, default 1).
     #[serde(default = "defaults::one")]
     pub dr: f64,
+    /// Lloyd iterations applied to the random initial centres (0 to 100,
+    /// default 2): each moves every centre to its Voronoi cell's centroid.
+    #[serde(default = "defaults::lloyd")]
+    pub lloyd_iterations: u32,
     /// `"centroid"` (default, the paper's) or `"vertex-mean"` (cellGPU's).
     #[serde(default = "defaults::motility")]
     pub motility: MotilityRule,
@@ -203,10 +207,13 @@ mod defaults {
         1.0
     }
     pub fn s0() -> f64 {
-        3.95
+        3.85
     }
     pub fn v0() -> f64 {
         0.05
+    }
+    pub fn lloyd() -> u32 {
+        2
     }
     pub fn motility() -> MotilityRule {
         MotilityRule::Centroid
@@ -328,6 +335,13 @@ impl Scene {
             ));
         }
         positive("model.aspect", m.aspect)?;
+        if m.lloyd_iterations > 100 {
+            return Err(invalid(
+                "model.lloyd_iterations",
+                m.lloyd_iterations,
+                "an integer from 0 to 100".into(),
+            ));
+        }
         let (lx, ly) = self.box_sides();
         if lx.min(ly) < MIN_BOX_SIDE {
             return Err(invalid(

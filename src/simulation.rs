@@ -2,8 +2,15 @@
 //!
 //! Initial state: N centres uniform in the box (drawn per cell index from the
 //! counter-based generator, so every model with the same seed starts from the
-//! same centres), their periodic Delaunay triangulation, and its dual Voronoi
-//! tessellation as the vertex mesh.
+//! same centres), `model.lloyd_iterations` Lloyd steps (each centre moved to
+//! its Voronoi cell's centroid), their periodic Delaunay triangulation, and
+//! its dual Voronoi tessellation as the vertex mesh.
+//!
+//! Why Lloyd steps (default 2): the Voronoi tessellation of Poisson points has
+//! many edges far below the T1 threshold and long thin cells at high tension;
+//! from it, vertex dynamics at dt = 0.01 twist a short edge of some cell
+//! within the first ten steps in every seed we tried, before any relaxation.
+//! Two Lloyd steps remove those without making the tiling regular.
 //!
 //! Each step: velocities from the model (shape forces + self-propulsion),
 //! Euler-Maruyama move, rotational diffusion of the polarities, topology
@@ -102,7 +109,7 @@ impl Simulation {
         let (lx, ly) = scene.box_sides();
         let bx = PeriodicBox::new(lx, ly);
         let m = &scene.model;
-        let centres = initial_centres(scene.seed, m.n_cells as usize, bx);
+        let mut centres = initial_centres(scene.seed, m.n_cells as usize, bx);
         let bad_start = |reason: String| {
             SceneError::Invalid {
             field: "seed",
@@ -113,8 +120,16 @@ impl Simulation {
             ),
         }
         };
-        let dt = PeriodicDelaunay::new(bx, &centres).map_err(|e| bad_start(e.to_string()))?;
-        let mesh = VertexMesh::from_delaunay(&dt).map_err(|e| bad_start(e.to_string()))?;
+        let voronoi = |centres: &[Vec2]| {
+            let dt = PeriodicDelaunay::new(bx, centres).map_err(|e| bad_start(e.to_string()))?;
+            VertexMesh::from_delaunay(&dt).map_err(|e| bad_start(e.to_string()))
+        };
+        let mut mesh = voronoi(&centres)?;
+        // Lloyd iterations: move each centre to its Voronoi cell's centroid.
+        for _ in 0..m.lloyd_iterations {
+            mesh.centroids(&mut centres);
+            mesh = voronoi(&centres)?;
+        }
         let model: Box<dyn Tissue> = match m.kind {
             ModelKind::Avm => {
                 let motility = match m.motility {
@@ -160,8 +175,8 @@ impl Simulation {
         self.drive.as_ref().map(|d| d.angles())
     }
 
-    /// Relaxes at v0 = 0 (no polarity noise) for `run.relax`, with T1s and
-    /// capped moves (see `relax_cap`).
+    /// Relaxes at v0 = 0 (no polarity noise) for `run.relax`, with a T1 pass
+    /// after every step and capped moves (see `relax_cap`).
     pub fn relax(&mut self, progress: &mut dyn FnMut(u64)) -> Result<(), RunError> {
         for step in 1..=self.scene.relax_steps() {
             self.advance(step, false)
@@ -212,7 +227,11 @@ impl Simulation {
                 d.advance(step, dt, self.model.cell_tags());
             }
         }
-        self.model.after_step(step);
+        if active {
+            self.model.after_step(step);
+        } else {
+            self.model.maintain_topology();
+        }
         let every = self.scene.run.sanity_every;
         if every > 0 && step % every == 0 {
             self.model.sanity_check()?;
@@ -221,12 +240,12 @@ impl Simulation {
     }
 
     /// Largest move of a degree of freedom in one relaxation step: a quarter
-    /// of the T1 threshold per T1 interval, so that no edge can shrink
-    /// through zero length between two T1 passes. A random Voronoi start has
-    /// vertex speeds near 10 (cells far from their targets), which at
-    /// dt = 0.01 would fold cells in the first steps.
+    /// of the T1 threshold, with a T1 pass after every relaxation step, so
+    /// that no edge can shrink through zero length between two passes. A
+    /// random Voronoi start has vertex speeds near 10 (cells far from their
+    /// targets), which at dt = 0.01 twist cells within the first steps.
     fn relax_cap(&self) -> f64 {
-        0.25 * self.scene.t1.threshold.max(0.01) / self.scene.t1_interval_steps() as f64
+        0.25 * self.scene.t1.threshold.max(0.01)
     }
 
     /// One step of the run proper, for benchmarks and tests that drive the

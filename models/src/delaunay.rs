@@ -251,14 +251,14 @@ fn link_neighbours(triangles: &mut [Triangle]) -> Result<(), DelaunayError> {
             }
         }
     }
-    for t in 0..triangles.len() {
+    for tri in triangles.iter_mut() {
         for k in 0..3 {
-            let (i, j, d) = key(&triangles[t], k);
+            let (i, j, d) = key(tri, k);
             let reverse = (j, i, [-d[0], -d[1]]);
             let other = edges
                 .get(&reverse)
                 .ok_or_else(|| DelaunayError::Invalid(format!("edge {i}->{j} has no reverse")))?;
-            triangles[t].neighbours[k] = *other;
+            tri.neighbours[k] = *other;
         }
     }
     Ok(())

@@ -60,6 +60,9 @@ pub trait Tissue: Send {
     /// Called after every step (`step` counts from 1); keeps the topology
     /// valid (T1s when due, triangulation repair).
     fn after_step(&mut self, step: u64);
+    /// Topology maintenance now, whatever the schedule (relaxation runs it
+    /// every step).
+    fn maintain_topology(&mut self);
     /// Cell centres, wrapped into the box, in cell order.
     fn cell_centres(&self, out: &mut Vec<Vec2>);
     /// The shape energy `sum_a kA (A_a - A0_a)^2 + kP (P_a - P0_a)^2`.

@@ -119,6 +119,10 @@ impl Tissue for VertexModel {
         }
     }
 
+    fn maintain_topology(&mut self) {
+        self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
+    }
+
     fn cell_centres(&self, out: &mut Vec<Vec2>) {
         self.mesh.centroids(out);
     }

@@ -193,7 +193,7 @@ impl VertexMesh {
             }
         }
         let area = polygon::area(poly);
-        if !(area > 0.0) {
+        if area.is_nan() || area <= 0.0 {
             return Err(MeshError::Geometry(format!(
                 "cell {a} (tag {tag}) has area {area}: inverted or degenerate"
             )));

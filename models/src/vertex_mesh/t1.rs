@@ -154,7 +154,12 @@ impl VertexMesh {
             return Err(T1Refusal::DegenerateCells);
         };
 
-        let saved = self.save_local(&[cell_a, cell_b, cell_c, cell_d], &[iu, ju, a, c]);
+        let cells = [cell_a, cell_b, cell_c, cell_d];
+        let mut poly = Vec::new();
+        // Cells already folded before the flip (an inverted edge nearby)
+        // must not veto it: the flip may be what repairs them.
+        let was_valid = cells.map(|x| self.check_cell(x as usize, &mut poly).is_ok());
+        let saved = self.save_local(&cells, &[iu, ju, a, c]);
         // Make room before inserting into C and D.
         let need = self.cell_len[cell_c as usize].max(self.cell_len[cell_d as usize]) as usize + 1;
         if need > self.stride {
@@ -180,13 +185,13 @@ impl VertexMesh {
         let d = bx.delta(self.positions[i], self.positions[j]);
         let mid = self.positions[i] + 0.5 * d;
         let half_new = Vec2::new(-d.y, d.x) * (0.5 * lambda);
-        let mut poly = Vec::new();
         for sense in [1.0, -1.0] {
             self.positions[i] = bx.wrap(mid - sense * half_new);
             self.positions[j] = bx.wrap(mid + sense * half_new);
-            if [cell_a, cell_b, cell_c, cell_d]
+            if cells
                 .iter()
-                .all(|&x| self.check_cell(x as usize, &mut poly).is_ok())
+                .zip(was_valid)
+                .all(|(&x, valid)| !valid || self.check_cell(x as usize, &mut poly).is_ok())
             {
                 return Ok(());
             }

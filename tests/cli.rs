@@ -1,0 +1,318 @@
+//! The `tissue` command line: bad input, determinism, run directory.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tissue(args: &[&str], threads: Option<&str>) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_tissue"));
+    cmd.args(args);
+    if let Some(t) = threads {
+        cmd.env("RAYON_NUM_THREADS", t);
+    }
+    cmd.output().expect("the binary runs")
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temporary directory")
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write scene");
+    p
+}
+
+/// A short scene for CLI tests. T1 passes every step and a relaxation of 10
+/// time units keep the mesh valid at every check (with the paper's
+/// t_T1 = 5 dt, early twisted cells are possible: see the README).
+const SHORT: &str = "[model]\nn_cells = 64\nv0 = 0.1\n[t1]\ninterval = 0.01\n\
+    [run]\nduration = 5.0\nrelax = 10.0\nsanity_every = 100\n";
+
+#[test]
+fn bad_input_gets_one_line_exit_2_and_no_output() {
+    let dir = tmp();
+    let cases: Vec<(String, Vec<String>, Vec<&str>)> = vec![
+        (
+            "[model]\nfoo = 1\n".into(),
+            vec![],
+            vec!["model.foo", "unknown field"],
+        ),
+        (
+            "[model]\nka = -1.0\n".into(),
+            vec![],
+            vec!["model.ka", "-1", "> 0"],
+        ),
+        (
+            "[model]\nkp = -2.0\n".into(),
+            vec![],
+            vec!["model.kp", "-2", ">= 0"],
+        ),
+        (
+            "[run]\ndt = 0.0\n".into(),
+            vec![],
+            vec!["run.dt", "0", "> 0"],
+        ),
+        (
+            "[model]\nn_cells = 3\n".into(),
+            vec![],
+            vec!["model.n_cells", "3", "16"],
+        ),
+        (
+            "[model]\ns0 = nan\n".into(),
+            vec![],
+            vec!["model.s0", "NaN", "finite"],
+        ),
+        (
+            "[model\n".into(),
+            vec![],
+            vec!["TOML syntax error", "line 1"],
+        ),
+        (
+            "".into(),
+            vec!["--set".into(), "model.s0".into()],
+            vec!["--set", "KEY=VALUE"],
+        ),
+        (
+            "".into(),
+            vec!["--set".into(), "run.dt=-1".into()],
+            vec!["run.dt", "-1"],
+        ),
+        (
+            "".into(),
+            vec!["--set".into(), "model.nope=1".into()],
+            vec!["model.nope"],
+        ),
+    ];
+    for (i, (text, extra, needles)) in cases.iter().enumerate() {
+        let scene = write(dir.path(), &format!("s{i}.toml"), text);
+        let out = dir.path().join(format!("out{i}"));
+        let mut args = vec![
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra.iter().map(String::as_str));
+        let o = tissue(&args, None);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "case {i}: {err}");
+        assert_eq!(
+            err.trim().lines().count(),
+            1,
+            "case {i}: not one line: {err}"
+        );
+        for n in needles {
+            assert!(err.contains(n), "case {i}: `{err}` lacks `{n}`");
+        }
+        assert!(!out.exists(), "case {i}: output written");
+        // `check` agrees.
+        let mut args = vec!["check", scene.to_str().unwrap()];
+        args.extend(extra.iter().map(String::as_str));
+        assert_eq!(
+            tissue(&args, None).status.code(),
+            Some(2),
+            "check, case {i}"
+        );
+    }
+    let o = tissue(
+        &[
+            "run",
+            "/no/such/scene.toml",
+            "--out",
+            dir.path().join("x").to_str().unwrap(),
+        ],
+        None,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        err.contains("/no/such/scene.toml") && err.contains("cannot read"),
+        "{err}"
+    );
+    assert!(!dir.path().join("x").exists());
+}
+
+#[test]
+fn existing_output_is_never_overwritten() {
+    let dir = tmp();
+    let scene = write(dir.path(), "s.toml", SHORT);
+    let out = dir.path().join("run");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("precious.txt"), "keep").unwrap();
+    let o = tissue(
+        &[
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        std::fs::read_to_string(out.join("precious.txt")).unwrap(),
+        "keep"
+    );
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 1);
+}
+
+/// Everything in summary.json except the timing fields.
+fn summary_without_timings(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let obj = v.as_object_mut().unwrap();
+    for k in [
+        "wall_seconds",
+        "relax_seconds",
+        "loop_seconds",
+        "steps_per_second",
+        "microseconds_per_cell_step",
+        "threads",
+    ] {
+        assert!(obj.remove(k).is_some(), "summary lacks {k}");
+    }
+    v
+}
+
+#[test]
+fn same_seed_same_results_with_one_or_two_threads() {
+    let dir = tmp();
+    // Sanity checks only at the end: determinism is tested over every step
+    // whether or not the final mesh passes (the status must agree too).
+    // N = 600 so that the parallel loops really split (chunks of 256 cells).
+    let scene = write(
+        dir.path(),
+        "s.toml",
+        &SHORT
+            .replace("n_cells = 64", "n_cells = 600")
+            .replace("sanity_every = 100", "sanity_every = 0"),
+    );
+    let mut outs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("t{threads}"));
+        let o = tissue(
+            &[
+                "run",
+                scene.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            Some(threads),
+        );
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        outs.push(out);
+    }
+    let (a, b) = (
+        summary_without_timings(&outs[0]),
+        summary_without_timings(&outs[1]),
+    );
+    assert_eq!(a, b);
+    assert!(
+        a["t1_count"].as_u64().unwrap() > 0,
+        "the run should include T1s"
+    );
+    for f in [
+        "vertices.npy",
+        "cell_offsets.npy",
+        "cell_vertices.npy",
+        "centres.npy",
+        "polarity.npy",
+        "tags.npy",
+    ] {
+        let x = std::fs::read(outs[0].join("final").join(f)).unwrap();
+        let y = std::fs::read(outs[1].join("final").join(f)).unwrap();
+        assert!(x == y, "final/{f} differs between 1 and 2 threads");
+    }
+}
+
+#[test]
+fn run_directory_holds_scene_meta_summary_and_state() {
+    let dir = tmp();
+    let scene = write(dir.path(), "s.toml", SHORT);
+    let out = dir.path().join("run");
+    let o = tissue(
+        &[
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "model.s0=3.9",
+        ],
+        None,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("avm: 64 cells") && stdout.contains("results in"),
+        "{stdout}"
+    );
+    // The resolved scene has the override and every default.
+    let resolved = std::fs::read_to_string(out.join("scene.toml")).unwrap();
+    assert!(
+        resolved.contains("s0 = 3.9") && resolved.contains("threshold = 0.04"),
+        "{resolved}"
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["seed"], 1);
+    assert!(meta["version"].is_string() && meta["date_utc"].is_string());
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "model",
+        "n_cells",
+        "dt",
+        "steps",
+        "duration",
+        "wall_seconds",
+        "loop_seconds",
+        "steps_per_second",
+        "t1_count",
+        "energy_per_cell",
+        "mean_shape_index",
+    ] {
+        assert!(!s[k].is_null(), "summary lacks {k}");
+    }
+    assert_eq!(
+        (
+            s["status"].as_str(),
+            s["steps"].as_u64(),
+            s["n_cells"].as_u64()
+        ),
+        (Some("complete"), Some(500), Some(64))
+    );
+    let msi = s["mean_shape_index"].as_f64().unwrap();
+    assert!((3.5..4.5).contains(&msi), "{msi}");
+    // The final state: .npy files with consistent shapes.
+    let npy_shape = |name: &str| {
+        let b = std::fs::read(out.join("final").join(name)).unwrap();
+        assert_eq!(&b[..6], b"\x93NUMPY");
+        let hlen = u16::from_le_bytes([b[8], b[9]]) as usize;
+        let header = String::from_utf8_lossy(&b[10..10 + hlen]).to_string();
+        (header, (b.len() - 10 - hlen) / 8)
+    };
+    let (h, n) = npy_shape("cell_offsets.npy");
+    assert!(h.contains("(65,)") && n == 65, "{h}");
+    let (h, n) = npy_shape("vertices.npy");
+    assert!(h.contains("(128, 2)") && n == 256, "{h}");
+    assert!(!std::fs::read_dir(out.join("final")).unwrap().any(|e| e
+        .unwrap()
+        .path()
+        .extension()
+        .is_some_and(|x| x == "partial")));
+}
+
+#[test]
+fn check_validates_without_writing() {
+    let dir = tmp();
+    let scene = write(dir.path(), "s.toml", SHORT);
+    let o = tissue(&["check", scene.to_str().unwrap()], None);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("ok: avm with 64 cells"));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
