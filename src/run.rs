@@ -57,7 +57,7 @@ pub struct Summary {
     /// over relaxation and run.
     #[serde(flatten)]
     pub counters: BTreeMap<String, u64>,
-    /// T1s of the run proper per cell per unit time.
+    /// T1s per cell per unit time, over relaxation and run together.
     pub t1_rate: f64,
     /// Shape energy per cell at the end.
     pub energy_per_cell: f64,
