@@ -90,15 +90,8 @@ fn main() -> ExitCode {
                 let stamp = tissue::output::utc_now().replace([':', '-'], "");
                 PathBuf::from("runs").join(format!("{}-{stamp}", scene.model.kind.name()))
             });
-            if out.exists()
-                && std::fs::read_dir(&out)
-                    .map(|mut d| d.next().is_some())
-                    .unwrap_or(true)
-            {
-                return input_error(format!(
-                    "output directory {} already exists and is not empty; choose another --out",
-                    out.display()
-                ));
+            if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
+                return input_error(e);
             }
             let sim = match Simulation::new(&scene) {
                 Ok(sim) => sim,

@@ -12,21 +12,28 @@ use std::path::{Path, PathBuf};
 use tissue_models::tissue::Snapshot;
 use tissue_models::Vec2;
 
-/// Creates `dir` for a new run. Refuses an existing non-empty directory so
-/// that no earlier result is overwritten.
-pub fn create_run_dir(dir: &Path) -> Result<()> {
-    if dir.exists() {
-        let empty = dir.is_dir()
+/// Checks that `dir` may receive a new run: it must not exist, or be an empty
+/// directory, so that no earlier result is overwritten. The error is the
+/// one-line message for the user.
+pub fn check_fresh_run_dir(dir: &Path) -> std::result::Result<(), String> {
+    let empty = !dir.exists()
+        || (dir.is_dir()
             && std::fs::read_dir(dir)
                 .map(|mut d| d.next().is_none())
-                .unwrap_or(false);
-        if !empty {
-            anyhow::bail!(
-                "output directory {} already exists and is not empty; choose another --out",
-                dir.display()
-            );
-        }
+                .unwrap_or(false));
+    if empty {
+        Ok(())
+    } else {
+        Err(format!(
+            "output directory {} already exists and is not empty; choose another --out",
+            dir.display()
+        ))
     }
+}
+
+/// Creates `dir` for a new run (see [`check_fresh_run_dir`]).
+pub fn create_run_dir(dir: &Path) -> Result<()> {
+    check_fresh_run_dir(dir).map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))
 }
