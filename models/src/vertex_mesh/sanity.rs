@@ -315,6 +315,24 @@ mod tests {
         assert!(mesh.check_geometry().is_err());
     }
 
+    /// The random-sequence property below is not vacuous: on a fixed mesh
+    /// a good share of flips of arbitrary edges is performed (99 of 200 here;
+    /// the rest would fold a cell).
+    #[test]
+    fn most_arbitrary_flips_are_performed() {
+        let mut mesh = voronoi_mesh(60, 11);
+        let mut performed = 0;
+        for step in 0..200usize {
+            let i = (step * 7919) % mesh.n_vertices();
+            let j = mesh.vertex_neighbours(i)[step % 3] as usize;
+            if mesh.flip(i, j, 1.5).is_ok() {
+                performed += 1;
+            }
+        }
+        assert!(performed >= 60, "only {performed} of 200 flips performed");
+        mesh.check_topology().unwrap();
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(48))]
         /// Long random sequences of T1s on arbitrary edges keep every
@@ -324,16 +342,17 @@ mod tests {
         #[test]
         fn random_t1_sequences_keep_topology(seed in 0u64..1000, picks in proptest::collection::vec((0usize..10_000, 0usize..3), 1..300)) {
             let mut mesh = voronoi_mesh(30 + (seed % 50) as usize, seed);
-            let mut performed = 0;
             for (v, k) in picks {
                 let i = v % mesh.n_vertices();
                 let j = mesh.vertex_neighbours(i)[k] as usize;
-                if mesh.flip(i, j, 1.5).is_ok() {
-                    performed += 1;
+                let before = mesh.clone();
+                if mesh.flip(i, j, 1.5).is_err() {
+                    // A refused flip leaves the mesh exactly as it was.
+                    prop_assert_eq!(mesh.compressed_cells(), before.compressed_cells());
+                    prop_assert_eq!(mesh.positions(), before.positions());
                 }
                 prop_assert!(mesh.check_topology().is_ok(), "{:?}", mesh.check_topology());
             }
-            prop_assert!(performed > 0);
         }
 
         /// A T1 on a short edge of a valid mesh gives a valid mesh, geometry
