@@ -35,8 +35,10 @@ fn avm_step(c: &mut Criterion) {
         for motility in ["vertex-mean", "centroid"] {
             let mut sim = Simulation::new(&scene(n, motility)).expect("initial state");
             let mut step = 0u64;
-            // Leave the Voronoi start behind: 20 time units of dynamics.
+            // Leave the Voronoi start behind: the scene's relaxation, then
+            // 20 time units of dynamics.
             pool.install(|| {
+                sim.relax(&mut |_| {}).expect("relaxation");
                 for _ in 0..2000 {
                     step += 1;
                     sim.step(step).expect("stable warm-up");

@@ -17,7 +17,6 @@ use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::Path;
 use std::time::{Duration, Instant};
-use tissue_models::Tissue;
 
 /// What `summary.json` holds.
 #[derive(Clone, Debug, Serialize)]
@@ -35,9 +34,10 @@ pub struct Summary {
     pub n_dof: usize,
     /// Time step.
     pub dt: f64,
-    /// Steps of the run proper (relaxation excluded).
+    /// Steps of the run proper completed (relaxation excluded); fewer than
+    /// the scene asked for when the run failed.
     pub steps: u64,
-    /// Simulated time of the run proper.
+    /// Simulated time of the completed steps of the run proper.
     pub duration: f64,
     /// Relaxation steps at v0 = 0 before the run.
     pub relax_steps: u64,
@@ -53,11 +53,14 @@ pub struct Summary {
     pub microseconds_per_cell_step: f64,
     /// Rayon worker threads.
     pub threads: usize,
-    /// Model event counters (`t1_count`, `t1_refused`, `t1_deferred`, `t1_would_fold`),
-    /// over relaxation and run.
+    /// Model event counters of the run proper (`t1_count`, `t1_refused`,
+    /// `t1_deferred`, `t1_would_fold`, `t1_repairs`, `t1_repair_failed`).
     #[serde(flatten)]
     pub counters: BTreeMap<String, u64>,
-    /// T1s per cell per unit time, over relaxation and run together.
+    /// The same counters for the preparation (initial T1 pass and
+    /// relaxation), where a random start makes them large.
+    pub relaxation: BTreeMap<String, u64>,
+    /// T1s per cell per unit time of the run proper.
     pub t1_rate: f64,
     /// Shape energy per cell at the end.
     pub energy_per_cell: f64,
@@ -129,34 +132,36 @@ pub fn run_scene(
         box_sides,
         sim.polarity().as_deref(),
     )?;
-    let summary = summarise(
-        scene,
-        model,
-        result.err(),
-        relax_seconds,
-        loop_seconds,
-        wall,
-    );
+    let summary = summarise(scene, &sim, result.err(), relax_seconds, loop_seconds, wall);
     write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
 }
 
 fn summarise(
     scene: &Scene,
-    model: &dyn Tissue,
+    sim: &Simulation,
     error: Option<RunError>,
     relax_seconds: f64,
     loop_seconds: f64,
     wall: Instant,
 ) -> Summary {
-    let steps = scene.steps();
+    let model = sim.model();
+    let steps = sim.steps_done();
     let n = model.n_cells();
+    let relaxation: BTreeMap<String, u64> = sim
+        .relax_counters()
+        .iter()
+        .map(|&(k, v)| (k.to_string(), v))
+        .collect();
     let counters: BTreeMap<String, u64> = model
         .counters()
         .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
+        .map(|(k, v)| (k.to_string(), v - relaxation.get(k).copied().unwrap_or(0)))
         .collect();
     let t1 = counters.get("t1_count").copied().unwrap_or(0);
+    let duration = steps as f64 * scene.run.dt;
+    // Rates over zero steps are reported as 0, not NaN.
+    let per_step = |x: f64| if steps > 0 { x / steps as f64 } else { 0.0 };
     Summary {
         status: if error.is_some() {
             "failed"
@@ -169,16 +174,21 @@ fn summarise(
         n_dof: model.n_dof(),
         dt: scene.run.dt,
         steps,
-        duration: steps as f64 * scene.run.dt,
+        duration,
         relax_steps: scene.relax_steps(),
         wall_seconds: wall.elapsed().as_secs_f64(),
         relax_seconds,
         loop_seconds,
-        steps_per_second: steps as f64 / loop_seconds,
-        microseconds_per_cell_step: 1e6 * loop_seconds / (steps as f64 * n as f64),
+        steps_per_second: if loop_seconds > 0.0 {
+            steps as f64 / loop_seconds
+        } else {
+            0.0
+        },
+        microseconds_per_cell_step: per_step(1e6 * loop_seconds / n as f64),
         threads: rayon::current_num_threads(),
         counters,
-        t1_rate: t1 as f64 / (n as f64 * (steps + scene.relax_steps()) as f64 * scene.run.dt),
+        relaxation,
+        t1_rate: per_step(t1 as f64 / (n as f64 * scene.run.dt)),
         energy_per_cell: model.shape_energy() / n as f64,
         mean_shape_index: model.mean_shape_index(),
     }

@@ -14,8 +14,9 @@
 //!
 //! Each step: velocities from the model (shape forces + self-propulsion),
 //! Euler-Maruyama move, rotational diffusion of the polarities, topology
-//! maintenance (T1s when due), and a full sanity check every
-//! `run.sanity_every` steps.
+//! maintenance (T1s and fold repairs every `t_T1`), and a full sanity check
+//! every `run.sanity_every` steps, deferred to the next step with settled
+//! topology (see [`Tissue::after_step`]); a run ends on a settled topology.
 
 use crate::drive::ActiveDrive;
 use crate::integrator::euler_displacement;
@@ -50,6 +51,14 @@ pub struct Simulation {
     drive: Option<ActiveDrive>,
     velocity: Vec<Vec2>,
     displacement: Vec<Vec2>,
+    /// Steps of the run proper completed.
+    steps_done: u64,
+    /// The model's counters when relaxation ended.
+    relax_counters: Vec<(&'static str, u64)>,
+    /// A sanity check is due at the next step with settled topology.
+    check_pending: bool,
+    /// The topology was settled after the last step.
+    settled: bool,
 }
 
 /// Scales every displacement longer than `cap` down to length `cap`.
@@ -162,6 +171,10 @@ impl Simulation {
             drive,
             velocity: vec![Vec2::zeros(); n_dof],
             displacement: vec![Vec2::zeros(); n_dof],
+            steps_done: 0,
+            relax_counters: Vec::new(),
+            check_pending: false,
+            settled: true,
         })
     }
 
@@ -176,26 +189,66 @@ impl Simulation {
     }
 
     /// Relaxes at v0 = 0 (no polarity noise) for `run.relax`, with a T1 pass
-    /// after every step and capped moves (see `relax_cap`).
+    /// and a fold repair after every step and every move capped at a quarter
+    /// of the T1 threshold, so that no edge can shrink through zero length
+    /// between two passes (a random Voronoi start has vertex speeds near 10).
+    ///
+    /// Relaxation is preparation, not dynamics: on the way down from a
+    /// random start, thin fingers of cells can fold for a few steps and
+    /// unfold again. So the mesh is checked at the end; if it is invalid
+    /// then, relaxation goes on, one more `run.relax` at most, until it is.
     pub fn relax(&mut self, progress: &mut dyn FnMut(u64)) -> Result<(), RunError> {
-        for step in 1..=self.scene.relax_steps() {
-            self.advance(step, false)
+        let cap = 0.25 * self.scene.t1.threshold.max(0.01);
+        let steps = self.scene.relax_steps();
+        for step in 1..=2 * steps {
+            self.model.velocities(None, &mut self.velocity);
+            euler_displacement(&self.velocity, self.scene.run.dt, &mut self.displacement);
+            cap_displacements(&mut self.displacement, cap);
+            self.model
+                .displace(&self.displacement)
                 .map_err(|source| self.error("relaxation", step, source))?;
-            progress(step);
+            self.model.maintain_topology();
+            progress(step.min(steps));
+            if step >= steps {
+                match self.model.sanity_check() {
+                    Ok(()) => break,
+                    Err(source) if step == 2 * steps => {
+                        return Err(self.error("relaxation", step, source))
+                    }
+                    Err(_) => {}
+                }
+            }
         }
+        self.relax_counters = self.model.counters();
         Ok(())
+    }
+
+    /// The model's counters when relaxation ended (empty before).
+    pub fn relax_counters(&self) -> &[(&'static str, u64)] {
+        &self.relax_counters
+    }
+
+    /// Steps of the run proper completed (all of them after a complete run,
+    /// the last valid one after a failed run).
+    pub fn steps_done(&self) -> u64 {
+        self.steps_done
     }
 
     /// Runs `run.duration`, calling `progress` with the step number.
     pub fn run(&mut self, progress: &mut dyn FnMut(u64)) -> Result<(), RunError> {
         for step in 1..=self.scene.steps() {
-            self.advance(step, true)
+            self.advance(step)
                 .map_err(|source| self.error("run", step, source))?;
             progress(step);
         }
+        // End on a settled topology, so that the state written out is valid.
+        let last = self.scene.steps();
+        if !self.settled {
+            self.model.maintain_topology();
+        }
         self.model
             .sanity_check()
-            .map_err(|source| self.error("run", self.scene.steps(), source))
+            .map_err(|source| self.error("run", last, source))
     }
 
     fn error(&self, phase: &'static str, step: u64, source: ModelError) -> RunError {
@@ -207,51 +260,34 @@ impl Simulation {
         }
     }
 
-    /// One step. `active` switches self-propulsion and polarity noise on.
-    fn advance(&mut self, step: u64, active: bool) -> Result<(), ModelError> {
+    /// One step of the dynamics: velocities (shape forces and
+    /// self-propulsion), Euler-Maruyama move, polarity update, topology
+    /// maintenance, and the sanity check when due.
+    fn advance(&mut self, step: u64) -> Result<(), ModelError> {
         let dt = self.scene.run.dt;
-        let propulsion = if active {
-            self.drive.as_ref().map(|d| d.propulsion())
-        } else {
-            None
-        };
+        let propulsion = self.drive.as_ref().map(|d| d.propulsion());
         self.model.velocities(propulsion, &mut self.velocity);
         euler_displacement(&self.velocity, dt, &mut self.displacement);
-        if !active {
-            let cap = self.relax_cap();
-            cap_displacements(&mut self.displacement, cap);
-        }
         self.model.displace(&self.displacement)?;
-        if active {
-            if let Some(d) = self.drive.as_mut() {
-                d.advance(step, dt, self.model.cell_tags());
-            }
+        if let Some(d) = self.drive.as_mut() {
+            d.advance(step, dt, self.model.cell_tags());
         }
-        if active {
-            self.model.after_step(step);
-        } else {
-            self.model.maintain_topology();
-        }
+        let settled = self.model.after_step(step);
         let every = self.scene.run.sanity_every;
-        if every > 0 && step % every == 0 {
+        self.check_pending |= every > 0 && step % every == 0;
+        if settled && self.check_pending {
             self.model.sanity_check()?;
+            self.check_pending = false;
         }
+        self.steps_done = step;
+        self.settled = settled;
         Ok(())
-    }
-
-    /// Largest move of a degree of freedom in one relaxation step: a quarter
-    /// of the T1 threshold, with a T1 pass after every relaxation step, so
-    /// that no edge can shrink through zero length between two passes. A
-    /// random Voronoi start has vertex speeds near 10 (cells far from their
-    /// targets), which at dt = 0.01 twist cells within the first steps.
-    fn relax_cap(&self) -> f64 {
-        0.25 * self.scene.t1.threshold.max(0.01)
     }
 
     /// One step of the run proper, for benchmarks and tests that drive the
     /// loop themselves (`step` counts from 1).
     pub fn step(&mut self, step: u64) -> Result<(), ModelError> {
-        self.advance(step, true)
+        self.advance(step)
     }
 
     /// Gives up the simulation, keeping its model.

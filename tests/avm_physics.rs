@@ -18,8 +18,8 @@ fn counter(sim: &Simulation, name: &str) -> u64 {
 }
 
 /// At v0 = 0 the dynamics are gradient descent on the shape energy, so with a
-/// small dt the energy never increases between T1s. T1s may raise it, so steps
-/// with a T1 are not compared; T1 passes run every step so that no edge can
+/// small dt the energy never increases between T1s. T1s (and fold repairs,
+/// which are T1s) may raise it, so steps with one are not compared; T1 passes run every step so that no edge can
 /// shrink through zero length (where |edge| has a kink and the descent would
 /// overshoot) between passes.
 #[test]
@@ -37,10 +37,11 @@ fn energy_never_increases_without_motility() {
         let e0 = e;
         let mut compared = 0;
         for step in 1..=3000 {
-            let t1_before = counter(&sim, "t1_count");
+            let flips = |sim: &Simulation| counter(sim, "t1_count") + counter(sim, "t1_repairs");
+            let flips_before = flips(&sim);
             sim.step(step).unwrap();
             let next = sim.model().shape_energy();
-            if counter(&sim, "t1_count") == t1_before {
+            if flips(&sim) == flips_before {
                 compared += 1;
                 assert!(
                     next <= e * (1.0 + 1e-12),
@@ -63,8 +64,8 @@ fn energy_never_increases_without_motility() {
 /// The full sanity check after every single step of a motile run with T1s,
 /// for both motility rules. T1 passes run every step: with the paper's
 /// t_T1 = 5 dt an edge may shrink through zero length and sit inverted until
-/// the next pass (cellGPU does not look), so a per-step check needs per-step
-/// passes.
+/// the next pass repairs it (cellGPU does not look), so a per-step check
+/// needs per-step passes.
 #[test]
 fn mesh_stays_valid_after_every_step_with_motility() {
     for rule in ["centroid", "vertex-mean"] {

@@ -58,8 +58,13 @@ pub trait Tissue: Send {
     /// Moves every degree of freedom; fails if a position is not finite.
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError>;
     /// Called after every step (`step` counts from 1); keeps the topology
-    /// valid (T1s when due, triangulation repair).
-    fn after_step(&mut self, step: u64);
+    /// valid (T1s when due, triangulation repair). Returns whether the
+    /// topology is settled now: a vertex model maintains it every `t_T1`
+    /// only, and between two passes an edge may be shorter than the
+    /// threshold or have passed through zero length (a neighbour exchange
+    /// not yet performed), so its full checks are meaningful only on the
+    /// steps where this returns `true`.
+    fn after_step(&mut self, step: u64) -> bool;
     /// Topology maintenance now, whatever the schedule (relaxation runs it
     /// every step).
     fn maintain_topology(&mut self);

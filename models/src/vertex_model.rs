@@ -29,6 +29,10 @@ pub struct VertexModel {
     motility: Motility,
     t1: T1Protocol,
     t1_stats: T1Stats,
+    /// T1s that repaired a fold (see [`VertexMesh::fold_repair_pass`]).
+    repairs: u64,
+    /// Folds the repair could not undo.
+    repair_failed: u64,
     workspace: ForceWorkspace,
 }
 
@@ -58,6 +62,8 @@ impl VertexModel {
             motility,
             t1,
             t1_stats,
+            repairs: 0,
+            repair_failed: 0,
             workspace: ForceWorkspace::default(),
         }
     }
@@ -113,14 +119,19 @@ impl Tissue for VertexModel {
         Ok(())
     }
 
-    fn after_step(&mut self, step: u64) {
-        if step % self.t1.interval_steps == 0 {
-            self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
+    fn after_step(&mut self, step: u64) -> bool {
+        let due = step % self.t1.interval_steps == 0;
+        if due {
+            self.maintain_topology();
         }
+        due
     }
 
     fn maintain_topology(&mut self) {
         self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
+        let (repaired, failed) = self.mesh.fold_repair_pass(self.t1.lambda);
+        self.repairs += repaired;
+        self.repair_failed += failed;
     }
 
     fn cell_centres(&self, out: &mut Vec<Vec2>) {
@@ -142,6 +153,8 @@ impl Tissue for VertexModel {
             ("t1_refused", self.t1_stats.refused),
             ("t1_deferred", self.t1_stats.deferred),
             ("t1_would_fold", self.t1_stats.would_fold),
+            ("t1_repairs", self.repairs),
+            ("t1_repair_failed", self.repair_failed),
         ]
     }
 

@@ -274,7 +274,7 @@ fn segments_cross(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool {
 }
 
 /// First pair of non-adjacent edges (by start index) of a polygon that cross.
-fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
+pub(crate) fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
     let n = poly.len();
     for k in 0..n {
         for l in k + 2..n {
@@ -331,6 +331,34 @@ mod tests {
         }
         assert!(performed >= 60, "only {performed} of 200 flips performed");
         mesh.check_topology().unwrap();
+    }
+
+    /// An edge that passed through zero length between two T1 passes (its
+    /// ends swapped sides) folds its cells; the fold repair undoes it with
+    /// the T1 the protocol missed.
+    #[test]
+    fn fold_repair_undoes_an_inverted_edge() {
+        let mut folded = 0;
+        for seed in 0..20 {
+            let mut mesh = voronoi_mesh(60, seed);
+            let i = (seed as usize * 37) % mesh.n_vertices();
+            let j = mesh.vertex_neighbours(i)[0] as usize;
+            let before = mesh.clone();
+            mesh.shrink_edge(i, j, 0.05);
+            if mesh.check_geometry().is_err() {
+                continue; // shrinking alone folded a neighbour
+            }
+            mesh = before;
+            mesh.shrink_edge(i, j, -0.05);
+            if mesh.check_geometry().is_ok() {
+                continue;
+            }
+            folded += 1;
+            let (repaired, failed) = mesh.fold_repair_pass(2.0);
+            assert_eq!((repaired, failed), (1, 0), "seed {seed}");
+            mesh.sanity_check().unwrap();
+        }
+        assert!(folded >= 10, "only {folded} meshes folded");
     }
 
     proptest! {

@@ -15,6 +15,7 @@
 //! away from `B`) and its length is multiplied by `lambda`. A flip that would
 //! leave one of the four cells non-simple or inverted is undone and counted.
 
+use super::sanity::self_intersection;
 use super::VertexMesh;
 use crate::Vec2;
 
@@ -106,6 +107,60 @@ impl VertexMesh {
             self.rebuild_vertex_slots();
         }
         stats
+    }
+
+    /// Repairs the folds a single T1 undoes and returns how many it repaired
+    /// and how many it could not.
+    ///
+    /// Between two T1 passes an edge shorter than one step's move can pass
+    /// through zero length (its ends cross), and in a floppy tissue a vertex
+    /// at the tip of a thin finger can cross the edge beside it. Either way a
+    /// cell's two edges on both sides of one edge cross: the cell went through
+    /// a neighbour exchange that the discrete protocol missed. The repair is
+    /// that exchange: a T1 on the middle edge (length factor `lambda`, both
+    /// rotation senses tried, refused if it would fold a valid cell).
+    pub fn fold_repair_pass(&mut self, lambda: f64) -> (u64, u64) {
+        let (mut repaired, mut failed) = (0, 0);
+        let stride = self.stride;
+        let mut poly = Vec::new();
+        for a in 0..self.n_cells() {
+            let n = self.cell_len[a] as usize;
+            if n < 4 {
+                continue;
+            }
+            self.cell_polygon(a, &mut poly);
+            let Some((k, l)) = self_intersection(&poly) else {
+                continue;
+            };
+            // The edges strictly between the two crossing ones, along the
+            // shorter way round the cell.
+            let (first, count) = if l - k <= n - (l - k) {
+                (k + 1, l - k - 1)
+            } else {
+                (l + 1, n - (l - k) - 1)
+            };
+            if count == 0 || count > 2 {
+                failed += 1;
+                continue;
+            }
+            let c = self.cell(a);
+            let edge = |e: usize| (c[e % n] as usize, c[(e + 1) % n] as usize);
+            let (i, j) = (first..first + count)
+                .map(edge)
+                .min_by(|&(a1, b1), &(a2, b2)| {
+                    self.edge_length(a1, b1)
+                        .total_cmp(&self.edge_length(a2, b2))
+                })
+                .expect("count > 0");
+            match self.flip_edge(i, j, lambda) {
+                Ok(()) => repaired += 1,
+                Err(_) => failed += 1,
+            }
+        }
+        if repaired > 0 || self.stride != stride {
+            self.rebuild_vertex_slots();
+        }
+        (repaired, failed)
     }
 
     /// T1 on the edge `i - j` with length factor `lambda`. On success the
