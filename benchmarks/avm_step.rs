@@ -21,8 +21,11 @@ fn scene(n: usize, motility: &str) -> Scene {
         "run.sanity_every=0".into(),
     ]
     .into();
-    Scene::from_text(tissue::scene::DEFAULT_SCENE, "benchmark", &overrides)
-        .expect("valid benchmark scene")
+    let mut scene = Scene::from_text(tissue::scene::DEFAULT_SCENE, "benchmark", &overrides)
+        .expect("valid benchmark scene");
+    // The bare step: no observers (see benches/observers.rs for their cost).
+    scene.observe = Default::default();
+    scene
 }
 
 fn avm_step(c: &mut Criterion) {

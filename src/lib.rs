@@ -3,18 +3,29 @@
 //! [`Tissue`](tissue_models::Tissue) trait, and writes run directories.
 //!
 //! * [`scene`]: scene files, `--set` overrides, validation.
+//! * [`analyze`]: observables recomputed from a saved trajectory.
 //! * [`noise`]: counter-based random numbers keyed by (seed, step, tag, purpose).
 //! * [`drive`]: the active drive (polarity with rotational diffusion).
 //! * [`integrator`]: time stepping of the degrees of freedom.
+//! * [`observe`]: observers (unwrapped trajectories, MSD, Q, tau_alpha, D,
+//!   stress, multiple-tau correlator), built only when a scene asks.
 //! * [`simulation`]: initial state and the step loop.
+//! * [`plot`]: PNG and SVG plots with an embedded font.
+//! * [`trajectory`]: chunked trajectory files and their reader.
 //! * [`output`]: the run directory (`.npy` arrays, JSON, atomic writes).
+//! * [`replicas`]: independent replicas in parallel and their averages.
 //! * [`run`]: one whole run from scene to run directory (what `tissue run` does).
 #![forbid(unsafe_code)]
 
+pub mod analyze;
 pub mod drive;
 pub mod integrator;
 pub mod noise;
+pub mod observe;
 pub mod output;
+pub mod plot;
+pub mod replicas;
 pub mod run;
 pub mod scene;
 pub mod simulation;
+pub mod trajectory;

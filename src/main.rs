@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use tissue::replicas;
 use tissue::run::run_scene;
 use tissue::scene::{Scene, SceneError, DEFAULT_SCENE};
 use tissue::simulation::Simulation;
@@ -31,6 +32,14 @@ enum Command {
         /// Override a scene field, for example --set model.s0=3.9 (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+    },
+    /// Recompute the dynamics observables of a run from its trajectory.
+    Analyze {
+        /// Run directory with a `trajectory/`.
+        run_dir: PathBuf,
+        /// Output directory (must not exist or be empty); default RUN_DIR/analysis.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Validate a scene and build its initial state; run nothing, write nothing.
     Check {
@@ -60,6 +69,29 @@ fn input_error(e: impl std::fmt::Display) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Analyze { run_dir, out } => {
+            let out = out.unwrap_or_else(|| run_dir.join("analysis"));
+            if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
+                return input_error(e);
+            }
+            match tissue::analyze::analyze(&run_dir, &out) {
+                Ok(obs) => {
+                    let s = &obs.summary;
+                    println!(
+                        "tau_alpha {}, D {}; results in {}",
+                        s.tau_alpha
+                            .flatten()
+                            .map_or("not reached".into(), |t| format!("{t:.4e}")),
+                        s.diffusion_fit
+                            .as_ref()
+                            .map_or("not fitted".into(), |f| format!("{:.4e}", f.diffusion)),
+                        out.display()
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => input_error(format!("{e:#}")),
+            }
+        }
         Command::Check { scene, set } => {
             let (scene, _) = match load(Some(&scene), &set) {
                 Ok(s) => s,
@@ -92,6 +124,9 @@ fn main() -> ExitCode {
             });
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
                 return input_error(e);
+            }
+            if scene.run.replicas > 1 {
+                return run_replicas(&scene, &out, &source);
             }
             let sim = match Simulation::new(&scene) {
                 Ok(sim) => sim,
@@ -126,6 +161,35 @@ fn main() -> ExitCode {
                     ExitCode::from(1)
                 }
             }
+        }
+    }
+}
+
+/// `tissue run` of a scene with `run.replicas > 1`.
+fn run_replicas(scene: &Scene, out: &Path, source: &str) -> ExitCode {
+    let sims = match replicas::build(scene) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    match replicas::run_replicas(scene, sims, out, source) {
+        Ok(failed) => {
+            println!(
+                "{}: {} replicas of {} cells, {} failed; results in {}",
+                scene.model.kind.name(),
+                scene.run.replicas,
+                scene.model.n_cells,
+                failed,
+                out.display()
+            );
+            if failed > 0 {
+                eprintln!("error: {failed} replicas failed (see their summary.json)");
+                return ExitCode::from(1);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
         }
     }
 }

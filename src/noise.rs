@@ -20,6 +20,8 @@ pub enum Purpose {
     InitialPolarity = 2,
     /// Rotational diffusion of polarities (id = cell tag).
     PolarityNoise = 3,
+    /// Seeds of replicas (id = replica index).
+    ReplicaSeed = 4,
 }
 
 const M0: u32 = 0xD251_1F53;

@@ -72,12 +72,17 @@ pub trait NpyElement: Copy {
     const DESCR: &'static str;
     /// Little-endian bytes of the value.
     fn put(self, out: &mut Vec<u8>);
+    /// The value of little-endian bytes.
+    fn get(bytes: [u8; 8]) -> Self;
 }
 
 impl NpyElement for f64 {
     const DESCR: &'static str = "<f8";
     fn put(self, out: &mut Vec<u8>) {
         out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn get(bytes: [u8; 8]) -> Self {
+        f64::from_le_bytes(bytes)
     }
 }
 
@@ -86,6 +91,53 @@ impl NpyElement for u64 {
     fn put(self, out: &mut Vec<u8>) {
         out.extend_from_slice(&self.to_le_bytes());
     }
+    fn get(bytes: [u8; 8]) -> Self {
+        u64::from_le_bytes(bytes)
+    }
+}
+
+/// Reads a `.npy` file of 8-byte elements written by [`write_npy`] (format
+/// 1.0, C order, the dtype of `T`): returns its shape and data.
+pub fn read_npy<T: NpyElement>(path: &Path) -> Result<(Vec<usize>, Vec<T>)> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bad =
+        |why: &str| anyhow::anyhow!("{}: not a .npy file of {}: {why}", path.display(), T::DESCR);
+    if bytes.len() < 10 || &bytes[..8] != b"\x93NUMPY\x01\x00" {
+        return Err(bad("bad magic or version"));
+    }
+    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let header = std::str::from_utf8(
+        bytes
+            .get(10..10 + header_len)
+            .ok_or_else(|| bad("short header"))?,
+    )
+    .map_err(|_| bad("header is not text"))?;
+    if !header.contains(&format!("'descr': '{}'", T::DESCR))
+        || !header.contains("'fortran_order': False")
+    {
+        return Err(bad("other dtype or Fortran order"));
+    }
+    let shape_text = header
+        .split("'shape': (")
+        .nth(1)
+        .and_then(|r| r.split(')').next())
+        .ok_or_else(|| bad("no shape"))?;
+    let shape: Vec<usize> = shape_text
+        .split(',')
+        .map(str::trim)
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse().map_err(|_| bad("bad shape")))
+        .collect::<Result<_>>()?;
+    let n: usize = shape.iter().product();
+    let body = &bytes[10 + header_len..];
+    if body.len() != 8 * n {
+        return Err(bad("data length does not match the shape"));
+    }
+    let data = body
+        .chunks_exact(8)
+        .map(|c| T::get(c.try_into().expect("chunks of 8")))
+        .collect();
+    Ok((shape, data))
 }
 
 /// Encodes a C-ordered array of the given shape as `.npy` (format 1.0).

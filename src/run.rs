@@ -7,9 +7,12 @@
 //! * `summary.json`: status, sizes, timings and end-of-run observables;
 //! * `final/`: the final state as `.npy` arrays (see [`crate::output::write_state`]).
 
+use crate::observe::write::write_observables;
+use crate::observe::{Observables, ObservablesSummary};
 use crate::output::{create_run_dir, utc_now, write_atomic, write_json, write_state};
 use crate::scene::Scene;
 use crate::simulation::{RunError, Simulation};
+use crate::trajectory::TrajectoryWriter;
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
@@ -66,6 +69,9 @@ pub struct Summary {
     pub energy_per_cell: f64,
     /// Mean of P / sqrt(A) over cells at the end.
     pub mean_shape_index: f64,
+    /// Scalars of the observers the scene asked for.
+    #[serde(flatten)]
+    pub observables: ObservablesSummary,
 }
 
 #[derive(Serialize)]
@@ -79,19 +85,8 @@ struct Meta<'a> {
     command_line: Vec<String>,
 }
 
-/// Runs `scene` into `out` (which must not exist or be empty). Bad input must
-/// have been rejected before: the scene is valid and the simulation built.
-/// Returns the summary; a run that became invalid is reported in the
-/// summary (status `"failed"`), not as an `Err`.
-pub fn run_scene(
-    scene: &Scene,
-    mut sim: Simulation,
-    out: &Path,
-    scene_source: &str,
-) -> Result<Summary> {
-    let wall = Instant::now();
-    create_run_dir(out)?;
-    write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
+/// Writes `meta.json`: program, version, git revision, seed, date, source.
+pub(crate) fn write_meta(out: &Path, scene: &Scene, scene_source: &str) -> Result<()> {
     let rev = option_env!("TISSUE_GIT_REVISION").filter(|r| !r.is_empty());
     write_json(
         &out.join("meta.json"),
@@ -104,13 +99,50 @@ pub fn run_scene(
             scene_source,
             command_line: std::env::args().collect(),
         },
-    )?;
+    )
+}
 
+/// Runs `scene` into `out` (which must not exist or be empty). Bad input must
+/// have been rejected before: the scene is valid and the simulation built.
+/// Returns the summary; a run that became invalid is reported in the
+/// summary (status `"failed"`), not as an `Err`.
+pub fn run_scene(
+    scene: &Scene,
+    sim: Simulation,
+    out: &Path,
+    scene_source: &str,
+) -> Result<Summary> {
+    run_scene_with(scene, sim, out, scene_source, None).map(|(s, _)| s)
+}
+
+/// [`run_scene`] on `threads` worker threads (default: `RAYON_NUM_THREADS`
+/// or all cores), returning the observables too.
+pub fn run_scene_with(
+    scene: &Scene,
+    mut sim: Simulation,
+    out: &Path,
+    scene_source: &str,
+    threads: Option<usize>,
+) -> Result<(Summary, Observables)> {
+    let wall = Instant::now();
+    create_run_dir(out)?;
+    write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
+    write_meta(out, scene, scene_source)?;
+
+    if let Some(t) = &scene.trajectory {
+        let every = ((t.every / scene.run.dt).round() as u64).max(1);
+        sim.set_trajectory(TrajectoryWriter::new(out, every, t.chunk_frames as usize)?);
+    }
     let bar = progress_bar(scene.relax_steps() + scene.steps());
     // The loop runs on a worker of a pool (sized by RAYON_NUM_THREADS as the
     // global one would be), so parallel loops do not hand work across threads
     // at every step: measured 20% of a single-threaded step otherwise.
-    let pool = rayon::ThreadPoolBuilder::new().build()?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        builder = builder.num_threads(t);
+    }
+    let pool = builder.build()?;
+    let threads = pool.current_num_threads();
     let (result, relax_seconds, loop_seconds) = pool.install(|| {
         let relax_start = Instant::now();
         let mut result = sim.relax(&mut |s| tick(&bar, s));
@@ -132,17 +164,28 @@ pub fn run_scene(
         box_sides,
         sim.polarity().as_deref(),
     )?;
-    let summary = summarise(scene, &sim, result.err(), relax_seconds, loop_seconds, wall);
+    let observables = sim.observables();
+    write_observables(out, &observables)?;
+    let summary = summarise(
+        scene,
+        &sim,
+        observables.summary.clone(),
+        result.err(),
+        [relax_seconds, loop_seconds],
+        threads,
+        wall,
+    );
     write_json(&out.join("summary.json"), &summary)?;
-    Ok(summary)
+    Ok((summary, observables))
 }
 
 fn summarise(
     scene: &Scene,
     sim: &Simulation,
+    observables: ObservablesSummary,
     error: Option<RunError>,
-    relax_seconds: f64,
-    loop_seconds: f64,
+    [relax_seconds, loop_seconds]: [f64; 2],
+    threads: usize,
     wall: Instant,
 ) -> Summary {
     let model = sim.model();
@@ -185,12 +228,13 @@ fn summarise(
             0.0
         },
         microseconds_per_cell_step: per_step(1e6 * loop_seconds / n as f64),
-        threads: rayon::current_num_threads(),
+        threads,
         counters,
         relaxation,
         t1_rate: per_step(t1 as f64 / (n as f64 * scene.run.dt)),
         energy_per_cell: model.shape_energy() / n as f64,
         mean_shape_index: model.mean_shape_index(),
+        observables,
     }
 }
 

@@ -117,6 +117,78 @@ pub struct Scene {
     /// Time stepping.
     #[serde(default)]
     pub run: RunSection,
+    /// What to measure; nothing by default.
+    #[serde(default)]
+    pub observe: ObserveSection,
+    /// `[trajectory]`: write frames to disk (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<TrajectorySection>,
+}
+
+/// `[trajectory]`: frames written in chunks (see `tissue::trajectory`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectorySection {
+    /// Time between frames (> 0, default 1; rounded to whole steps).
+    #[serde(default = "defaults::one")]
+    pub every: f64,
+    /// Frames per chunk file set (1 to 1000000, default 100): a killed run
+    /// loses at most the chunk in progress.
+    #[serde(default = "defaults::chunk_frames")]
+    pub chunk_frames: u32,
+}
+
+/// `[observe]`: the observers of the run. A sub-table switches its observer
+/// on; an absent one costs nothing.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObserveSection {
+    /// `[observe.dynamics]`: MSD, Q(t), tau_alpha, alpha, D.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics: Option<DynamicsSection>,
+    /// `[observe.stress]`: tissue stress series and C_sigma(t).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stress: Option<StressSection>,
+}
+
+/// `[observe.dynamics]`: displacements of cell centres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicsSection {
+    /// Time between samples (> 0, default 0.1; rounded to whole steps). No
+    /// cell may move a quarter box between two samples.
+    #[serde(default = "defaults::sample_every")]
+    pub every: f64,
+    /// Time between time origins (> 0, default 10).
+    #[serde(default = "defaults::origin_every")]
+    pub origin_every: f64,
+    /// Largest lag (>= 0, default 0 = half the run).
+    #[serde(default)]
+    pub max_lag: f64,
+    /// Lags per decade (1 to 100, default 10).
+    #[serde(default = "defaults::lags_per_decade")]
+    pub lags_per_decade: u32,
+    /// Cage size b of the overlap Q(t) (> 0, default 0.5).
+    #[serde(default = "defaults::overlap_b")]
+    pub overlap_b: f64,
+    /// Fewest time origins a lag needs to enter the diffusion fit (>= 1, default 10).
+    #[serde(default = "defaults::min_origins")]
+    pub min_origins: u64,
+}
+
+/// `[observe.stress]`: the tissue stress (vertex models).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StressSection {
+    /// Time between samples (> 0, default 0.1; rounded to whole steps).
+    #[serde(default = "defaults::sample_every")]
+    pub every: f64,
+    /// Lags per level of the multiple-tau correlator (even, 2 to 1024, default 16).
+    #[serde(default = "defaults::correlator_p")]
+    pub p: u32,
+    /// Averaging factor between levels (>= 2, divides p, default 2).
+    #[serde(default = "defaults::correlator_m")]
+    pub m: u32,
 }
 
 /// `[model]`: which model, how many cells, the energy and the drive.
@@ -132,7 +204,8 @@ pub struct ModelSection {
     /// Box aspect ratio Lx / Ly (default 1): Lx = sqrt(N aspect), Ly = sqrt(N / aspect).
     #[serde(default = "defaults::one")]
     pub aspect: f64,
-    /// Target shape index s0 = P0 / sqrt(A0) (default 3.85, on the fluid side of 3.81).
+    /// Target shape index s0 = P0 / sqrt(A0) (default 3.95: at v0 = 0.05 the AVM relaxes
+    /// in a few thousand time units there; at 3.85 it is still caged after 1000).
     #[serde(default = "defaults::s0")]
     pub s0: f64,
     /// Area modulus kA (> 0, default 1).
@@ -190,6 +263,10 @@ pub struct RunSection {
     /// Steps between full sanity checks of the state (0 = only at the end; default 1000).
     #[serde(default = "defaults::sanity_every")]
     pub sanity_every: u64,
+    /// Independent replicas (1 to 1000, default 1), run in parallel; replica 0
+    /// uses `seed`, the others seeds derived from it.
+    #[serde(default = "defaults::replicas")]
+    pub replicas: u32,
 }
 
 mod defaults {
@@ -207,7 +284,7 @@ mod defaults {
         1.0
     }
     pub fn s0() -> f64 {
-        3.85
+        3.95
     }
     pub fn v0() -> f64 {
         0.05
@@ -236,6 +313,33 @@ mod defaults {
     pub fn sanity_every() -> u64 {
         1000
     }
+    pub fn chunk_frames() -> u32 {
+        100
+    }
+    pub fn replicas() -> u32 {
+        1
+    }
+    pub fn sample_every() -> f64 {
+        0.1
+    }
+    pub fn origin_every() -> f64 {
+        10.0
+    }
+    pub fn lags_per_decade() -> u32 {
+        10
+    }
+    pub fn overlap_b() -> f64 {
+        0.5
+    }
+    pub fn min_origins() -> u64 {
+        10
+    }
+    pub fn correlator_p() -> u32 {
+        16
+    }
+    pub fn correlator_m() -> u32 {
+        2
+    }
 }
 
 macro_rules! section_default {
@@ -250,6 +354,9 @@ macro_rules! section_default {
 section_default!(ModelSection);
 section_default!(T1Section);
 section_default!(RunSection);
+section_default!(DynamicsSection);
+section_default!(StressSection);
+section_default!(TrajectorySection);
 
 impl Scene {
     /// Reads a scene file, applies `--set` overrides and validates.
@@ -375,6 +482,60 @@ impl Scene {
                 self.run.duration,
                 "at most 1e13 steps (duration / dt)".into(),
             ));
+        }
+        if !(1..=1000).contains(&self.run.replicas) {
+            return Err(invalid(
+                "run.replicas",
+                self.run.replicas,
+                "an integer from 1 to 1000".into(),
+            ));
+        }
+        if let Some(d) = &self.observe.dynamics {
+            positive("observe.dynamics.every", d.every)?;
+            positive("observe.dynamics.origin_every", d.origin_every)?;
+            non_negative("observe.dynamics.max_lag", d.max_lag)?;
+            positive("observe.dynamics.overlap_b", d.overlap_b)?;
+            if !(1..=100).contains(&d.lags_per_decade) {
+                return Err(invalid(
+                    "observe.dynamics.lags_per_decade",
+                    d.lags_per_decade,
+                    "an integer from 1 to 100".into(),
+                ));
+            }
+            if d.min_origins == 0 {
+                return Err(invalid(
+                    "observe.dynamics.min_origins",
+                    d.min_origins,
+                    "an integer >= 1".into(),
+                ));
+            }
+        }
+        if let Some(t) = &self.trajectory {
+            positive("trajectory.every", t.every)?;
+            if !(1..=1_000_000).contains(&t.chunk_frames) {
+                return Err(invalid(
+                    "trajectory.chunk_frames",
+                    t.chunk_frames,
+                    "an integer from 1 to 1000000".into(),
+                ));
+            }
+        }
+        if let Some(st) = &self.observe.stress {
+            positive("observe.stress.every", st.every)?;
+            if !(2..=1024).contains(&st.p) || st.p % 2 != 0 {
+                return Err(invalid(
+                    "observe.stress.p",
+                    st.p,
+                    "an even integer from 2 to 1024".into(),
+                ));
+            }
+            if st.m < 2 || st.p % st.m != 0 {
+                return Err(invalid(
+                    "observe.stress.m",
+                    st.m,
+                    format!("an integer >= 2 that divides observe.stress.p = {}", st.p),
+                ));
+            }
         }
         if self.steps() == 0 {
             return Err(invalid(

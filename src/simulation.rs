@@ -21,7 +21,9 @@
 use crate::drive::ActiveDrive;
 use crate::integrator::euler_displacement;
 use crate::noise::{Purpose, Stream};
+use crate::observe::{Observables, Observers};
 use crate::scene::{ModelKind, MotilityRule, Scene, SceneError};
+use crate::trajectory::TrajectoryWriter;
 use rand::Rng;
 use thiserror::Error;
 use tissue_models::delaunay::PeriodicDelaunay;
@@ -41,7 +43,21 @@ pub struct RunError {
     /// Simulated time of that step.
     pub time: f64,
     /// What broke.
-    pub source: ModelError,
+    pub source: Failure,
+}
+
+/// What stopped a run.
+#[derive(Debug, Error)]
+pub enum Failure {
+    /// The model's state became invalid.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// An observer could not follow the state.
+    #[error("observer: {0}")]
+    Observer(String),
+    /// The trajectory could not be written.
+    #[error("trajectory output: {0}")]
+    Output(String),
 }
 
 /// A model being stepped, with its drive and scratch arrays.
@@ -55,6 +71,10 @@ pub struct Simulation {
     steps_done: u64,
     /// The model's counters when relaxation ended.
     relax_counters: Vec<(&'static str, u64)>,
+    /// The observers the scene asked for.
+    observers: Observers,
+    /// The trajectory writer, when the run writes one.
+    trajectory: Option<TrajectoryWriter>,
     /// A sanity check is due at the next step with settled topology.
     check_pending: bool,
     /// The topology was settled after the last step.
@@ -173,6 +193,8 @@ impl Simulation {
             displacement: vec![Vec2::zeros(); n_dof],
             steps_done: 0,
             relax_counters: Vec::new(),
+            observers: Observers::new(scene),
+            trajectory: None,
             check_pending: false,
             settled: true,
         })
@@ -223,6 +245,27 @@ impl Simulation {
         Ok(())
     }
 
+    /// Writes a trajectory frame into `writer` every time it is due, from
+    /// the state the run starts from on.
+    pub fn set_trajectory(&mut self, writer: TrajectoryWriter) {
+        self.trajectory = Some(writer);
+    }
+
+    fn write_frame(&mut self, step: u64) -> Result<(), RunError> {
+        let Some(w) = self.trajectory.as_mut() else {
+            return Ok(());
+        };
+        let time = step as f64 * self.scene.run.dt;
+        let polarity = self.drive.as_ref().map(|d| d.angles());
+        w.sample(step, time, self.model.as_ref(), polarity.as_deref())
+            .map_err(|e| RunError {
+                phase: "run",
+                step,
+                time,
+                source: Failure::Output(format!("{e:#}")),
+            })
+    }
+
     /// The model's counters when relaxation ended (empty before).
     pub fn relax_counters(&self) -> &[(&'static str, u64)] {
         &self.relax_counters
@@ -236,10 +279,31 @@ impl Simulation {
 
     /// Runs `run.duration`, calling `progress` with the step number.
     pub fn run(&mut self, progress: &mut dyn FnMut(u64)) -> Result<(), RunError> {
+        if self.observers.any() {
+            self.observers
+                .sample(0, self.model.as_ref())
+                .map_err(|e| self.error("run", 0, Failure::Observer(e)))?;
+        }
+        self.write_frame(0)?;
         for step in 1..=self.scene.steps() {
             self.advance(step)
                 .map_err(|source| self.error("run", step, source))?;
+            if self.observers.any() {
+                self.observers
+                    .sample(step, self.model.as_ref())
+                    .map_err(|e| self.error("run", step, Failure::Observer(e)))?;
+            }
+            self.write_frame(step)?;
             progress(step);
+        }
+        if let Some(w) = self.trajectory.as_mut() {
+            let last = self.scene.steps();
+            w.flush().map_err(|e| RunError {
+                phase: "run",
+                step: last,
+                time: last as f64 * self.scene.run.dt,
+                source: Failure::Output(format!("{e:#}")),
+            })?;
         }
         // End on a settled topology, so that the state written out is valid.
         let last = self.scene.steps();
@@ -251,12 +315,12 @@ impl Simulation {
             .map_err(|source| self.error("run", last, source))
     }
 
-    fn error(&self, phase: &'static str, step: u64, source: ModelError) -> RunError {
+    fn error(&self, phase: &'static str, step: u64, source: impl Into<Failure>) -> RunError {
         RunError {
             phase,
             step,
             time: step as f64 * self.scene.run.dt,
-            source,
+            source: source.into(),
         }
     }
 
@@ -288,6 +352,11 @@ impl Simulation {
     /// loop themselves (`step` counts from 1).
     pub fn step(&mut self, step: u64) -> Result<(), ModelError> {
         self.advance(step)
+    }
+
+    /// What the observers measured so far.
+    pub fn observables(&self) -> Observables {
+        self.observers.finish()
     }
 
     /// Gives up the simulation, keeping its model.

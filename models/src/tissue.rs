@@ -76,6 +76,9 @@ pub trait Tissue: Send {
     fn mean_shape_index(&self) -> f64;
     /// Named event counters (for example `t1_count`).
     fn counters(&self) -> Vec<(&'static str, u64)>;
+    /// The tissue stress `[sigma_xx, sigma_xy, sigma_yy]`, when the model
+    /// defines one (computed only when an observer asks).
+    fn stress(&self) -> Option<[f64; 3]>;
     /// Validates every invariant of the state.
     fn sanity_check(&self) -> Result<(), ModelError>;
     /// The state as arrays, for output.

@@ -158,6 +158,10 @@ impl Tissue for VertexModel {
         ]
     }
 
+    fn stress(&self) -> Option<[f64; 3]> {
+        Some(self.mesh.stress(self.shape, &self.targets))
+    }
+
     fn sanity_check(&self) -> Result<(), ModelError> {
         Ok(self.mesh.sanity_check()?)
     }

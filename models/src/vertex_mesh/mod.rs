@@ -15,6 +15,7 @@
 
 pub mod forces;
 pub mod sanity;
+pub mod stress;
 pub mod t1;
 
 use crate::delaunay::{DelaunayError, PeriodicDelaunay};

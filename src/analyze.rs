@@ -1,0 +1,95 @@
+//! `tissue analyze RUN_DIR`: the dynamics observables recomputed from a
+//! saved trajectory, with the settings of the run's `[observe.dynamics]`
+//! (defaults when it had none) and the trajectory's frame interval.
+//! Frames are read one chunk at a time, so memory stays at one chunk plus
+//! the accumulator.
+
+use crate::observe::unwrap::Unwrapper;
+use crate::observe::write::write_observables;
+use crate::observe::{accumulator_for, summarise_dynamics, Observables};
+use crate::output::{check_fresh_run_dir, create_run_dir, write_json};
+use crate::scene::{DynamicsSection, Scene};
+use crate::trajectory::{chunk_dirs, read_chunk};
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+use std::path::Path;
+use tissue_models::PeriodicBox;
+
+#[derive(Serialize)]
+struct AnalysisSummary<'a> {
+    source: String,
+    chunks: usize,
+    frames: u64,
+    frame_interval: f64,
+    #[serde(flatten)]
+    observables: &'a crate::observe::ObservablesSummary,
+}
+
+/// Analyses `run_dir`'s trajectory into `out` (which must be fresh).
+pub fn analyze(run_dir: &Path, out: &Path) -> Result<Observables> {
+    check_fresh_run_dir(out).map_err(anyhow::Error::msg)?;
+    let scene = Scene::from_file(&run_dir.join("scene.toml"), &[])
+        .with_context(|| format!("{} is not a run directory", run_dir.display()))?;
+    let config = scene
+        .observe
+        .dynamics
+        .clone()
+        .unwrap_or_else(|| toml::from_str::<DynamicsSection>("").expect("defaults"));
+    let chunks = chunk_dirs(run_dir)?;
+    if chunks.is_empty() {
+        bail!(
+            "{}: the trajectory has no complete chunk",
+            run_dir.display()
+        );
+    }
+    // Frame count and interval from the times, chunk by chunk.
+    let mut times = Vec::new();
+    for c in &chunks {
+        times.extend(read_chunk(c)?.into_iter().map(|f| f.time));
+    }
+    if times.len() < 3 {
+        bail!(
+            "the trajectory has {} frames; at least 3 are needed",
+            times.len()
+        );
+    }
+    let interval = times[1] - times[0];
+    if let Some(w) = times
+        .windows(2)
+        .find(|w| ((w[1] - w[0]) - interval).abs() > 1e-9 * interval.max(1.0))
+    {
+        bail!(
+            "frames are not evenly spaced: {} to {} after an interval of {interval}",
+            w[0],
+            w[1]
+        );
+    }
+    let mut acc = accumulator_for(&config, interval, times.len() as u64 - 1);
+    let (lx, ly) = scene.box_sides();
+    let bx = PeriodicBox::new(lx, ly);
+    let mut unwrap: Option<Unwrapper> = None;
+    for c in &chunks {
+        for f in read_chunk(c)? {
+            match unwrap.as_mut() {
+                None => unwrap = Some(Unwrapper::new(bx, &f.tags, &f.centres)),
+                Some(u) => u.update(&f.tags, &f.centres).map_err(anyhow::Error::msg)?,
+            }
+            acc.add(unwrap.as_ref().map(|u| u.positions()).unwrap_or(&[]));
+        }
+    }
+    let mut obs = Observables::default();
+    summarise_dynamics(acc.curves(), &config, &mut obs);
+    create_run_dir(out)?;
+    write_observables(out, &obs)?;
+    write_json(
+        &out.join("analysis.json"),
+        &AnalysisSummary {
+            source: run_dir.display().to_string(),
+            chunks: chunks.len(),
+            frames: times.len() as u64,
+            frame_interval: interval,
+            observables: &obs.summary,
+        },
+    )?;
+    Ok(obs)
+}

@@ -1,0 +1,245 @@
+//! The observation layer, shared by every model: it sees cell centres,
+//! stable tags and, where a model defines it, the tissue stress, through the
+//! [`Tissue`] trait only.
+//!
+//! Observers are built only for what the scene's `[observe]` table asks for:
+//! without `[observe.dynamics]` no centre is computed for observation,
+//! without `[observe.stress]` no stress is computed.
+
+pub mod analysis;
+pub mod correlator;
+pub mod dynamics;
+pub mod unwrap;
+pub mod write;
+
+use crate::scene::{DynamicsSection, Scene, StressSection};
+use analysis::{brownian_tau_d, diffusion, local_exponent, tau_alpha, Diffusion};
+use correlator::Correlator;
+use dynamics::{DynamicsAccumulator, DynamicsCurves};
+use serde::Serialize;
+use tissue_models::{Tissue, Vec2};
+use unwrap::Unwrapper;
+
+/// Steps between samples for an interval in time units (at least 1).
+fn interval_steps(every: f64, dt: f64) -> u64 {
+    ((every / dt).round() as u64).max(1)
+}
+
+struct DynamicsObserver {
+    every_steps: u64,
+    config: DynamicsSection,
+    unwrapper: Option<Unwrapper>,
+    accumulator: DynamicsAccumulator,
+}
+
+struct StressObserver {
+    every_steps: u64,
+    /// `(t, sigma_xx, sigma_xy, sigma_yy)` per sample.
+    series: Vec<[f64; 4]>,
+    correlator: Correlator,
+}
+
+/// The observers a scene asked for.
+pub struct Observers {
+    dt: f64,
+    dynamics: Option<DynamicsObserver>,
+    stress: Option<StressObserver>,
+    centres: Vec<Vec2>,
+}
+
+/// Everything measured, ready to be written.
+#[derive(Default)]
+pub struct Observables {
+    /// MSD and Q curves, when asked for.
+    pub dynamics: Option<DynamicsCurves>,
+    /// Local exponent of the drift-removed MSD: `(times, alpha)`.
+    pub alpha: (Vec<f64>, Vec<f64>),
+    /// Stress samples `(t, xx, xy, yy)`.
+    pub stress: Vec<[f64; 4]>,
+    /// Normalised `C_sigma(t)` as `(lag, value)`.
+    pub c_sigma: Vec<(f64, f64)>,
+    /// The scalars for `summary.json`.
+    pub summary: ObservablesSummary,
+}
+
+/// Scalar observables in `summary.json`. Headline values are measured with
+/// the centre-of-mass drift removed (`headline`); `_raw` ones without.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ObservablesSummary {
+    /// `"com_removed"`: which displacements the headline values use.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub headline: Option<&'static str>,
+    /// tau_alpha (drift removed); null when Q never crossed 1/e.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_alpha: Option<Option<f64>>,
+    /// tau_alpha of the raw displacements.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_alpha_raw: Option<Option<f64>>,
+    /// Why tau_alpha is null, when it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_alpha_note: Option<String>,
+    /// Diffusive tail of the drift-removed MSD.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diffusion_fit: Option<Diffusion>,
+    /// Diffusive tail of the raw MSD.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diffusion_fit_raw: Option<Diffusion>,
+    /// `tau_alpha * D` (drift removed), beside `brownian_tau_alpha_d`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_alpha_d: Option<f64>,
+    /// `-b^2 / (4 ln(1 - 1/e))`, the Brownian value (0.13626 for b = 0.5).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub brownian_tau_alpha_d: Option<f64>,
+    /// Mean of sigma_xy over the run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_stress_xy: Option<f64>,
+    /// Stress samples taken.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stress_samples: Option<usize>,
+}
+
+impl Observers {
+    /// The observers `scene` asks for (possibly none).
+    pub fn new(scene: &Scene) -> Self {
+        let dt = scene.run.dt;
+        let dynamics = scene.observe.dynamics.as_ref().map(|d| {
+            let every_steps = interval_steps(d.every, dt);
+            let interval = every_steps as f64 * dt;
+            let total_samples = scene.steps() / every_steps;
+            DynamicsObserver {
+                every_steps,
+                config: d.clone(),
+                unwrapper: None,
+                accumulator: accumulator_for(d, interval, total_samples),
+            }
+        });
+        let stress = scene.observe.stress.as_ref().map(|s: &StressSection| {
+            let every_steps = interval_steps(s.every, dt);
+            StressObserver {
+                every_steps,
+                series: Vec::new(),
+                correlator: Correlator::new(s.p as usize, s.m as usize, every_steps as f64 * dt),
+            }
+        });
+        Self {
+            dt,
+            dynamics,
+            stress,
+            centres: Vec::new(),
+        }
+    }
+
+    /// Whether any observer is active.
+    pub fn any(&self) -> bool {
+        self.dynamics.is_some() || self.stress.is_some()
+    }
+
+    /// Samples the model after `step` (0: the state the run starts from)
+    /// for every observer whose interval divides `step`.
+    pub fn sample(&mut self, step: u64, model: &dyn Tissue) -> Result<(), String> {
+        if let Some(d) = self.dynamics.as_mut() {
+            if step % d.every_steps == 0 {
+                model.cell_centres(&mut self.centres);
+                let tags = model.cell_tags();
+                match d.unwrapper.as_mut() {
+                    None => {
+                        d.unwrapper =
+                            Some(Unwrapper::new(model.periodic_box(), tags, &self.centres))
+                    }
+                    Some(u) => u.update(tags, &self.centres)?,
+                }
+                let positions = d.unwrapper.as_ref().map(|u| u.positions()).unwrap_or(&[]);
+                d.accumulator.add(positions);
+            }
+        }
+        if let Some(s) = self.stress.as_mut() {
+            if step % s.every_steps == 0 {
+                if let Some(sigma) = model.stress() {
+                    s.series
+                        .push([step as f64 * self.dt, sigma[0], sigma[1], sigma[2]]);
+                    s.correlator.add(sigma[1]);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// What was measured, with its scalars.
+    pub fn finish(&self) -> Observables {
+        let mut out = Observables::default();
+        if let Some(d) = &self.dynamics {
+            summarise_dynamics(d.accumulator.curves(), &d.config, &mut out);
+        }
+        if let Some(st) = &self.stress {
+            out.c_sigma = st.correlator.normalised();
+            out.stress = st.series.clone();
+            out.summary.stress_samples = Some(st.series.len());
+            if !st.series.is_empty() {
+                out.summary.mean_stress_xy =
+                    Some(st.series.iter().map(|s| s[2]).sum::<f64>() / st.series.len() as f64);
+            }
+        }
+        out
+    }
+}
+
+/// Fills `out` with the curves `c` and their scalars (tau_alpha, alpha(t),
+/// the diffusive fit), raw and drift-removed.
+pub fn summarise_dynamics(c: DynamicsCurves, config: &DynamicsSection, out: &mut Observables) {
+    let tau = tau_alpha(&c.lag, &c.overlap_com_removed);
+    let tau_raw = tau_alpha(&c.lag, &c.overlap);
+    let fit = diffusion(&c.lag, &c.msd_com_removed, &c.origins, config.min_origins);
+    let fit_raw = diffusion(&c.lag, &c.msd, &c.origins, config.min_origins);
+    let s = &mut out.summary;
+    s.headline = Some("com_removed");
+    s.tau_alpha = Some(tau);
+    s.tau_alpha_raw = Some(tau_raw);
+    if tau.is_none() {
+        let last = c.overlap_com_removed.last().copied().unwrap_or(f64::NAN);
+        s.tau_alpha_note = Some(
+            if c.overlap_com_removed
+                .first()
+                .is_some_and(|&q| q < (-1.0f64).exp())
+            {
+                "Q(t) is below 1/e at the first lag: sample more often (observe.dynamics.every)"
+                    .into()
+            } else {
+                format!(
+                    "not reached: Q(t) = {last:.3} > 1/e at the largest lag {:.4e}; run longer",
+                    c.lag.last().copied().unwrap_or(0.0)
+                )
+            },
+        );
+    }
+    s.tau_alpha_d = match (tau, &fit) {
+        (Some(t), Some(f)) => Some(t * f.diffusion),
+        _ => None,
+    };
+    s.brownian_tau_alpha_d = Some(brownian_tau_d(config.overlap_b));
+    s.diffusion_fit = fit;
+    s.diffusion_fit_raw = fit_raw;
+    out.alpha = local_exponent(&c.lag, &c.msd_com_removed);
+    out.dynamics = Some(c);
+}
+
+/// The accumulator `config` asks for, for samples `interval` apart of which
+/// there will be `total_samples` (the default largest lag is half of them).
+pub fn accumulator_for(
+    config: &DynamicsSection,
+    interval: f64,
+    total_samples: u64,
+) -> DynamicsAccumulator {
+    let max_lag = if config.max_lag > 0.0 {
+        (config.max_lag / interval).round() as u64
+    } else {
+        total_samples / 2
+    };
+    let origin_every = ((config.origin_every / interval).round() as u64).max(1);
+    DynamicsAccumulator::new(
+        interval,
+        max_lag,
+        config.lags_per_decade,
+        origin_every,
+        config.overlap_b,
+    )
+}

@@ -1,0 +1,138 @@
+//! PNG and SVG line plots of the observables, with plotters and an embedded
+//! DejaVu Sans font (no system font or graphics library is needed).
+//!
+//! Axes marked "log10" are plotted in log10 coordinates, which keeps one
+//! simple coordinate system for every plot.
+
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+/// One curve: legend label and points.
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// Points `(x, y)` in plot coordinates.
+    pub points: Vec<(f64, f64)>,
+    /// Dashed guide lines are drawn thin and grey.
+    pub guide: bool,
+}
+
+/// A plot: title, axis labels and curves.
+pub struct Plot {
+    /// Title.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// Curves.
+    pub series: Vec<Series>,
+}
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        // The embedded font always parses; a failure would only lose text.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+/// Writes `stem.png` and `stem.svg`.
+pub fn write_plot(stem: &Path, plot: &Plot) -> Result<()> {
+    register_font();
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    // Temporary names keep the extension: the bitmap encoder picks the
+    // format from it.
+    let png_partial = stem.with_extension("partial.png");
+    let svg_partial = stem.with_extension("partial.svg");
+    {
+        let root = BitMapBackend::new(&png_partial, (800, 560)).into_drawing_area();
+        draw(&root, plot)?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    {
+        let root = SVGBackend::new(&svg_partial, (800, 560)).into_drawing_area();
+        draw(&root, plot)?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    std::fs::rename(&png_partial, &png)?;
+    std::fs::rename(&svg_partial, &svg)?;
+    Ok(())
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plot: &Plot) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot {}: {e}", plot.title);
+    root.fill(&WHITE).map_err(err)?;
+    let data = plot
+        .series
+        .iter()
+        .filter(|s| !s.guide)
+        .flat_map(|s| s.points.iter());
+    let (x0, x1) = range(data.clone().map(|p| p.0));
+    let (y0, y1) = range(data.map(|p| p.1));
+    let mut chart = ChartBuilder::on(root)
+        .caption(&plot.title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(&plot.x_label)
+        .y_desc(&plot.y_label)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(err)?;
+    let colours = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    for (k, s) in plot.series.iter().enumerate() {
+        let style = if s.guide {
+            ShapeStyle::from(&RGBColor(140, 140, 140)).stroke_width(1)
+        } else {
+            ShapeStyle::from(&colours[k % colours.len()]).stroke_width(2)
+        };
+        let inside = s
+            .points
+            .iter()
+            .copied()
+            .filter(|&(x, y)| x >= x0 && x <= x1 && y >= y0 && y <= y1);
+        chart
+            .draw_series(LineSeries::new(inside, style))
+            .map_err(err)?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}

@@ -1,0 +1,194 @@
+//! The trajectory writer (scene table `[trajectory]`) and reader.
+//!
+//! Frames are written every `trajectory.every` time units in chunks of
+//! `trajectory.chunk_frames` frames, each chunk a directory
+//! `trajectory/chunk_NNNNNN/` of `.npy` files that numpy reads alone:
+//!
+//! * `time` (F): frame times;
+//! * `frame_cells` (F + 1): frame `f` owns cells `frame_cells[f]..frame_cells[f+1]`
+//!   of the per-cell arrays;
+//! * `tags` (cells), `centres` (cells x 2, wrapped), `polarity` (cells, active
+//!   models only);
+//! * `frame_vertices` (F + 1) and `vertices` (vertices x 2, wrapped): polygon
+//!   corners of each frame;
+//! * `cell_sizes` (cells) and `cell_vertices`: corner indices of each cell,
+//!   counter-clockwise, into its frame's block of `vertices`.
+//!
+//! A chunk is assembled in `chunk_NNNNNN.partial/` and renamed when complete,
+//! so a killed run leaves only whole chunks (the frames of the chunk in
+//! progress are lost). The box is in `final/box.npy` and `scene.toml`.
+
+use crate::output::{read_npy, write_npy};
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+use tissue_models::{Tissue, Vec2};
+
+/// Buffers frames and writes them chunk by chunk.
+pub struct TrajectoryWriter {
+    dir: PathBuf,
+    every_steps: u64,
+    chunk_frames: usize,
+    chunk: usize,
+    buffer: Chunk,
+}
+
+#[derive(Default)]
+struct Chunk {
+    time: Vec<f64>,
+    frame_cells: Vec<u64>,
+    tags: Vec<u64>,
+    centres: Vec<f64>,
+    polarity: Vec<f64>,
+    frame_vertices: Vec<u64>,
+    vertices: Vec<f64>,
+    cell_sizes: Vec<u64>,
+    cell_vertices: Vec<u64>,
+}
+
+impl TrajectoryWriter {
+    /// A writer into `run_dir/trajectory`, a frame every `every_steps`.
+    pub fn new(run_dir: &Path, every_steps: u64, chunk_frames: usize) -> Result<Self> {
+        let dir = run_dir.join("trajectory");
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        Ok(Self {
+            dir,
+            every_steps: every_steps.max(1),
+            chunk_frames: chunk_frames.max(1),
+            chunk: 0,
+            buffer: Chunk::default(),
+        })
+    }
+
+    /// Records a frame at `step` (time `time`) if one is due.
+    pub fn sample(
+        &mut self,
+        step: u64,
+        time: f64,
+        model: &dyn Tissue,
+        polarity: Option<&[f64]>,
+    ) -> Result<()> {
+        if step % self.every_steps != 0 {
+            return Ok(());
+        }
+        let snap = model.snapshot();
+        let b = &mut self.buffer;
+        if b.frame_cells.is_empty() {
+            b.frame_cells.push(0);
+            b.frame_vertices.push(0);
+        }
+        b.time.push(time);
+        b.tags.extend_from_slice(&snap.tags);
+        b.centres
+            .extend(snap.centres.iter().flat_map(|p| [p.x, p.y]));
+        if let Some(p) = polarity {
+            b.polarity.extend_from_slice(p);
+        }
+        b.vertices
+            .extend(snap.vertices.iter().flat_map(|p| [p.x, p.y]));
+        b.cell_sizes
+            .extend(snap.cell_offsets.windows(2).map(|w| w[1] - w[0]));
+        b.cell_vertices.extend_from_slice(&snap.cell_vertices);
+        b.frame_cells.push(b.tags.len() as u64);
+        b.frame_vertices.push((b.vertices.len() / 2) as u64);
+        if b.time.len() >= self.chunk_frames {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Writes the buffered frames as a chunk (nothing if there are none).
+    pub fn flush(&mut self) -> Result<()> {
+        if self.buffer.time.is_empty() {
+            return Ok(());
+        }
+        let name = format!("chunk_{:06}", self.chunk);
+        let partial = self.dir.join(format!("{name}.partial"));
+        std::fs::create_dir_all(&partial)?;
+        let b = std::mem::take(&mut self.buffer);
+        let f = |n: &str| partial.join(format!("{n}.npy"));
+        write_npy(&f("time"), &[b.time.len()], &b.time)?;
+        write_npy(&f("frame_cells"), &[b.frame_cells.len()], &b.frame_cells)?;
+        write_npy(&f("tags"), &[b.tags.len()], &b.tags)?;
+        write_npy(&f("centres"), &[b.tags.len(), 2], &b.centres)?;
+        if !b.polarity.is_empty() {
+            write_npy(&f("polarity"), &[b.polarity.len()], &b.polarity)?;
+        }
+        write_npy(
+            &f("frame_vertices"),
+            &[b.frame_vertices.len()],
+            &b.frame_vertices,
+        )?;
+        write_npy(&f("vertices"), &[b.vertices.len() / 2, 2], &b.vertices)?;
+        write_npy(&f("cell_sizes"), &[b.cell_sizes.len()], &b.cell_sizes)?;
+        write_npy(
+            &f("cell_vertices"),
+            &[b.cell_vertices.len()],
+            &b.cell_vertices,
+        )?;
+        std::fs::rename(&partial, self.dir.join(&name))?;
+        self.chunk += 1;
+        Ok(())
+    }
+}
+
+/// One frame as read back: time, tags and wrapped centres.
+pub struct Frame {
+    /// Time.
+    pub time: f64,
+    /// Stable cell tags.
+    pub tags: Vec<u64>,
+    /// Wrapped cell centres.
+    pub centres: Vec<Vec2>,
+}
+
+/// The complete chunks of `run_dir/trajectory`, in order (partial chunks of
+/// a killed run are skipped).
+pub fn chunk_dirs(run_dir: &Path) -> Result<Vec<PathBuf>> {
+    let dir = run_dir.join("trajectory");
+    let mut chunks: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| {
+            format!(
+                "{} has no trajectory (add a [trajectory] table to the scene)",
+                run_dir.display()
+            )
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.is_dir()
+                && p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("chunk_") && !n.ends_with(".partial"))
+        })
+        .collect();
+    chunks.sort();
+    Ok(chunks)
+}
+
+/// Reads the frames of one chunk.
+pub fn read_chunk(chunk: &Path) -> Result<Vec<Frame>> {
+    let (_, time) = read_npy::<f64>(&chunk.join("time.npy"))?;
+    let (_, offsets) = read_npy::<u64>(&chunk.join("frame_cells.npy"))?;
+    let (_, tags) = read_npy::<u64>(&chunk.join("tags.npy"))?;
+    let (_, centres) = read_npy::<f64>(&chunk.join("centres.npy"))?;
+    if offsets.len() != time.len() + 1
+        || offsets.last().copied() != Some(tags.len() as u64)
+        || centres.len() != 2 * tags.len()
+    {
+        anyhow::bail!("{}: inconsistent array lengths", chunk.display());
+    }
+    Ok(time
+        .iter()
+        .enumerate()
+        .map(|(f, &t)| {
+            let (a, b) = (offsets[f] as usize, offsets[f + 1] as usize);
+            Frame {
+                time: t,
+                tags: tags[a..b].to_vec(),
+                centres: (a..b)
+                    .map(|i| Vec2::new(centres[2 * i], centres[2 * i + 1]))
+                    .collect(),
+            }
+        })
+        .collect())
+}
