@@ -1,5 +1,6 @@
 //! What observers cost: one AVM step at N = 300, single-threaded, driven
-//! (a) through the model trait alone (the bare model: forces, move, T1s),
+//! (a) through the model trait and the drive alone (forces, move, polarity
+//!     noise, T1s: the bare model),
 //! (b) by the simulation with no `[observe]` table,
 //! (c) with `[observe.dynamics]` (centroids every 10 steps),
 //! (d) with dynamics and `[observe.stress]` (stress every 10 steps).
@@ -8,6 +9,7 @@
 //! Run: `cargo bench --bench observers`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use tissue::drive::ActiveDrive;
 use tissue::integrator::euler_displacement;
 use tissue::scene::{DynamicsSection, Scene, StressSection};
 use tissue::simulation::Simulation;
@@ -46,25 +48,24 @@ fn observers(c: &mut Criterion) {
             })
         });
     }
-    // The bare model, stepped through the trait without the simulation
-    // (constant propulsion: the polarity update is the drive's, measured in
-    // the runs above).
-    let mut sim = Simulation::new(&scene(false, false)).expect("initial state");
+    // The bare model and drive, stepped through their own interfaces
+    // without the simulation (what the step loop does, minus its checks).
+    let sc = scene(false, false);
+    let mut sim = Simulation::new(&sc).expect("initial state");
     pool.install(|| sim.relax(&mut |_| {}).expect("relaxation"));
     let mut model = sim.into_model();
+    let mut drive = ActiveDrive::new(sc.model.v0, sc.model.dr, sc.seed, model.cell_tags());
     let n = model.n_dof();
-    let propulsion: Vec<Vec2> = (0..model.n_cells())
-        .map(|a| 0.05 * Vec2::new((a as f64).cos(), (a as f64).sin()))
-        .collect();
     let (mut v, mut d) = (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
     let mut step = 0u64;
-    group.bench_function("bare model (trait only)", |b| {
+    group.bench_function("bare model and drive", |b| {
         pool.install(|| {
             b.iter(|| {
                 step += 1;
-                model.velocities(Some(&propulsion), &mut v);
-                euler_displacement(&v, 0.01, &mut d);
+                model.velocities(Some(drive.propulsion()), &mut v);
+                euler_displacement(&v, sc.run.dt, &mut d);
                 model.displace(&d).expect("finite");
+                drive.advance(step, sc.run.dt, model.cell_tags());
                 model.after_step(step);
             })
         })

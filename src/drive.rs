@@ -1,7 +1,12 @@
-//! Drives shared by every geometry. The active drive: each cell carries a
-//! polarity `n_a = (cos theta_a, sin theta_a)` with `d theta = sqrt(2 Dr dt) xi`
-//! and pushes with `v0 n_a`. Noise is keyed by the cell's stable tag
-//! ([`crate::noise`]), so it does not depend on threads or array order.
+//! Drives shared by every geometry.
+//!
+//! * [`ActiveDrive`]: each cell carries a polarity
+//!   `n_a = (cos theta_a, sin theta_a)` with `d theta = sqrt(2 Dr dt) xi` and
+//!   pushes with `v0 n_a`. Noise is keyed by the cell's stable tag
+//!   ([`crate::noise`]), so it does not depend on threads or array order.
+//! * [`ThermalDrive`]: Brownian noise `sqrt(2 T dt / gamma) xi` on every
+//!   degree of freedom (vertices of a vertex model, centres of a Voronoi
+//!   model), keyed by the degree of freedom's index.
 //!
 //! The state is the unit vector `n_a`, rotated exactly by each angle increment
 //! (sine and cosine of the small increment by series, libm beyond |x| = 1):
@@ -84,6 +89,44 @@ impl ActiveDrive {
     }
 }
 
+/// Brownian noise on the degrees of freedom at temperature `T` (friction 1).
+#[derive(Clone, Debug)]
+pub struct ThermalDrive {
+    temperature: f64,
+    seed: u64,
+}
+
+impl ThermalDrive {
+    /// Noise at temperature `temperature` (>= 0) from the streams of `seed`.
+    pub fn new(temperature: f64, seed: u64) -> Self {
+        Self { temperature, seed }
+    }
+
+    /// Adds the Euler-Maruyama noise increment of step `step`,
+    /// `sqrt(2 T dt) (xi_x, xi_y)`, to the displacement of every degree of
+    /// freedom (id = its index).
+    pub fn add_noise(&self, step: u64, dt: f64, displacement: &mut [Vec2]) {
+        let amplitude = (2.0 * self.temperature * dt).sqrt();
+        if amplitude == 0.0 {
+            return;
+        }
+        let seed = self.seed;
+        displacement
+            .par_chunks_mut(2 * CHUNK)
+            .enumerate()
+            .for_each(|(chunk, ds)| {
+                let first = (chunk * 2 * CHUNK) as u64;
+                for (i, d) in ds.iter_mut().enumerate() {
+                    let mut noise =
+                        Stream::new(seed, step, first + i as u64, Purpose::ThermalNoise);
+                    let x = standard_normal(&mut noise);
+                    let y = standard_normal(&mut noise);
+                    *d += amplitude * Vec2::new(x, y);
+                }
+            });
+    }
+}
+
 /// `(sin x, cos x)`: Taylor series to x^19 / x^20 for |x| <= 1 (truncation
 /// below 1e-19), libm otherwise.
 #[inline]
@@ -136,6 +179,38 @@ mod tests {
                 "x = {x}"
             );
         }
+    }
+
+    /// The thermal increment of a free degree of freedom has mean 0 and
+    /// variance 2 T dt per component, independent components. 20000 draws:
+    /// the standard error of the variance estimate is sqrt(2 / 20000) = 1%
+    /// of it; of the mean, 0.7% of the standard deviation; the tolerances
+    /// are 4 of them.
+    #[test]
+    fn thermal_noise_has_variance_2_t_dt() {
+        let (t, dt) = (4.5e-4, 0.01);
+        let drive = ThermalDrive::new(t, 7);
+        let mut d = vec![Vec2::zeros(); 10_000];
+        drive.add_noise(3, dt, &mut d);
+        let mut second = vec![Vec2::zeros(); 10_000];
+        drive.add_noise(4, dt, &mut second);
+        d.extend(second);
+        let n = d.len() as f64;
+        let var = 2.0 * t * dt;
+        for k in 0..2 {
+            let mean = d.iter().map(|v| v[k]).sum::<f64>() / n;
+            let v = d.iter().map(|v| (v[k] - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            assert!(
+                mean.abs() < 4.0 * 0.007 * var.sqrt(),
+                "component {k}: mean {mean}"
+            );
+            assert!(
+                (v / var - 1.0).abs() < 0.04,
+                "component {k}: variance {v} vs {var}"
+            );
+        }
+        let cov = d.iter().map(|v| v.x * v.y).sum::<f64>() / n;
+        assert!(cov.abs() < 4.0 * var / n.sqrt(), "covariance {cov}");
     }
 
     /// <cos(theta(t) - theta(0))> = exp(-Dr t) for rotational diffusion.

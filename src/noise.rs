@@ -22,6 +22,8 @@ pub enum Purpose {
     PolarityNoise = 3,
     /// Seeds of replicas (id = replica index).
     ReplicaSeed = 4,
+    /// Thermal noise on degrees of freedom (id = their index).
+    ThermalNoise = 5,
 }
 
 const M0: u32 = 0xD251_1F53;
@@ -30,7 +32,10 @@ const W0: u32 = 0x9E37_79B9;
 const W1: u32 = 0xBB67_AE85;
 
 /// The Philox4x32-10 bijection of a 128-bit counter under a 64-bit key.
-#[inline]
+/// Always inlined, like the stream methods below: measured 3x faster
+/// stream draws than with plain `#[inline]` (15 to 5 ns per stream of two
+/// 64-bit draws), because the generic samplers of `rand_distr` call them.
+#[inline(always)]
 pub fn philox4x32_10(mut ctr: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     let (mut k0, mut k1) = (key[0], key[1]);
     for round in 0..10 {
@@ -66,21 +71,32 @@ impl Stream {
     /// The stream for `(seed, step, id, purpose)`; `id` up to 2^48.
     #[inline]
     pub fn new(seed: u64, step: u64, id: u64, purpose: Purpose) -> Self {
-        let ctr = [
-            id as u32,
-            ((id >> 32) as u32 & 0xFFFF) | (u32::from(purpose as u8) << 16),
-            step as u32,
-            (step >> 32) as u32,
-        ];
         Self {
-            key: [seed as u32, (seed >> 32) as u32],
-            ctr,
+            key: Self::key(seed),
+            ctr: Self::counter(step, id, purpose),
             block: [0; 4],
             used: 4,
         }
     }
 
+    /// The Philox key of `seed`.
     #[inline]
+    fn key(seed: u64) -> [u32; 2] {
+        [seed as u32, (seed >> 32) as u32]
+    }
+
+    /// The first counter of the stream `(step, id, purpose)`.
+    #[inline]
+    fn counter(step: u64, id: u64, purpose: Purpose) -> [u32; 4] {
+        [
+            id as u32,
+            ((id >> 32) as u32 & 0xFFFF) | (u32::from(purpose as u8) << 16),
+            step as u32,
+            (step >> 32) as u32,
+        ]
+    }
+
+    #[inline(always)]
     fn refill(&mut self) {
         self.block = philox4x32_10(self.ctr, self.key);
         // The top byte of ctr[1] counts blocks within the stream.
@@ -90,7 +106,7 @@ impl Stream {
 }
 
 impl RngCore for Stream {
-    #[inline]
+    #[inline(always)]
     fn next_u32(&mut self) -> u32 {
         if self.used == 4 {
             self.refill();
@@ -99,7 +115,7 @@ impl RngCore for Stream {
         self.block[self.used - 1]
     }
 
-    #[inline]
+    #[inline(always)]
     fn next_u64(&mut self) -> u64 {
         if self.used > 2 {
             self.refill();

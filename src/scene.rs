@@ -80,6 +80,8 @@ pub enum SceneError {
 pub enum ModelKind {
     /// Active vertex model: vertex mesh, self-propelled cells.
     Avm,
+    /// Thermal vertex model: vertex mesh, Brownian vertices (`v0` must be 0).
+    Tvm,
 }
 
 impl ModelKind {
@@ -87,6 +89,7 @@ impl ModelKind {
     pub fn name(self) -> &'static str {
         match self {
             ModelKind::Avm => "avm",
+            ModelKind::Tvm => "tvm",
         }
     }
 }
@@ -220,6 +223,10 @@ pub struct ModelSection {
     /// Self-propulsion speed v0 (>= 0, default 0.05).
     #[serde(default = "defaults::v0")]
     pub v0: f64,
+    /// Temperature T of the Brownian noise on the degrees of freedom (>= 0,
+    /// default 0; the thermal vertex model's drive, added to any model).
+    #[serde(default)]
+    pub temperature: f64,
     /// Rotational diffusion constant Dr of the polarities (>= 0, default 1).
     #[serde(default = "defaults::one")]
     pub dr: f64,
@@ -462,6 +469,14 @@ impl Scene {
         non_negative("model.kp", m.kp)?;
         positive("model.a0", m.a0)?;
         non_negative("model.v0", m.v0)?;
+        non_negative("model.temperature", m.temperature)?;
+        if m.kind == ModelKind::Tvm && m.v0 != 0.0 {
+            return Err(invalid(
+                "model.v0",
+                m.v0,
+                "0 for model.kind = \"tvm\" (the thermal vertex model has no self-propulsion; use kind = \"avm\" with a temperature for both)".into(),
+            ));
+        }
         non_negative("model.dr", m.dr)?;
         non_negative("t1.threshold", self.t1.threshold)?;
         positive("t1.lambda", self.t1.lambda)?;

@@ -18,7 +18,7 @@
 //! every `run.sanity_every` steps, deferred to the next step with settled
 //! topology (see [`Tissue::after_step`]); a run ends on a settled topology.
 
-use crate::drive::ActiveDrive;
+use crate::drive::{ActiveDrive, ThermalDrive};
 use crate::integrator::euler_displacement;
 use crate::noise::{Purpose, Stream};
 use crate::observe::{Observables, Observers};
@@ -65,6 +65,8 @@ pub struct Simulation {
     scene: Scene,
     model: Box<dyn Tissue>,
     drive: Option<ActiveDrive>,
+    /// The thermal drive, when `model.temperature > 0`.
+    thermal: Option<ThermalDrive>,
     velocity: Vec<Vec2>,
     displacement: Vec<Vec2>,
     /// Steps of the run proper completed.
@@ -160,7 +162,7 @@ impl Simulation {
             mesh = voronoi(&centres)?;
         }
         let model: Box<dyn Tissue> = match m.kind {
-            ModelKind::Avm => {
+            ModelKind::Avm | ModelKind::Tvm => {
                 let motility = match m.motility {
                     MotilityRule::Centroid => Motility::Centroid,
                     MotilityRule::VertexMean => Motility::VertexMean,
@@ -182,13 +184,15 @@ impl Simulation {
             }
         };
         model.sanity_check().map_err(|e| bad_start(e.to_string()))?;
-        let drive = (m.v0 > 0.0 || m.dr > 0.0)
+        let drive = (m.kind == ModelKind::Avm && (m.v0 > 0.0 || m.dr > 0.0))
             .then(|| ActiveDrive::new(m.v0, m.dr, scene.seed, model.cell_tags()));
+        let thermal = (m.temperature > 0.0).then(|| ThermalDrive::new(m.temperature, scene.seed));
         let n_dof = model.n_dof();
         Ok(Self {
             scene: scene.clone(),
             model,
             drive,
+            thermal,
             velocity: vec![Vec2::zeros(); n_dof],
             displacement: vec![Vec2::zeros(); n_dof],
             steps_done: 0,
@@ -332,6 +336,9 @@ impl Simulation {
         let propulsion = self.drive.as_ref().map(|d| d.propulsion());
         self.model.velocities(propulsion, &mut self.velocity);
         euler_displacement(&self.velocity, dt, &mut self.displacement);
+        if let Some(t) = &self.thermal {
+            t.add_noise(step, dt, &mut self.displacement);
+        }
         self.model.displace(&self.displacement)?;
         if let Some(d) = self.drive.as_mut() {
             d.advance(step, dt, self.model.cell_tags());

@@ -1,4 +1,4 @@
-//! Physics and invariants of the AVM through the shared layer (run with
+//! Physics and invariants of the vertex models (AVM, TVM) through the shared layer (run with
 //! `cargo test --release`).
 
 use tissue::scene::{Scene, DEFAULT_SCENE};
@@ -22,10 +22,13 @@ fn counter(sim: &Simulation, name: &str) -> u64 {
 /// which are T1s) may raise it, so steps with one are not compared; T1 passes run every step so that no edge can
 /// shrink through zero length (where |edge| has a kink and the descent would
 /// overshoot) between passes.
+/// The same holds for the thermal vertex model at T = 0.
 #[test]
 fn energy_never_increases_without_motility() {
-    for s0 in ["3.6", "3.9"] {
+    for (kind, s0) in [("avm", "3.6"), ("avm", "3.9"), ("tvm", "3.8")] {
         let mut sim = Simulation::new(&scene(&[
+            &format!("model.kind={kind}"),
+            "model.temperature=0",
             "model.v0=0",
             &format!("model.s0={s0}"),
             "run.dt=0.0005",

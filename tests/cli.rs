@@ -63,6 +63,21 @@ fn bad_input_gets_one_line_exit_2_and_no_output() {
             vec!["model.s0", "NaN", "finite"],
         ),
         (
+            "[model]\nkind = \"tvm\"\n".into(),
+            vec![],
+            vec!["model.v0", "0.05", "tvm"],
+        ),
+        (
+            "[observe.stress]\np = 15\n".into(),
+            vec![],
+            vec!["observe.stress.p", "15", "even"],
+        ),
+        (
+            "".into(),
+            vec!["--set".into(), "run.replicas=0".into()],
+            vec!["run.replicas", "0"],
+        ),
+        (
             "[model\n".into(),
             vec![],
             vec!["TOML syntax error", "line 1"],

@@ -17,7 +17,7 @@ use crate::Vec2;
 use rayon::prelude::*;
 
 /// Cells per parallel task in the per-cell pass.
-const CELL_CHUNK: usize = 256;
+const CELL_CHUNK: usize = 512;
 /// Vertices per parallel task in the gather pass.
 const VERTEX_CHUNK: usize = 1024;
 

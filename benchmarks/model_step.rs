@@ -6,21 +6,31 @@
 //! cellGPU. Criterion reports time per step and, through the element
 //! throughput, cells per second: microseconds per cell-step = 1e6 / that.
 //!
-//! Run: `cargo bench --bench avm_step`.
+//! The TVM step (forces without motility, Brownian noise on every vertex,
+//! T1 pass when due) is measured the same way at T = 4.5e-4, the paper's
+//! temperature.
+//!
+//! Run: `cargo bench --bench model_step`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use tissue::scene::Scene;
 use tissue::simulation::Simulation;
 
 fn scene(n: usize, motility: &str) -> Scene {
-    let overrides: Vec<String> = [
+    let mut overrides: Vec<String> = vec![
         format!("model.n_cells={n}"),
         "model.s0=3.8".into(),
-        "model.v0=0.1".into(),
-        format!("model.motility={motility}"),
         "run.sanity_every=0".into(),
-    ]
-    .into();
+    ];
+    if motility == "thermal" {
+        overrides.extend([
+            "model.kind=tvm".into(),
+            "model.v0=0".into(),
+            "model.temperature=4.5e-4".into(),
+        ]);
+    } else {
+        overrides.extend(["model.v0=0.1".into(), format!("model.motility={motility}")]);
+    }
     let mut scene = Scene::from_text(tissue::scene::DEFAULT_SCENE, "benchmark", &overrides)
         .expect("valid benchmark scene");
     // The bare step: no observers (see benches/observers.rs for their cost).
@@ -28,14 +38,14 @@ fn scene(n: usize, motility: &str) -> Scene {
     scene
 }
 
-fn avm_step(c: &mut Criterion) {
+fn model_step(c: &mut Criterion) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("thread pool");
-    let mut group = c.benchmark_group("avm_step_1thread");
+    let mut group = c.benchmark_group("step_1thread");
     for n in [300, 3000] {
-        for motility in ["vertex-mean", "centroid"] {
+        for motility in ["vertex-mean", "centroid", "thermal"] {
             let mut sim = Simulation::new(&scene(n, motility)).expect("initial state");
             let mut step = 0u64;
             // Leave the Voronoi start behind: the scene's relaxation, then
@@ -48,7 +58,12 @@ fn avm_step(c: &mut Criterion) {
                 }
             });
             group.throughput(Throughput::Elements(n as u64));
-            group.bench_function(format!("N{n}/{motility}"), |b| {
+            let name = if motility == "thermal" {
+                format!("tvm/N{n}")
+            } else {
+                format!("avm/N{n}/{motility}")
+            };
+            group.bench_function(name, |b| {
                 pool.install(|| {
                     b.iter(|| {
                         step += 1;
@@ -61,5 +76,5 @@ fn avm_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, avm_step);
+criterion_group!(benches, model_step);
 criterion_main!(benches);
