@@ -8,7 +8,8 @@
 //!
 //! The TVM step (forces without motility, Brownian noise on every vertex,
 //! T1 pass when due) is measured the same way at T = 4.5e-4, the paper's
-//! temperature.
+//! temperature, and the SPV step (forces through the circumcentres,
+//! self-propulsion, Delaunay test and rebuild when needed) at v0 = 0.1.
 //!
 //! Run: `cargo bench --bench model_step`.
 
@@ -28,6 +29,8 @@ fn scene(n: usize, motility: &str) -> Scene {
             "model.v0=0".into(),
             "model.temperature=4.5e-4".into(),
         ]);
+    } else if motility == "voronoi" {
+        overrides.extend(["model.kind=spv".into(), "model.v0=0.1".into()]);
     } else {
         overrides.extend(["model.v0=0.1".into(), format!("model.motility={motility}")]);
     }
@@ -45,7 +48,7 @@ fn model_step(c: &mut Criterion) {
         .expect("thread pool");
     let mut group = c.benchmark_group("step_1thread");
     for n in [300, 3000] {
-        for motility in ["vertex-mean", "centroid", "thermal"] {
+        for motility in ["vertex-mean", "centroid", "thermal", "voronoi"] {
             let mut sim = Simulation::new(&scene(n, motility)).expect("initial state");
             let mut step = 0u64;
             // Leave the Voronoi start behind: the scene's relaxation, then
@@ -58,10 +61,10 @@ fn model_step(c: &mut Criterion) {
                 }
             });
             group.throughput(Throughput::Elements(n as u64));
-            let name = if motility == "thermal" {
-                format!("tvm/N{n}")
-            } else {
-                format!("avm/N{n}/{motility}")
+            let name = match motility {
+                "thermal" => format!("tvm/N{n}"),
+                "voronoi" => format!("spv/N{n}"),
+                _ => format!("avm/N{n}/{motility}"),
             };
             group.bench_function(name, |b| {
                 pool.install(|| {

@@ -82,6 +82,9 @@ pub enum ModelKind {
     Avm,
     /// Thermal vertex model: vertex mesh, Brownian vertices (`v0` must be 0).
     Tvm,
+    /// Self-propelled Voronoi model: Voronoi cells of self-propelled centres
+    /// (the `[t1]` table does not apply).
+    Spv,
 }
 
 impl ModelKind {
@@ -90,6 +93,7 @@ impl ModelKind {
         match self {
             ModelKind::Avm => "avm",
             ModelKind::Tvm => "tvm",
+            ModelKind::Spv => "spv",
         }
     }
 }

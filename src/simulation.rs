@@ -30,6 +30,7 @@ use tissue_models::delaunay::PeriodicDelaunay;
 use tissue_models::tissue::Snapshot;
 use tissue_models::vertex_mesh::{Motility, ShapeParams, VertexMesh};
 use tissue_models::vertex_model::{T1Protocol, VertexModel};
+use tissue_models::voronoi_model::VoronoiModel;
 use tissue_models::{ModelError, PeriodicBox, Tissue, Vec2};
 
 /// A run stopped because the state became invalid.
@@ -182,9 +183,16 @@ impl Simulation {
                     t1,
                 ))
             }
+            ModelKind::Spv => {
+                let shape = ShapeParams { ka: m.ka, kp: m.kp };
+                Box::new(
+                    VoronoiModel::new(bx, &centres, shape, m.a0, m.s0 * m.a0.sqrt())
+                        .map_err(|e| bad_start(e.to_string()))?,
+                )
+            }
         };
         model.sanity_check().map_err(|e| bad_start(e.to_string()))?;
-        let drive = (m.kind == ModelKind::Avm && (m.v0 > 0.0 || m.dr > 0.0))
+        let drive = (m.kind != ModelKind::Tvm && (m.v0 > 0.0 || m.dr > 0.0))
             .then(|| ActiveDrive::new(m.v0, m.dr, scene.seed, model.cell_tags()));
         let thermal = (m.temperature > 0.0).then(|| ThermalDrive::new(m.temperature, scene.seed));
         let n_dof = model.n_dof();

@@ -187,6 +187,16 @@ impl PeriodicDelaunay {
     /// For each point, the triangles around it in counter-clockwise order
     /// (the vertices of its Voronoi cell, counter-clockwise).
     pub fn triangles_around_points(&self) -> Result<Vec<Vec<u32>>, DelaunayError> {
+        Ok(self
+            .corners_around_points()?
+            .into_iter()
+            .map(|ring| ring.into_iter().map(|(t, _)| t).collect())
+            .collect())
+    }
+
+    /// [`PeriodicDelaunay::triangles_around_points`] with, for each triangle,
+    /// which of its corners the point is.
+    pub fn corners_around_points(&self) -> Result<Vec<Vec<(u32, u8)>>, DelaunayError> {
         let n = self.points.len();
         let mut first: Vec<Option<(u32, u8)>> = vec![None; n];
         for (t, tri) in self.triangles.iter().enumerate() {
@@ -201,7 +211,7 @@ impl PeriodicDelaunay {
             let mut ring = Vec::new();
             let (mut t, mut k) = start;
             loop {
-                ring.push(t);
+                ring.push((t, k));
                 // Next triangle counter-clockwise around corner k of t: across
                 // the edge from corner k+2 to corner k; in the neighbour that
                 // edge runs from our point, so our point is its start corner.
@@ -223,7 +233,7 @@ impl PeriodicDelaunay {
 }
 
 /// Circumcentre of the triangle `(0, b, c)`.
-fn circumcentre(b: Vec2, c: Vec2) -> Vec2 {
+pub(crate) fn circumcentre(b: Vec2, c: Vec2) -> Vec2 {
     let d = 2.0 * (b.x * c.y - b.y * c.x);
     let (b2, c2) = (b.norm_squared(), c.norm_squared());
     Vec2::new(c.y * b2 - b.y * c2, b.x * c2 - c.x * b2) / d

@@ -19,6 +19,7 @@ pub mod polygon;
 pub mod tissue;
 pub mod vertex_mesh;
 pub mod vertex_model;
+pub mod voronoi_model;
 
 /// A 2D vector of `f64` (positions, displacements, forces).
 pub type Vec2 = nalgebra::Vector2<f64>;

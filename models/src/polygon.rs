@@ -92,6 +92,23 @@ pub fn centroid_pull(
     ds_n / (6.0 * area) - area_gradient(prev, next) * (n.dot(&centroid) / area)
 }
 
+/// `A sigma` of one cell for the tissue stress (`MODEL_SPEC.md`, "Tissue
+/// stress"): `-Pi A I + T sum_e l_e (x) l_e / |l_e|` as `[xx, xy, yy]`, with
+/// tension `T` and pressure `Pi` of the cell and `v` its polygon.
+pub fn area_weighted_stress(v: &[Vec2], tension: f64, pressure: f64) -> [f64; 3] {
+    let n = v.len();
+    let area = area(v);
+    let mut s = [-pressure * area, 0.0, -pressure * area];
+    for k in 0..n {
+        let l = v[(k + 1) % n] - v[k];
+        let len = l.norm();
+        s[0] += tension * l.x * l.x / len;
+        s[1] += tension * l.x * l.y / len;
+        s[2] += tension * l.y * l.y / len;
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -26,18 +26,10 @@ impl VertexMesh {
             let perimeter = polygon::perimeter(&poly);
             let tension = 2.0 * shape.kp * (perimeter - targets.p0[a]);
             let pressure = -2.0 * shape.ka * (area - targets.a0[a]);
-            let n = poly.len();
-            let mut edges = [0.0; 3];
-            for k in 0..n {
-                let l = poly[(k + 1) % n] - poly[k];
-                let len = l.norm();
-                edges[0] += l.x * l.x / len;
-                edges[1] += l.x * l.y / len;
-                edges[2] += l.y * l.y / len;
+            let s = polygon::area_weighted_stress(&poly, tension, pressure);
+            for k in 0..3 {
+                total[k] += s[k];
             }
-            total[0] += -pressure * area + tension * edges[0];
-            total[1] += tension * edges[1];
-            total[2] += -pressure * area + tension * edges[2];
         }
         let box_area = self.periodic_box.lx() * self.periodic_box.ly();
         total.map(|s| s / box_area)

@@ -1,0 +1,495 @@
+//! The self-propelled Voronoi (SPV) geometry: cell centres are the degrees
+//! of freedom, cells are their periodic Voronoi polygons (`MODEL_SPEC.md`,
+//! "Self-Propelled Voronoi").
+//!
+//! Forces go through the Voronoi vertices: each is the circumcentre `h` of a
+//! Delaunay triangle `(i, j, k)`; `dE/dh` sums the polygon gradients of the
+//! three cells that share `h`, and the force on centre `i` is
+//! `-sum_h (dh/dr_i)^T dE/dh` with the 2 x 2 circumcentre Jacobian.
+//!
+//! Topology: after every move the circumcentres are updated and every edge
+//! is tested (the opposite corner of the neighbouring triangle must lie
+//! outside the circumcircle). When one fails, the triangulation is rebuilt
+//! through spade with ghost images (`delaunay_rebuilds`); otherwise it is
+//! kept (`delaunay_kept`). Either way it is exactly Delaunay after every
+//! step. A local flip repair, which would avoid most rebuilds, is not
+//! written yet.
+
+use crate::delaunay::{circumcentre, PeriodicDelaunay};
+use crate::polygon::{self, area_gradient, perimeter_gradient};
+use crate::tissue::{ModelError, Snapshot, Tissue};
+use crate::vertex_mesh::forces::Targets;
+use crate::vertex_mesh::{MeshError, ShapeParams};
+use crate::{PeriodicBox, Vec2};
+
+/// `dh/db` and `dh/dc` (row-major 2 x 2: `m[r][c] = d h_r / d x_c`) of the
+/// circumcentre `h` of the triangle `(0, b, c)`.
+pub fn circumcentre_jacobians(b: Vec2, c: Vec2) -> [[[f64; 2]; 2]; 2] {
+    let d = 2.0 * (b.x * c.y - b.y * c.x);
+    let (b2, c2) = (b.norm_squared(), c.norm_squared());
+    let nx = c.y * b2 - b.y * c2;
+    let ny = b.x * c2 - c.x * b2;
+    // Derivatives of (nx, ny, d) with respect to (bx, by) and (cx, cy).
+    let dn_b = [
+        [2.0 * b.x * c.y, 2.0 * b.y * c.y - c2],
+        [c2 - 2.0 * b.x * c.x, -2.0 * b.y * c.x],
+    ];
+    let dd_b = [2.0 * c.y, -2.0 * c.x];
+    let dn_c = [
+        [-2.0 * c.x * b.y, b2 - 2.0 * c.y * b.y],
+        [2.0 * c.x * b.x - b2, 2.0 * c.y * b.x],
+    ];
+    let dd_c = [-2.0 * b.y, 2.0 * b.x];
+    let quotient = |dn: [[f64; 2]; 2], dd: [f64; 2]| {
+        let mut m = [[0.0; 2]; 2];
+        for (r, num) in [nx, ny].into_iter().enumerate() {
+            for col in 0..2 {
+                m[r][col] = (dn[r][col] * d - num * dd[col]) / (d * d);
+            }
+        }
+        m
+    };
+    [quotient(dn_b, dd_b), quotient(dn_c, dd_c)]
+}
+
+/// The Voronoi model: centres, their triangulation, energy parameters.
+#[derive(Clone, Debug)]
+pub struct VoronoiModel {
+    periodic_box: PeriodicBox,
+    /// Centres, wrapped, in cell order.
+    points: Vec<Vec2>,
+    tags: Vec<u64>,
+    shape: ShapeParams,
+    targets: Targets,
+    delaunay: PeriodicDelaunay,
+    /// For each cell, its triangles counter-clockwise and its corner in each.
+    rings: Vec<Vec<(u32, u8)>>,
+    rebuilds: u64,
+    kept: u64,
+    /// Per triangle: `dE/dh`, and the Jacobians of `h` for its 3 corners.
+    de_dh: Vec<Vec2>,
+    jacobians: Vec<[[[f64; 2]; 2]; 3]>,
+}
+
+impl VoronoiModel {
+    /// The Voronoi model of `points` with uniform targets `a0`, `p0`.
+    pub fn new(
+        periodic_box: PeriodicBox,
+        points: &[Vec2],
+        shape: ShapeParams,
+        a0: f64,
+        p0: f64,
+    ) -> Result<Self, MeshError> {
+        let n = points.len();
+        let mut model = Self {
+            periodic_box,
+            points: points.iter().map(|p| periodic_box.wrap(*p)).collect(),
+            tags: (0..n as u64).collect(),
+            shape,
+            targets: Targets {
+                a0: vec![a0; n],
+                p0: vec![p0; n],
+            },
+            delaunay: PeriodicDelaunay::new(periodic_box, points)
+                .map_err(|e| MeshError::Topology(e.to_string()))?,
+            rings: Vec::new(),
+            rebuilds: 0,
+            kept: 0,
+            de_dh: Vec::new(),
+            jacobians: Vec::new(),
+        };
+        model.rings = model
+            .delaunay
+            .corners_around_points()
+            .map_err(|e| MeshError::Topology(e.to_string()))?;
+        Ok(model)
+    }
+
+    /// Rebuilds the triangulation of the current centres.
+    fn rebuild(&mut self) -> Result<(), MeshError> {
+        self.delaunay = PeriodicDelaunay::new(self.periodic_box, &self.points)
+            .map_err(|e| MeshError::Topology(e.to_string()))?;
+        self.rings = self
+            .delaunay
+            .corners_around_points()
+            .map_err(|e| MeshError::Topology(e.to_string()))?;
+        self.rebuilds += 1;
+        Ok(())
+    }
+
+    /// Corner positions of triangle `t` as one consistent periodic copy:
+    /// corners 1 and 2 as minimum images relative to corner 0 (triangles are
+    /// far smaller than half the box).
+    fn corners(&self, t: usize) -> [Vec2; 3] {
+        let c = self.delaunay.triangles[t]
+            .corners
+            .map(|i| self.points[i as usize]);
+        let bx = self.periodic_box;
+        [
+            c[0],
+            c[0] + bx.delta(c[0], c[1]),
+            c[0] + bx.delta(c[0], c[2]),
+        ]
+    }
+
+    /// Recomputes every circumcentre from the current centres.
+    fn update_circumcentres(&mut self) {
+        for t in 0..self.delaunay.triangles.len() {
+            let [p0, p1, p2] = self.corners(t);
+            self.delaunay.triangles[t].circumcentre =
+                self.periodic_box.wrap(p0 + circumcentre(p1 - p0, p2 - p0));
+        }
+    }
+
+    /// The first edge whose neighbouring corner lies inside the triangle's
+    /// circumcircle, as `(triangle, corner)`.
+    fn first_non_delaunay(&self) -> Option<(usize, usize)> {
+        for (t, tri) in self.delaunay.triangles.iter().enumerate() {
+            let h = tri.circumcentre;
+            let r2 = self
+                .periodic_box
+                .delta(h, self.points[tri.corners[0] as usize])
+                .norm_squared();
+            for &(nt, ne) in &tri.neighbours {
+                let other = &self.delaunay.triangles[nt as usize];
+                let opposite = other.corners[(ne as usize + 2) % 3] as usize;
+                let d2 = self
+                    .periodic_box
+                    .delta(h, self.points[opposite])
+                    .norm_squared();
+                if d2 < r2 * (1.0 - 2e-9) {
+                    return Some((t, opposite));
+                }
+            }
+        }
+        None
+    }
+
+    /// Cell `a`'s Voronoi polygon relative to its centre.
+    fn polygon(&self, a: usize, out: &mut Vec<Vec2>) {
+        out.clear();
+        let c = self.points[a];
+        out.extend(self.rings[a].iter().map(|&(t, _)| {
+            self.periodic_box
+                .delta(c, self.delaunay.triangles[t as usize].circumcentre)
+        }));
+    }
+
+    /// Delaunay rebuilds so far.
+    pub fn rebuilds(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// Checks that no centre lies inside the circumcircle of any triangle,
+    /// by brute force over all centres within reach of each circumcircle
+    /// (O(N^2), independent of the code that builds the triangulation).
+    pub fn check_delaunay_brute_force(&self) -> Result<(), MeshError> {
+        for (t, tri) in self.delaunay.triangles.iter().enumerate() {
+            let h = tri.circumcentre;
+            let r = self
+                .periodic_box
+                .delta(h, self.points[tri.corners[0] as usize])
+                .norm();
+            for (i, p) in self.points.iter().enumerate() {
+                if tri.corners.contains(&(i as u32)) {
+                    continue;
+                }
+                let d = self.periodic_box.delta(h, *p).norm();
+                if d < r * (1.0 - 1e-9) {
+                    return Err(MeshError::Geometry(format!(
+                        "centre {i} lies inside the circumcircle of triangle {t} ({d} < {r})"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Tissue for VoronoiModel {
+    fn periodic_box(&self) -> PeriodicBox {
+        self.periodic_box
+    }
+
+    fn n_cells(&self) -> usize {
+        self.points.len()
+    }
+
+    fn cell_tags(&self) -> &[u64] {
+        &self.tags
+    }
+
+    fn n_dof(&self) -> usize {
+        self.points.len()
+    }
+
+    fn velocities(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
+        let nt = self.delaunay.triangles.len();
+        self.de_dh.clear();
+        self.de_dh.resize(nt, Vec2::zeros());
+        self.jacobians.clear();
+        for t in 0..nt {
+            let [p0, p1, p2] = self.corners(t);
+            let [jb, jc] = circumcentre_jacobians(p1 - p0, p2 - p0);
+            let mut ja = [[0.0; 2]; 2];
+            for r in 0..2 {
+                for c in 0..2 {
+                    ja[r][c] = f64::from(u8::from(r == c)) - jb[r][c] - jc[r][c];
+                }
+            }
+            self.jacobians.push([ja, jb, jc]);
+        }
+        let mut poly = Vec::new();
+        for a in 0..self.points.len() {
+            self.polygon(a, &mut poly);
+            let n = poly.len();
+            let area = polygon::area(&poly);
+            let perimeter = polygon::perimeter(&poly);
+            let ta = 2.0 * self.shape.ka * (area - self.targets.a0[a]);
+            let tp = 2.0 * self.shape.kp * (perimeter - self.targets.p0[a]);
+            for (m, &(t, _)) in self.rings[a].iter().enumerate() {
+                let (prev, cur, next) = (poly[(m + n - 1) % n], poly[m], poly[(m + 1) % n]);
+                self.de_dh[t as usize] +=
+                    ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, cur, next);
+            }
+        }
+        for (a, v) in out.iter_mut().enumerate() {
+            let mut f = Vec2::zeros();
+            for &(t, k) in &self.rings[a] {
+                let g = self.de_dh[t as usize];
+                let j = self.jacobians[t as usize][k as usize];
+                f -= Vec2::new(j[0][0] * g.x + j[1][0] * g.y, j[0][1] * g.x + j[1][1] * g.y);
+            }
+            *v = f + propulsion.map_or(Vec2::zeros(), |p| p[a]);
+        }
+    }
+
+    fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {
+        if let Some((index, d)) = displacement
+            .iter()
+            .enumerate()
+            .find(|(_, d)| !(d.x.is_finite() && d.y.is_finite()))
+        {
+            let r = self.points[index] + d;
+            return Err(ModelError::NonFinite {
+                index,
+                x: r.x,
+                y: r.y,
+            });
+        }
+        for (p, d) in self.points.iter_mut().zip(displacement) {
+            *p = self.periodic_box.wrap(*p + d);
+        }
+        Ok(())
+    }
+
+    fn after_step(&mut self, _step: u64) -> bool {
+        self.maintain_topology();
+        true
+    }
+
+    fn maintain_topology(&mut self) {
+        self.update_circumcentres();
+        if self.first_non_delaunay().is_none() {
+            self.kept += 1;
+            return;
+        }
+        // A failed rebuild keeps the old triangulation; the sanity check
+        // then reports the state (it is not Delaunay).
+        let _ = self.rebuild();
+    }
+
+    fn cell_centres(&self, out: &mut Vec<Vec2>) {
+        out.clear();
+        out.extend_from_slice(&self.points);
+    }
+
+    fn shape_energy(&self) -> f64 {
+        let mut poly = Vec::new();
+        (0..self.points.len())
+            .map(|a| {
+                self.polygon(a, &mut poly);
+                self.shape.ka * (polygon::area(&poly) - self.targets.a0[a]).powi(2)
+                    + self.shape.kp * (polygon::perimeter(&poly) - self.targets.p0[a]).powi(2)
+            })
+            .sum()
+    }
+
+    fn mean_shape_index(&self) -> f64 {
+        let mut poly = Vec::new();
+        let n = self.points.len();
+        (0..n)
+            .map(|a| {
+                self.polygon(a, &mut poly);
+                polygon::perimeter(&poly) / polygon::area(&poly).sqrt()
+            })
+            .sum::<f64>()
+            / n as f64
+    }
+
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        vec![
+            ("delaunay_rebuilds", self.rebuilds),
+            ("delaunay_kept", self.kept),
+        ]
+    }
+
+    fn stress(&self) -> Option<[f64; 3]> {
+        // The per-cell formula on the Voronoi polygons (the usual cell-shape
+        // stress; not the affine derivative, since Voronoi cells do not
+        // deform affinely with their centres).
+        let mut poly = Vec::new();
+        let mut total = [0.0; 3];
+        for a in 0..self.points.len() {
+            self.polygon(a, &mut poly);
+            let area = polygon::area(&poly);
+            let perimeter = polygon::perimeter(&poly);
+            let tension = 2.0 * self.shape.kp * (perimeter - self.targets.p0[a]);
+            let pressure = -2.0 * self.shape.ka * (area - self.targets.a0[a]);
+            let s = polygon::area_weighted_stress(&poly, tension, pressure);
+            for k in 0..3 {
+                total[k] += s[k];
+            }
+        }
+        Some(total.map(|s| s / self.periodic_box.area()))
+    }
+
+    fn sanity_check(&self) -> Result<(), ModelError> {
+        // Every cell positive, areas summing to the box area, and the local
+        // Delaunay test on every edge (for a triangulation, locally Delaunay
+        // everywhere is Delaunay; the brute-force test is in the tests).
+        let mut total = 0.0;
+        let mut poly = Vec::new();
+        for a in 0..self.points.len() {
+            self.polygon(a, &mut poly);
+            let area = polygon::area(&poly);
+            if area.is_nan() || area <= 0.0 {
+                return Err(MeshError::Geometry(format!(
+                    "Voronoi cell {a} (tag {}) has area {area}",
+                    self.tags[a]
+                ))
+                .into());
+            }
+            total += area;
+        }
+        let box_area = self.periodic_box.area();
+        if (total - box_area).abs() > 1e-8 * box_area {
+            return Err(MeshError::Geometry(format!(
+                "Voronoi areas sum to {total}, the box area is {box_area}"
+            ))
+            .into());
+        }
+        if let Some((t, opposite)) = self.first_non_delaunay() {
+            return Err(MeshError::Geometry(format!(
+                "triangle {t} is not Delaunay: centre {opposite} lies inside its circumcircle"
+            ))
+            .into());
+        }
+        Ok(())
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let mut offsets = vec![0u64];
+        let mut cells = Vec::new();
+        for ring in &self.rings {
+            cells.extend(ring.iter().map(|&(t, _)| u64::from(t)));
+            offsets.push(cells.len() as u64);
+        }
+        Snapshot {
+            vertices: self
+                .delaunay
+                .triangles
+                .iter()
+                .map(|t| t.circumcentre)
+                .collect(),
+            cell_offsets: offsets,
+            cell_vertices: cells,
+            centres: self.points.clone(),
+            tags: self.tags.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn random_points(n: usize, seed: u64) -> (PeriodicBox, Vec<Vec2>) {
+        let l = (n as f64).sqrt();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let pts = (0..n)
+            .map(|_| Vec2::new(rng.random_range(0.0..l), rng.random_range(0.0..l)))
+            .collect();
+        (PeriodicBox::new(l, l), pts)
+    }
+
+    #[test]
+    fn circumcentre_jacobians_match_finite_differences() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+        for _ in 0..50 {
+            let b = Vec2::new(rng.random_range(0.2..1.5), rng.random_range(-1.0..1.0));
+            let c = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(0.3..1.5));
+            let [jb, jc] = circumcentre_jacobians(b, c);
+            let h = 1e-6;
+            for col in 0..2 {
+                let mut e = Vec2::zeros();
+                e[col] = h;
+                let db = (circumcentre(b + e, c) - circumcentre(b - e, c)) / (2.0 * h);
+                let dc = (circumcentre(b, c + e) - circumcentre(b, c - e)) / (2.0 * h);
+                for r in 0..2 {
+                    assert!((jb[r][col] - db[r]).abs() < 1e-6 * (1.0 + db[r].abs()));
+                    assert!((jc[r][col] - dc[r]).abs() < 1e-6 * (1.0 + dc[r].abs()));
+                }
+            }
+        }
+    }
+
+    /// Forces equal minus the finite-difference gradient of the energy with
+    /// respect to each centre (the triangulation rebuilt for each
+    /// perturbation), on random point sets, centres near the box edge
+    /// included.
+    #[test]
+    fn forces_are_minus_energy_gradient() {
+        let shape = ShapeParams { ka: 1.0, kp: 1.0 };
+        for (n, seed) in [(30, 1), (60, 2)] {
+            let (bx, mut pts) = random_points(n, seed);
+            // Put a few centres within 0.01 of the box edges.
+            pts[0].x = 0.004;
+            pts[1].y = bx.ly() - 0.006;
+            pts[2] = Vec2::new(bx.lx() - 0.003, 0.002);
+            let mut model = VoronoiModel::new(bx, &pts, shape, 1.0, 3.8).unwrap();
+            let mut f = vec![Vec2::zeros(); n];
+            model.velocities(None, &mut f);
+            let energy = |p: &[Vec2]| {
+                VoronoiModel::new(bx, p, shape, 1.0, 3.8)
+                    .unwrap()
+                    .shape_energy()
+            };
+            let h = 1e-6;
+            for i in [0, 1, 2, 5, n / 2, n - 1] {
+                for k in 0..2 {
+                    let mut plus = pts.clone();
+                    let mut minus = pts.clone();
+                    plus[i][k] += h;
+                    minus[i][k] -= h;
+                    let fd = -(energy(&plus) - energy(&minus)) / (2.0 * h);
+                    assert!(
+                        (f[i][k] - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+                        "N = {n}, centre {i}, component {k}: force {} vs {fd}",
+                        f[i][k]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn local_and_brute_force_delaunay_checks_agree_on_a_fresh_triangulation() {
+        let (bx, pts) = random_points(200, 3);
+        let model =
+            VoronoiModel::new(bx, &pts, ShapeParams { ka: 1.0, kp: 1.0 }, 1.0, 3.8).unwrap();
+        model.sanity_check().unwrap();
+        model.check_delaunay_brute_force().unwrap();
+    }
+}
