@@ -4,6 +4,7 @@
 //!
 //! * [`scene`]: scene files, `--set` overrides, validation.
 //! * [`analyze`]: observables recomputed from a saved trajectory.
+//! * [`compare`]: several scenes side by side, one table and overlaid plots.
 //! * [`noise`]: counter-based random numbers keyed by (seed, step, tag, purpose).
 //! * [`drive`]: the active drive (polarity with rotational diffusion).
 //! * [`integrator`]: time stepping of the degrees of freedom.
@@ -18,6 +19,7 @@
 #![forbid(unsafe_code)]
 
 pub mod analyze;
+pub mod compare;
 pub mod drive;
 pub mod integrator;
 pub mod noise;

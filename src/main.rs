@@ -33,6 +33,20 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Run several scenes (for example configs/avm.toml configs/spv.toml) one
+    /// after the other, single-threaded, and write one comparison table and
+    /// overlaid MSD and Q(t) plots.
+    Compare {
+        /// Scene files (TOML), at least one.
+        #[arg(required = true)]
+        scenes: Vec<PathBuf>,
+        /// Output directory (must not exist or be empty); default runs/compare-<UTC time>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a field in every scene (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
     /// Recompute the dynamics observables of a run from its trajectory.
     Analyze {
         /// Run directory with a `trajectory/`.
@@ -61,6 +75,12 @@ fn load(scene: Option<&Path>, set: &[String]) -> Result<(Scene, String), SceneEr
     }
 }
 
+/// `runs/<prefix>-<UTC time>`.
+fn default_out(prefix: &str) -> PathBuf {
+    let stamp = tissue::output::utc_now().replace([':', '-'], "");
+    PathBuf::from("runs").join(format!("{prefix}-{stamp}"))
+}
+
 fn input_error(e: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
@@ -69,6 +89,42 @@ fn input_error(e: impl std::fmt::Display) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Compare { scenes, out, set } => {
+            let out = out.unwrap_or_else(|| default_out("compare"));
+            if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
+                return input_error(e);
+            }
+            let mut runs = Vec::new();
+            for path in &scenes {
+                let scene = match Scene::from_file(path, &set) {
+                    Ok(s) => tissue::compare::with_dynamics(s),
+                    Err(e) => return input_error(e),
+                };
+                let sim = match Simulation::new(&scene) {
+                    Ok(sim) => sim,
+                    Err(e) => return input_error(format!("{}: {e}", path.display())),
+                };
+                let name = path
+                    .file_stem()
+                    .map_or("scene".into(), |s| s.to_string_lossy().to_string());
+                runs.push((name, scene, sim));
+            }
+            match tissue::compare::compare(runs, &out) {
+                Ok(rows) => {
+                    print!("{}", tissue::compare::table(&rows));
+                    println!("results in {}", out.display());
+                    if rows.iter().any(|r| r.status != "complete") {
+                        eprintln!("error: a run failed (see its summary.json)");
+                        return ExitCode::from(1);
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Command::Analyze { run_dir, out } => {
             let out = out.unwrap_or_else(|| run_dir.join("analysis"));
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
@@ -118,10 +174,7 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(e) => return input_error(e),
             };
-            let out = out.unwrap_or_else(|| {
-                let stamp = tissue::output::utc_now().replace([':', '-'], "");
-                PathBuf::from("runs").join(format!("{}-{stamp}", scene.model.kind.name()))
-            });
+            let out = out.unwrap_or_else(|| default_out(scene.model.kind.name()));
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
                 return input_error(e);
             }

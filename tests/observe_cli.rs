@@ -162,3 +162,60 @@ fn replicas_average_and_each_equals_its_single_run() {
         );
     }
 }
+
+/// `tissue compare` runs each scene into its own directory and writes one
+/// table and overlaid plots; a bad scene among them stops it before
+/// anything is written.
+#[test]
+fn compare_writes_one_table_and_overlaid_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let avm = dir.path().join("avm.toml");
+    let spv = dir.path().join("spv.toml");
+    let observed = format!("{SCENE}[observe.dynamics]\nevery = 0.1\norigin_every = 1.0\n");
+    std::fs::write(&avm, &observed).unwrap();
+    std::fs::write(
+        &spv,
+        observed.replace("[model]\n", "[model]\nkind = \"spv\"\n"),
+    )
+    .unwrap();
+    let out = dir.path().join("cmp");
+    let o = tissue(&[
+        "compare",
+        avm.to_str().unwrap(),
+        spv.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = json(&out.join("compare.json"));
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(
+        (rows[0]["model"].as_str(), rows[1]["model"].as_str()),
+        (Some("avm"), Some("spv"))
+    );
+    for r in rows {
+        assert!(
+            r["diffusion"].as_f64().unwrap() > 0.0 && r["steps_per_second"].as_f64().unwrap() > 0.0
+        );
+    }
+    assert!(out.join("00-avm/summary.json").is_file() && out.join("01-spv/summary.json").is_file());
+    assert!(std::fs::read_to_string(out.join("compare.md"))
+        .unwrap()
+        .contains("| spv | spv | complete |"));
+    for p in ["msd.png", "msd.svg", "overlap.png", "overlap.svg"] {
+        assert!(out.join("plots").join(p).is_file(), "{p}");
+    }
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[model]\nka = -1.0\n").unwrap();
+    let out2 = dir.path().join("cmp2");
+    let o = tissue(&[
+        "compare",
+        avm.to_str().unwrap(),
+        bad.to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!out2.exists());
+}

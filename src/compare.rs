@@ -1,0 +1,130 @@
+//! `tissue compare SCENE...`: several scenes (typically the same tissue in
+//! different models) run one after the other, each single-threaded so that
+//! their speeds compare, into `OUT/NN-<scene name>/`, then one table
+//! (`compare.json`, `compare.md`) and overlaid drift-removed MSD and Q(t)
+//! plots. A scene without `[observe.dynamics]` gets the default one: the
+//! table is about those observables.
+
+use crate::observe::write::log10_points;
+use crate::output::{create_run_dir, write_atomic, write_json};
+use crate::plot::{write_plot, Plot, Series};
+use crate::run::run_scene_with;
+use crate::scene::{DynamicsSection, Scene};
+use crate::simulation::Simulation;
+use anyhow::Result;
+use serde::Serialize;
+use std::path::Path;
+
+/// One row of the comparison table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// Scene name (file stem) and its run directory.
+    pub name: String,
+    /// Run directory, relative to the comparison directory.
+    pub dir: String,
+    /// Model.
+    pub model: &'static str,
+    /// `complete` or `failed`.
+    pub status: &'static str,
+    /// tau_alpha (drift removed), when reached.
+    pub tau_alpha: Option<f64>,
+    /// D (drift removed), when fitted.
+    pub diffusion: Option<f64>,
+    /// Long-time MSD exponent.
+    pub long_time_alpha: Option<f64>,
+    /// Mean shape index at the end.
+    pub mean_shape_index: f64,
+    /// Steps per second of the loop, one thread.
+    pub steps_per_second: f64,
+}
+
+/// Adds the default dynamics observer to a scene that has none.
+pub fn with_dynamics(mut scene: Scene) -> Scene {
+    if scene.observe.dynamics.is_none() {
+        scene.observe.dynamics = Some(toml::from_str::<DynamicsSection>("").expect("defaults"));
+    }
+    scene
+}
+
+/// Runs `scenes` (name, scene, initial state) into `out`; returns the rows.
+pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<Vec<Row>> {
+    create_run_dir(out)?;
+    let mut rows = Vec::new();
+    let mut msd = Vec::new();
+    let mut overlap = Vec::new();
+    for (i, (name, scene, sim)) in scenes.into_iter().enumerate() {
+        let dir = format!("{i:02}-{name}");
+        let (s, obs) = run_scene_with(&scene, sim, &out.join(&dir), &name, Some(1))?;
+        let fit = s.observables.diffusion_fit.as_ref();
+        let label = format!("{} ({})", name, s.model);
+        if let Some(c) = &obs.dynamics {
+            msd.push(Series {
+                label: label.clone(),
+                points: log10_points(&c.lag, &c.msd_com_removed, true),
+                guide: false,
+            });
+            overlap.push(Series {
+                label,
+                points: log10_points(&c.lag, &c.overlap_com_removed, false),
+                guide: false,
+            });
+        }
+        rows.push(Row {
+            name,
+            dir,
+            model: s.model,
+            status: s.status,
+            tau_alpha: s.observables.tau_alpha.flatten(),
+            diffusion: fit.map(|f| f.diffusion),
+            long_time_alpha: fit.map(|f| f.long_time_alpha),
+            mean_shape_index: s.mean_shape_index,
+            steps_per_second: s.steps_per_second,
+        });
+    }
+    write_json(&out.join("compare.json"), &rows)?;
+    write_atomic(&out.join("compare.md"), table(&rows).as_bytes())?;
+    let plots = out.join("plots");
+    std::fs::create_dir_all(&plots)?;
+    write_plot(
+        &plots.join("msd"),
+        &Plot {
+            title: "MSD (drift removed)".into(),
+            x_label: "log10 t".into(),
+            y_label: "log10 MSD".into(),
+            series: msd,
+        },
+    )?;
+    write_plot(
+        &plots.join("overlap"),
+        &Plot {
+            title: "Q(t) (drift removed)".into(),
+            x_label: "log10 t".into(),
+            y_label: "Q".into(),
+            series: overlap,
+        },
+    )?;
+    Ok(rows)
+}
+
+/// The rows as a Markdown table.
+pub fn table(rows: &[Row]) -> String {
+    let opt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.4e}"));
+    let mut t = String::from(
+        "| scene | model | status | tau_alpha | D | long-time alpha | mean shape index | steps/s (1 thread) |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for r in rows {
+        t.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {:.4} | {:.0} |\n",
+            r.name,
+            r.model,
+            r.status,
+            opt(r.tau_alpha),
+            opt(r.diffusion),
+            r.long_time_alpha.map_or("-".into(), |a| format!("{a:.3}")),
+            r.mean_shape_index,
+            r.steps_per_second
+        ));
+    }
+    t
+}
