@@ -72,15 +72,16 @@ fn triangulation_stays_delaunay_after_every_step() {
             .unwrap_or_else(|e| panic!("step {step}: {e}"));
         check_empty_circles(sim.model());
     }
-    let rebuilds = sim
+    let changes: u64 = sim
         .model()
         .counters()
         .iter()
-        .find(|(k, _)| *k == "delaunay_rebuilds")
-        .map_or(0, |c| c.1);
+        .filter(|(k, _)| *k == "delaunay_flips" || *k == "delaunay_rebuilds")
+        .map(|c| c.1)
+        .sum();
     assert!(
-        rebuilds > 20,
-        "only {rebuilds} neighbour changes: the test does not exercise them"
+        changes > 20,
+        "only {changes} neighbour changes: the test does not exercise them"
     );
 }
 

@@ -9,11 +9,11 @@
 //!
 //! Topology: after every move the circumcentres are updated and every edge
 //! is tested (the opposite corner of the neighbouring triangle must lie
-//! outside the circumcircle). When one fails, the triangulation is rebuilt
-//! through spade with ghost images (`delaunay_rebuilds`); otherwise it is
-//! kept (`delaunay_kept`). Either way it is exactly Delaunay after every
-//! step. A local flip repair, which would avoid most rebuilds, is not
-//! written yet.
+//! outside the circumcircle). Failing edges are flipped (Lawson's algorithm,
+//! `delaunay_flips`) until every edge passes; if a triangle is inverted, a
+//! flip would make one, or the flips do not converge, the triangulation is
+//! rebuilt through spade with ghost images instead (`delaunay_rebuilds`, the
+//! rescue). Either way it is exactly Delaunay after every step.
 
 use crate::delaunay::{circumcentre, PeriodicDelaunay};
 use crate::polygon::{self, area_gradient, perimeter_gradient};
@@ -65,7 +65,7 @@ pub struct VoronoiModel {
     /// For each cell, its triangles counter-clockwise and its corner in each.
     rings: Vec<Vec<(u32, u8)>>,
     rebuilds: u64,
-    kept: u64,
+    flips: u64,
     /// Per triangle: `dE/dh`, and the Jacobians of `h` for its 3 corners.
     de_dh: Vec<Vec2>,
     jacobians: Vec<[[[f64; 2]; 2]; 3]>,
@@ -94,7 +94,7 @@ impl VoronoiModel {
                 .map_err(|e| MeshError::Topology(e.to_string()))?,
             rings: Vec::new(),
             rebuilds: 0,
-            kept: 0,
+            flips: 0,
             de_dh: Vec::new(),
             jacobians: Vec::new(),
         };
@@ -163,6 +163,136 @@ impl VoronoiModel {
             }
         }
         None
+    }
+
+    /// Twice the signed area of triangle `t` (positive: counter-clockwise).
+    fn orientation(&self, t: usize) -> f64 {
+        let [p0, p1, p2] = self.corners(t);
+        polygon::cross(p1 - p0, p2 - p0)
+    }
+
+    /// Whether the corner opposite edge `k` of triangle `t`, in the
+    /// neighbouring triangle, lies inside `t`'s circumcircle.
+    fn edge_fails(&self, t: usize, k: usize) -> bool {
+        let tri = &self.delaunay.triangles[t];
+        let (nt, ne) = tri.neighbours[k];
+        let opposite = self.delaunay.triangles[nt as usize].corners[(ne as usize + 2) % 3];
+        let h = tri.circumcentre;
+        let r2 = self
+            .periodic_box
+            .delta(h, self.points[tri.corners[0] as usize])
+            .norm_squared();
+        self.periodic_box
+            .delta(h, self.points[opposite as usize])
+            .norm_squared()
+            < r2 * (1.0 - 2e-9)
+    }
+
+    /// Lawson's flips until every edge is locally Delaunay. Returns `false`
+    /// (and leaves a triangulation that the caller must rebuild) when a
+    /// triangle is inverted, a flip would invert one, a flip would touch a
+    /// triangle twice (tiny periodic systems), or it does not converge.
+    fn repair_by_flips(&mut self) -> bool {
+        let nt = self.delaunay.triangles.len();
+        if (0..nt).any(|t| self.orientation(t) <= 0.0) {
+            return false;
+        }
+        let mut queue: Vec<(u32, u8)> = Vec::new();
+        for t in 0..nt {
+            for k in 0..3 {
+                if self.edge_fails(t, k) {
+                    queue.push((t as u32, k as u8));
+                }
+            }
+        }
+        let mut flips = 0;
+        while let Some((t, k)) = queue.pop() {
+            let (t, k) = (t as usize, k as usize);
+            if !self.edge_fails(t, k) {
+                continue;
+            }
+            if flips > 10 * nt || !self.flip(t, k) {
+                return false;
+            }
+            flips += 1;
+            let u = self.delaunay.triangles[t].neighbours[2].0 as usize;
+            for x in [t, u] {
+                for e in 0..3 {
+                    queue.push((x as u32, e as u8));
+                }
+            }
+        }
+        self.flips += flips as u64;
+        match self.delaunay.corners_around_points() {
+            Ok(rings) => self.rings = rings,
+            Err(_) => return false,
+        }
+        self.first_non_delaunay().is_none()
+    }
+
+    /// Flips edge `k` of triangle `t`: `t = (a, b, c)` and its neighbour
+    /// `u = (b, a, d)` become `t = (c, a, d)` and `u = (d, b, c)`, their
+    /// shared edge `c - d` being edge 2 of both. Refused (nothing changed)
+    /// when a new triangle would not be counter-clockwise or the outer
+    /// neighbours include `t` or `u`.
+    fn flip(&mut self, t: usize, k: usize) -> bool {
+        let tri = self.delaunay.triangles[t].clone();
+        let (u, m) = tri.neighbours[k];
+        let (u, m) = (u as usize, m as usize);
+        if u == t {
+            return false;
+        }
+        let other = self.delaunay.triangles[u].clone();
+        let (a, b, c) = (
+            tri.corners[k],
+            tri.corners[(k + 1) % 3],
+            tri.corners[(k + 2) % 3],
+        );
+        let d = other.corners[(m + 2) % 3];
+        let n_bc = tri.neighbours[(k + 1) % 3];
+        let n_ca = tri.neighbours[(k + 2) % 3];
+        let n_ad = other.neighbours[(m + 1) % 3];
+        let n_db = other.neighbours[(m + 2) % 3];
+        if [n_bc, n_ca, n_ad, n_db]
+            .iter()
+            .any(|&(x, _)| x as usize == t || x as usize == u)
+        {
+            return false;
+        }
+        let bx = self.periodic_box;
+        let (pa, pb, pc, pd) = (
+            self.points[a as usize],
+            self.points[b as usize],
+            self.points[c as usize],
+            self.points[d as usize],
+        );
+        // Orientation of the new triangles from minimum images around c.
+        let (ra, rb, rd) = (bx.delta(pc, pa), bx.delta(pc, pb), bx.delta(pc, pd));
+        if polygon::cross(ra, rd) <= 0.0 || polygon::cross(rb - rd, -rd) <= 0.0 {
+            return false;
+        }
+        {
+            let t_new = &mut self.delaunay.triangles[t];
+            t_new.corners = [c, a, d];
+            t_new.neighbours = [n_ca, n_ad, (u as u32, 2)];
+        }
+        {
+            let u_new = &mut self.delaunay.triangles[u];
+            u_new.corners = [d, b, c];
+            u_new.neighbours = [n_db, n_bc, (t as u32, 2)];
+        }
+        for (owner, edge, (x, e)) in [(t, 0u8, n_ca), (t, 1, n_ad), (u, 0, n_db), (u, 1, n_bc)] {
+            self.delaunay.triangles[x as usize].neighbours[e as usize] = (owner as u32, edge);
+        }
+        for x in [t, u] {
+            let [p0, p1, p2] = self.corners(x);
+            let tri = &mut self.delaunay.triangles[x];
+            tri.circumcentre = bx.wrap(p0 + circumcentre(p1 - p0, p2 - p0));
+            // A consistent copy with corner 0 unshifted (the shifts of the
+            // construction no longer apply once corners have moved).
+            tri.shifts = [[0, 0]; 3];
+        }
+        true
     }
 
     /// Cell `a`'s Voronoi polygon relative to its centre.
@@ -290,8 +420,7 @@ impl Tissue for VoronoiModel {
 
     fn maintain_topology(&mut self) {
         self.update_circumcentres();
-        if self.first_non_delaunay().is_none() {
-            self.kept += 1;
+        if self.first_non_delaunay().is_none() || self.repair_by_flips() {
             return;
         }
         // A failed rebuild keeps the old triangulation; the sanity check
@@ -330,7 +459,7 @@ impl Tissue for VoronoiModel {
     fn counters(&self) -> Vec<(&'static str, u64)> {
         vec![
             ("delaunay_rebuilds", self.rebuilds),
-            ("delaunay_kept", self.kept),
+            ("delaunay_flips", self.flips),
         ]
     }
 
@@ -481,6 +610,56 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// Canonical corner triples of a triangulation (each rotated to start at
+    /// its smallest corner), sorted.
+    fn triples(d: &PeriodicDelaunay) -> Vec<[u32; 3]> {
+        let mut v: Vec<[u32; 3]> = d
+            .triangles
+            .iter()
+            .map(|t| {
+                let c = t.corners;
+                let k = (0..3).min_by_key(|&k| c[k]).unwrap();
+                [c[k], c[(k + 1) % 3], c[(k + 2) % 3]]
+            })
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// After random moves, the repaired triangulation is the one spade
+    /// builds from scratch, mostly reached by Lawson's flips.
+    #[test]
+    fn flip_repair_gives_the_rebuilt_triangulation() {
+        let shape = ShapeParams { ka: 1.0, kp: 1.0 };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(8);
+        for (n, seed) in [(50, 1), (200, 2)] {
+            let (bx, pts) = random_points(n, seed);
+            let mut model = VoronoiModel::new(bx, &pts, shape, 1.0, 3.8).unwrap();
+            for _ in 0..20 {
+                let d: Vec<Vec2> = (0..n)
+                    .map(|_| {
+                        Vec2::new(rng.random_range(-0.01..0.01), rng.random_range(-0.01..0.01))
+                    })
+                    .collect();
+                model.displace(&d).unwrap();
+                model.maintain_topology();
+                let fresh = PeriodicDelaunay::new(bx, &model.points).unwrap();
+                assert_eq!(triples(&model.delaunay), triples(&fresh));
+                model.sanity_check().unwrap();
+                model.check_delaunay_brute_force().unwrap();
+            }
+            // Uncorrelated moves invert a nearly flat triangle of these
+            // Poisson points now and then, and then the rebuild rescues;
+            // most steps are repaired by flips alone.
+            assert!(
+                model.rebuilds <= 5,
+                "N = {n}: {} rebuilds in 20 steps",
+                model.rebuilds
+            );
+            assert!(model.flips > 10, "N = {n}: only {} flips", model.flips);
         }
     }
 
