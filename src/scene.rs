@@ -638,6 +638,83 @@ fn apply_override(table: &mut toml::Table, argument: &str) -> Result<(), SceneEr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// Values that are out of range, of the wrong type or not TOML.
+    const BAD_VALUES: [&str; 14] = [
+        "nan",
+        "-1",
+        "1e400",
+        "-0.0",
+        "\"x\"",
+        "[",
+        "true",
+        "0",
+        "18446744073709551616",
+        "{}",
+        "[1, 2]",
+        "inf",
+        "\"\"",
+        "1979-05-27",
+    ];
+
+    /// Whatever the input, parsing returns: a valid scene that serialises and
+    /// parses back to itself, or one error line naming what is wrong.
+    fn check_outcome(text: &str, overrides: &[String]) -> Result<(), TestCaseError> {
+        match Scene::from_text(text, "fuzz.toml", overrides) {
+            Ok(scene) => {
+                prop_assert!(scene.validate().is_ok());
+                let again = Scene::from_text(&scene.to_toml(), "resolved", &[]);
+                prop_assert_eq!(again.ok(), Some(scene));
+            }
+            Err(e) => {
+                let m = e.to_string();
+                prop_assert!(!m.is_empty() && !m.contains('\n'), "message: {:?}", m);
+            }
+        }
+        Ok(())
+    }
+
+    proptest! {
+        // 4 x 2000 inputs per run of the suite (about a second in release).
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        #[test]
+        fn random_text_never_panics(text in "\\PC{0,300}") {
+            check_outcome(&text, &[])?;
+        }
+
+        #[test]
+        fn truncated_default_scene_never_panics(cut in 0usize..2000) {
+            let mut end = cut.min(DEFAULT_SCENE.len());
+            while !DEFAULT_SCENE.is_char_boundary(end) {
+                end -= 1;
+            }
+            check_outcome(&DEFAULT_SCENE[..end], &[])?;
+        }
+
+        #[test]
+        fn bad_values_in_the_default_scene_never_panic(line in 0usize..60, value in 0usize..BAD_VALUES.len()) {
+            let lines: Vec<String> = DEFAULT_SCENE
+                .lines()
+                .enumerate()
+                .map(|(i, l)| match (i == line, l.split_once('=')) {
+                    (true, Some((k, _))) => format!("{k}= {}", BAD_VALUES[value]),
+                    _ => l.to_string(),
+                })
+                .collect();
+            check_outcome(&lines.join("\n"), &[])?;
+        }
+
+        #[test]
+        fn random_overrides_never_panic(
+            key in "[a-z_.]{0,24}",
+            sep in prop_oneof![Just("="), Just(""), Just("==")],
+            value in prop_oneof!["\\PC{0,20}", (0usize..BAD_VALUES.len()).prop_map(|i| BAD_VALUES[i].to_string())],
+        ) {
+            check_outcome(DEFAULT_SCENE, &[format!("{key}{sep}{value}")])?;
+        }
+    }
 
     fn parse(text: &str, overrides: &[&str]) -> Result<Scene, SceneError> {
         let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();

@@ -276,6 +276,13 @@ fn run_directory_holds_scene_meta_summary_and_state() {
         serde_json::from_str(&std::fs::read_to_string(out.join("meta.json")).unwrap()).unwrap();
     assert_eq!(meta["seed"], 1);
     assert!(meta["version"].is_string() && meta["date_utc"].is_string());
+    assert_eq!(meta["scene_hash"].as_str().map(str::len), Some(16));
+    for c in ["rand", "rand_distr", "spade"] {
+        assert!(
+            meta["crates"][c].is_string(),
+            "meta.json lacks the version of {c}"
+        );
+    }
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     for k in [
