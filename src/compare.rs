@@ -8,7 +8,7 @@
 use crate::observe::write::log10_points;
 use crate::output::{create_run_dir, write_atomic, write_json};
 use crate::plot::{write_plot, Plot, Series};
-use crate::run::run_scene_with;
+use crate::run::{run_scene_with, RunOptions};
 use crate::scene::{DynamicsSection, Scene};
 use crate::simulation::Simulation;
 use anyhow::Result;
@@ -54,7 +54,16 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
     let mut overlap = Vec::new();
     for (i, (name, scene, sim)) in scenes.into_iter().enumerate() {
         let dir = format!("{i:02}-{name}");
-        let (s, obs) = run_scene_with(&scene, sim, &out.join(&dir), &name, Some(1))?;
+        let (s, obs) = run_scene_with(
+            &scene,
+            sim,
+            &out.join(&dir),
+            &name,
+            RunOptions {
+                threads: Some(1),
+                stop_after: None,
+            },
+        )?;
         let fit = s.observables.diffusion_fit.as_ref();
         let label = format!("{} ({})", name, s.model);
         if let Some(c) = &obs.dynamics {

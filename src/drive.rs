@@ -22,7 +22,7 @@ use tissue_models::Vec2;
 const CHUNK: usize = 512;
 
 /// Self-propulsion with rotational diffusion.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ActiveDrive {
     v0: f64,
     dr: f64,
@@ -90,7 +90,7 @@ impl ActiveDrive {
 }
 
 /// Brownian noise on the degrees of freedom at temperature `T` (friction 1).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ThermalDrive {
     temperature: f64,
     seed: u64,

@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use tissue::replicas;
-use tissue::run::run_scene;
+use tissue::run::{run_scene, RunOptions, Summary, INTERRUPTED};
 use tissue::scene::{Scene, SceneError, DEFAULT_SCENE};
 use tissue::simulation::Simulation;
 
@@ -32,6 +32,14 @@ enum Command {
         /// Override a scene field, for example --set model.s0=3.9 (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Continue the stopped or interrupted run in this directory from its
+        /// checkpoint (no scene, --out or --set with it).
+        #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scene", "out", "set"])]
+        resume: Option<PathBuf>,
+        /// Stop after this step of the run proper, with a checkpoint, to be
+        /// continued with --resume (runs in pieces; status `incomplete`).
+        #[arg(long, value_name = "STEP")]
+        stop_after: Option<u64>,
     },
     /// Run several scenes (for example configs/avm.toml configs/spv.toml) one
     /// after the other, single-threaded, and write one comparison table and
@@ -88,6 +96,9 @@ fn input_error(e: impl std::fmt::Display) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // SIGINT and SIGTERM: the running loop checkpoints and stops. Without a
+    // handler (it cannot be installed) the default of dying stays.
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed));
     match cli.command {
         Command::Compare { scenes, out, set } => {
             let out = out.unwrap_or_else(|| default_out("compare"));
@@ -169,7 +180,27 @@ fn main() -> ExitCode {
                 Err(e) => input_error(e),
             }
         }
-        Command::Run { scene, out, set } => {
+        Command::Run {
+            resume: Some(run_dir),
+            stop_after,
+            ..
+        } => {
+            let options = RunOptions {
+                threads: None,
+                stop_after,
+            };
+            match tissue::run::resume_run(&run_dir, options) {
+                Ok((s, _)) => report(&s, &run_dir),
+                Err(e) => input_error(format!("{e:#}")),
+            }
+        }
+        Command::Run {
+            scene,
+            out,
+            set,
+            stop_after,
+            ..
+        } => {
             let (scene, source) = match load(scene.as_deref(), &set) {
                 Ok(s) => s,
                 Err(e) => return input_error(e),
@@ -185,36 +216,65 @@ fn main() -> ExitCode {
                 Ok(sim) => sim,
                 Err(e) => return input_error(e),
             };
-            match run_scene(&scene, sim, &out, &source) {
-                Ok(s) => {
-                    println!(
-                        "{}: {} cells, {} steps of dt = {} in {:.2} s ({:.0} steps/s, {:.3} us per cell-step), {} T1s",
-                        s.model,
-                        s.n_cells,
-                        s.steps,
-                        s.dt,
-                        s.loop_seconds,
-                        s.steps_per_second,
-                        s.microseconds_per_cell_step,
-                        s.counters.get("t1_count").copied().unwrap_or(0)
-                    );
-                    println!(
-                        "end: energy per cell {:.5}, mean shape index {:.4}",
-                        s.energy_per_cell, s.mean_shape_index
-                    );
-                    println!("results in {}", out.display());
-                    if let Some(e) = &s.error {
-                        eprintln!("error: the run failed: {e}");
-                        return ExitCode::from(1);
-                    }
-                    ExitCode::SUCCESS
-                }
+            let options = RunOptions {
+                threads: None,
+                stop_after,
+            };
+            match run_scene(&scene, sim, &out, &source, options) {
+                Ok(s) => report(&s, &out),
                 Err(e) => {
                     eprintln!("error: {e:#}");
                     ExitCode::from(1)
                 }
             }
         }
+    }
+}
+
+/// The short human summary of a run, and its exit status: 0 complete or
+/// stopped as asked, 1 failed, 130 interrupted.
+fn report(s: &Summary, out: &Path) -> ExitCode {
+    println!(
+        "{}: {} cells, {} steps of dt = {} in {:.2} s ({:.0} steps/s, {:.3} us per cell-step), {} T1s",
+        s.model,
+        s.n_cells,
+        s.steps,
+        s.dt,
+        s.loop_seconds,
+        s.steps_per_second,
+        s.microseconds_per_cell_step,
+        s.counters.get("t1_count").copied().unwrap_or(0)
+    );
+    println!(
+        "end: energy per cell {:.5}, mean shape index {:.4}",
+        s.energy_per_cell, s.mean_shape_index
+    );
+    println!("results in {}", out.display());
+    match s.status {
+        "failed" => {
+            eprintln!(
+                "error: the run failed: {}",
+                s.error.as_deref().unwrap_or("?")
+            );
+            ExitCode::from(1)
+        }
+        "interrupted" => {
+            eprintln!(
+                "interrupted after step {}; continue with: tissue run --resume {}",
+                s.steps,
+                out.display()
+            );
+            ExitCode::from(130)
+        }
+        "incomplete" => {
+            println!(
+                "stopped after step {} as asked; continue with: tissue run --resume {}",
+                s.steps,
+                out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        _ => ExitCode::SUCCESS,
     }
 }
 

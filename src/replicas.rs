@@ -16,7 +16,7 @@ use crate::observe::write::log10_points;
 use crate::observe::{Observables, ObservablesSummary};
 use crate::output::{create_run_dir, write_atomic, write_json, write_npy};
 use crate::plot::{write_plot, Plot, Series};
-use crate::run::{run_scene_with, write_meta, Summary};
+use crate::run::{run_scene_with, write_meta, RunOptions, Summary};
 use crate::scene::{Scene, SceneError};
 use crate::simulation::Simulation;
 use anyhow::Result;
@@ -133,7 +133,16 @@ pub fn run_replicas(
         .enumerate()
         .map(|(r, (s, sim))| {
             let dir = format!("replicas/r{r:03}");
-            let (summary, obs) = run_scene_with(&s, sim, &out.join(&dir), scene_source, Some(1))?;
+            let (summary, obs) = run_scene_with(
+                &s,
+                sim,
+                &out.join(&dir),
+                scene_source,
+                RunOptions {
+                    threads: Some(1),
+                    stop_after: None,
+                },
+            )?;
             Ok((s.seed, dir, summary, obs))
         })
         .collect::<Result<_>>()?;

@@ -11,20 +11,23 @@ use crate::observe::write::write_observables;
 use crate::observe::{Observables, ObservablesSummary};
 use crate::output::{create_run_dir, utc_now, write_atomic, write_json, write_state};
 use crate::scene::Scene;
-use crate::simulation::{RunError, Simulation};
+use crate::simulation::{Checkpoint, Control, Outcome, RunError, Simulation};
 use crate::trajectory::TrajectoryWriter;
-use anyhow::Result;
+use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// What `summary.json` holds.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
-    /// `"complete"`, or `"failed"` with `error` set.
+    /// `"complete"`; `"failed"` with `error` set; `"incomplete"` (stopped at
+    /// `--stop-after`) or `"interrupted"` (SIGINT / SIGTERM), both
+    /// checkpointed in `checkpoint.json` for `tissue run --resume`.
     pub status: &'static str,
     /// Why the run failed (step, cell or edge, cause), when it did.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -124,6 +127,30 @@ pub(crate) fn write_meta(out: &Path, scene: &Scene, scene_source: &str) -> Resul
     )
 }
 
+/// Set by SIGINT or SIGTERM (the CLI installs the handler): the running
+/// loop checkpoints at the next step and stops, marking the run
+/// `interrupted`.
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// How to drive a run beyond what its scene says.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunOptions {
+    /// Worker threads (default: `RAYON_NUM_THREADS` or all cores).
+    pub threads: Option<usize>,
+    /// Stop after this step of the run proper, checkpointed (status
+    /// `incomplete`), to be continued with `--resume`.
+    pub stop_after: Option<u64>,
+}
+
+/// `checkpoint.json`: the simulation state and the timings so far.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CheckpointFile {
+    format: u32,
+    relax_seconds: f64,
+    loop_seconds: f64,
+    state: Checkpoint,
+}
+
 /// Runs `scene` into `out` (which must not exist or be empty). Bad input must
 /// have been rejected before: the scene is valid and the simulation built.
 /// Returns the summary; a run that became invalid is reported in the
@@ -133,62 +160,165 @@ pub fn run_scene(
     sim: Simulation,
     out: &Path,
     scene_source: &str,
+    options: RunOptions,
 ) -> Result<Summary> {
-    run_scene_with(scene, sim, out, scene_source, None).map(|(s, _)| s)
+    run_scene_with(scene, sim, out, scene_source, options).map(|(s, _)| s)
 }
 
-/// [`run_scene`] on `threads` worker threads (default: `RAYON_NUM_THREADS`
-/// or all cores), returning the observables too.
+/// [`run_scene`], returning the observables too.
 pub fn run_scene_with(
     scene: &Scene,
     mut sim: Simulation,
     out: &Path,
     scene_source: &str,
-    threads: Option<usize>,
+    options: RunOptions,
 ) -> Result<(Summary, Observables)> {
     let wall = Instant::now();
     create_run_dir(out)?;
     write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
     write_meta(out, scene, scene_source)?;
-
     if let Some(t) = &scene.trajectory {
         let every = ((t.every / scene.run.dt).round() as u64).max(1);
         sim.set_trajectory(TrajectoryWriter::new(out, every, t.chunk_frames as usize)?);
     }
+    drive(scene, sim, out, options, None, wall)
+}
+
+/// Continues the run in `run_dir` from its `checkpoint.json`.
+pub fn resume_run(run_dir: &Path, options: RunOptions) -> Result<(Summary, Observables)> {
+    let wall = Instant::now();
+    let status = std::fs::read_to_string(run_dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["status"].as_str().map(str::to_string));
+    match status.as_deref() {
+        Some("incomplete" | "interrupted") => {}
+        Some(other) => bail!(
+            "{}: the run is {other}, there is nothing to resume",
+            run_dir.display()
+        ),
+        None => bail!("{}: no summary.json of a stopped run", run_dir.display()),
+    }
+    let scene = Scene::from_file(&run_dir.join("scene.toml"), &[])?;
+    let path = run_dir.join("checkpoint.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let file: CheckpointFile = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a checkpoint", path.display()))?;
+    let sim = Simulation::resume(&scene, file.state, run_dir);
+    drive(
+        &scene,
+        sim,
+        run_dir,
+        options,
+        Some([file.relax_seconds, file.loop_seconds]),
+        wall,
+    )
+}
+
+/// The loop of a fresh run (`prior` = None: relaxation first) or of a
+/// resumed one (`prior` = the seconds spent before), with checkpoints, and
+/// the outputs.
+fn drive(
+    scene: &Scene,
+    mut sim: Simulation,
+    out: &Path,
+    options: RunOptions,
+    prior: Option<[f64; 2]>,
+    wall: Instant,
+) -> Result<(Summary, Observables)> {
     let bar = progress_bar(scene.relax_steps() + scene.steps());
     // The loop runs on a worker of a pool (sized by RAYON_NUM_THREADS as the
     // global one would be), so parallel loops do not hand work across threads
     // at every step: measured 20% of a single-threaded step otherwise.
     let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
+    if let Some(t) = options.threads {
         builder = builder.num_threads(t);
     }
     let pool = builder.build()?;
     let threads = pool.current_num_threads();
+    let every = scene.run.checkpoint_every;
+    let seconds = scene.run.checkpoint_seconds;
+    let mut checkpoint_error: Option<anyhow::Error> = None;
+    let mut interrupted = false;
     let (result, relax_seconds, loop_seconds) = pool.install(|| {
         let relax_start = Instant::now();
-        let mut result = sim.relax(&mut |s| tick(&bar, s));
-        let relax_seconds = relax_start.elapsed().as_secs_f64();
+        let mut result = match prior {
+            None => sim.relax(&mut |s| tick(&bar, s)),
+            Some(_) => Ok(()),
+        };
+        let relax_seconds = prior.map_or(relax_start.elapsed().as_secs_f64(), |p| p[0]);
         let loop_start = Instant::now();
+        let loop_before = prior.map_or(0.0, |p| p[1]);
+        let mut last_checkpoint = Instant::now();
+        let mut outcome = Outcome::Complete;
         if result.is_ok() {
             let offset = scene.relax_steps();
-            result = sim.run(&mut |s| tick(&bar, offset + s));
+            let run = sim.run(&mut |s: &Simulation| {
+                let step = s.steps_done();
+                tick(&bar, offset + step);
+                interrupted = INTERRUPTED.load(Ordering::Relaxed);
+                let stop = interrupted || options.stop_after == Some(step);
+                let due = stop
+                    || (every > 0 && step % every == 0)
+                    || (seconds > 0.0 && last_checkpoint.elapsed().as_secs_f64() > seconds);
+                if due {
+                    let file = CheckpointFile {
+                        format: 1,
+                        relax_seconds,
+                        loop_seconds: loop_before + loop_start.elapsed().as_secs_f64(),
+                        state: s.checkpoint(),
+                    };
+                    if let Err(e) = write_json(&out.join("checkpoint.json"), &file) {
+                        checkpoint_error = Some(e);
+                        return Control::Stop;
+                    }
+                    last_checkpoint = Instant::now();
+                }
+                if stop {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            });
+            match run {
+                Ok(o) => outcome = o,
+                Err(e) => result = Err(e),
+            }
         }
-        (result, relax_seconds, loop_start.elapsed().as_secs_f64())
+        (
+            result.map(|()| outcome),
+            relax_seconds,
+            loop_before + loop_start.elapsed().as_secs_f64(),
+        )
     });
     bar.finish_and_clear();
-
-    let model = sim.model();
-    let box_sides = [model.periodic_box().lx(), model.periodic_box().ly()];
-    write_state(
-        &out.join("final"),
-        &sim.snapshot(),
-        box_sides,
-        sim.polarity().as_deref(),
-    )?;
-    let observables = sim.observables();
-    write_observables(out, &observables)?;
-    let summary = summarise(
+    if let Some(e) = checkpoint_error {
+        return Err(e.context("cannot write the checkpoint"));
+    }
+    let stopped = matches!(result, Ok(Outcome::Stopped));
+    let status = match (&result, stopped, interrupted) {
+        (Err(_), _, _) => "failed",
+        (_, true, true) => "interrupted",
+        (_, true, false) => "incomplete",
+        _ => "complete",
+    };
+    let observables = if stopped {
+        Observables::default()
+    } else {
+        let model = sim.model();
+        let box_sides = [model.periodic_box().lx(), model.periodic_box().ly()];
+        write_state(
+            &out.join("final"),
+            &sim.snapshot(),
+            box_sides,
+            sim.polarity().as_deref(),
+        )?;
+        let observables = sim.observables();
+        write_observables(out, &observables)?;
+        observables
+    };
+    let mut summary = summarise(
         scene,
         &sim,
         observables.summary.clone(),
@@ -197,7 +327,12 @@ pub fn run_scene_with(
         threads,
         wall,
     );
+    summary.status = status;
     write_json(&out.join("summary.json"), &summary)?;
+    if status == "complete" {
+        // The checkpoint of a finished run is stale; the summary is written.
+        let _ = std::fs::remove_file(out.join("checkpoint.json"));
+    }
     Ok((summary, observables))
 }
 
@@ -216,7 +351,7 @@ fn summarise(
     let relaxation: BTreeMap<String, u64> = sim
         .relax_counters()
         .iter()
-        .map(|&(k, v)| (k.to_string(), v))
+        .map(|(k, v)| (k.clone(), *v))
         .collect();
     let counters: BTreeMap<String, u64> = model
         .counters()

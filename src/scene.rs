@@ -274,6 +274,13 @@ pub struct RunSection {
     /// Steps between full sanity checks of the state (0 = only at the end; default 1000).
     #[serde(default = "defaults::sanity_every")]
     pub sanity_every: u64,
+    /// Steps between checkpoints (0 = none by count, default 0).
+    #[serde(default)]
+    pub checkpoint_every: u64,
+    /// Wall seconds between checkpoints (0 = none by time, default 600).
+    /// A checkpoint is also written when the run is stopped or interrupted.
+    #[serde(default = "defaults::checkpoint_seconds")]
+    pub checkpoint_seconds: f64,
     /// Independent replicas (1 to 1000, default 1), run in parallel; replica 0
     /// uses `seed`, the others seeds derived from it.
     #[serde(default = "defaults::replicas")]
@@ -323,6 +330,9 @@ mod defaults {
     }
     pub fn sanity_every() -> u64 {
         1000
+    }
+    pub fn checkpoint_seconds() -> f64 {
+        600.0
     }
     pub fn chunk_frames() -> u32 {
         100
@@ -487,6 +497,7 @@ impl Scene {
         positive("run.dt", self.run.dt)?;
         positive("run.duration", self.run.duration)?;
         non_negative("run.relax", self.run.relax)?;
+        non_negative("run.checkpoint_seconds", self.run.checkpoint_seconds)?;
         if !(self.t1.interval.is_finite() && self.t1.interval >= self.run.dt) {
             return Err(invalid(
                 "t1.interval",

@@ -25,6 +25,7 @@ use crate::observe::{Observables, Observers};
 use crate::scene::{ModelKind, MotilityRule, Scene, SceneError};
 use crate::trajectory::TrajectoryWriter;
 use rand::Rng;
+use std::path::Path;
 use thiserror::Error;
 use tissue_models::delaunay::PeriodicDelaunay;
 use tissue_models::tissue::Snapshot;
@@ -61,6 +62,40 @@ pub enum Failure {
     Output(String),
 }
 
+/// What the caller of [`Simulation::run`] wants after a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    /// Go on.
+    Continue,
+    /// Stop here; the run can be resumed from [`Simulation::checkpoint`].
+    Stop,
+}
+
+/// How [`Simulation::run`] ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Every step done, the final state checked.
+    Complete,
+    /// Stopped by the caller before the last step.
+    Stopped,
+}
+
+/// The whole state of a run proper after some step: model, drive,
+/// observers' accumulators, trajectory buffer, counters. The thermal drive
+/// and the scene are stateless or stored beside it (`scene.toml`).
+#[derive(serde::Serialize, serde::Deserialize)]
+pub struct Checkpoint {
+    /// Steps of the run proper done.
+    pub steps_done: u64,
+    check_pending: bool,
+    settled: bool,
+    relax_counters: Vec<(String, u64)>,
+    model: tissue_models::tissue::ModelState,
+    drive: Option<ActiveDrive>,
+    observers: Observers,
+    trajectory: Option<TrajectoryWriter>,
+}
+
 /// A model being stepped, with its drive and scratch arrays.
 pub struct Simulation {
     scene: Scene,
@@ -73,7 +108,7 @@ pub struct Simulation {
     /// Steps of the run proper completed.
     steps_done: u64,
     /// The model's counters when relaxation ended.
-    relax_counters: Vec<(&'static str, u64)>,
+    relax_counters: Vec<(String, u64)>,
     /// The observers the scene asked for.
     observers: Observers,
     /// The trajectory writer, when the run writes one.
@@ -253,7 +288,12 @@ impl Simulation {
                 }
             }
         }
-        self.relax_counters = self.model.counters();
+        self.relax_counters = self
+            .model
+            .counters()
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
         Ok(())
     }
 
@@ -279,7 +319,7 @@ impl Simulation {
     }
 
     /// The model's counters when relaxation ended (empty before).
-    pub fn relax_counters(&self) -> &[(&'static str, u64)] {
+    pub fn relax_counters(&self) -> &[(String, u64)] {
         &self.relax_counters
     }
 
@@ -289,15 +329,22 @@ impl Simulation {
         self.steps_done
     }
 
-    /// Runs `run.duration`, calling `progress` with the step number.
-    pub fn run(&mut self, progress: &mut dyn FnMut(u64)) -> Result<(), RunError> {
-        if self.observers.any() {
-            self.observers
-                .sample(0, self.model.as_ref())
-                .map_err(|e| self.error("run", 0, Failure::Observer(e)))?;
+    /// Runs the steps of `run.duration` not done yet, calling `after_step`
+    /// after every step but the last; it may stop the run there (to
+    /// checkpoint it, or on a signal).
+    pub fn run(
+        &mut self,
+        after_step: &mut dyn FnMut(&Simulation) -> Control,
+    ) -> Result<Outcome, RunError> {
+        if self.steps_done == 0 {
+            if self.observers.any() {
+                self.observers
+                    .sample(0, self.model.as_ref())
+                    .map_err(|e| self.error("run", 0, Failure::Observer(e)))?;
+            }
+            self.write_frame(0)?;
         }
-        self.write_frame(0)?;
-        for step in 1..=self.scene.steps() {
+        for step in self.steps_done + 1..=self.scene.steps() {
             self.advance(step)
                 .map_err(|source| self.error("run", step, source))?;
             if self.observers.any() {
@@ -306,7 +353,9 @@ impl Simulation {
                     .map_err(|e| self.error("run", step, Failure::Observer(e)))?;
             }
             self.write_frame(step)?;
-            progress(step);
+            if step < self.scene.steps() && after_step(self) == Control::Stop {
+                return Ok(Outcome::Stopped);
+            }
         }
         if let Some(w) = self.trajectory.as_mut() {
             let last = self.scene.steps();
@@ -324,7 +373,45 @@ impl Simulation {
         }
         self.model
             .sanity_check()
-            .map_err(|source| self.error("run", last, source))
+            .map_err(|source| self.error("run", last, source))?;
+        Ok(Outcome::Complete)
+    }
+
+    /// The whole state of the run proper after the last step, for
+    /// [`Simulation::resume`].
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            steps_done: self.steps_done,
+            check_pending: self.check_pending,
+            settled: self.settled,
+            relax_counters: self.relax_counters.clone(),
+            model: self.model.state(),
+            drive: self.drive.clone(),
+            observers: self.observers.clone(),
+            trajectory: self.trajectory.clone(),
+        }
+    }
+
+    /// The simulation of `scene` continued from `checkpoint`; its trajectory
+    /// (if any) goes on in `run_dir`.
+    pub fn resume(scene: &Scene, checkpoint: Checkpoint, run_dir: &Path) -> Self {
+        let model = checkpoint.model.into_tissue();
+        let n_dof = model.n_dof();
+        let m = &scene.model;
+        Self {
+            scene: scene.clone(),
+            model,
+            drive: checkpoint.drive,
+            thermal: (m.temperature > 0.0).then(|| ThermalDrive::new(m.temperature, scene.seed)),
+            velocity: vec![Vec2::zeros(); n_dof],
+            displacement: vec![Vec2::zeros(); n_dof],
+            steps_done: checkpoint.steps_done,
+            relax_counters: checkpoint.relax_counters,
+            observers: checkpoint.observers,
+            trajectory: checkpoint.trajectory.map(|w| w.in_run_dir(run_dir)),
+            check_pending: checkpoint.check_pending,
+            settled: checkpoint.settled,
+        }
     }
 
     fn error(&self, phase: &'static str, step: u64, source: impl Into<Failure>) -> RunError {

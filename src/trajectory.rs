@@ -23,8 +23,13 @@ use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 use tissue_models::{Tissue, Vec2};
 
-/// Buffers frames and writes them chunk by chunk.
+/// Buffers frames and writes them chunk by chunk. Its state (the chunk
+/// count and the frames of the chunk in progress) goes into checkpoints, so a
+/// resumed run writes the same chunks as an uninterrupted one.
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 pub struct TrajectoryWriter {
+    /// Set again on resume ([`TrajectoryWriter::in_run_dir`]).
+    #[serde(skip)]
     dir: PathBuf,
     every_steps: u64,
     chunk_frames: usize,
@@ -32,7 +37,7 @@ pub struct TrajectoryWriter {
     buffer: Chunk,
 }
 
-#[derive(Default)]
+#[derive(Clone, Default, serde::Serialize, serde::Deserialize)]
 struct Chunk {
     time: Vec<f64>,
     frame_cells: Vec<u64>,
@@ -58,6 +63,12 @@ impl TrajectoryWriter {
             chunk: 0,
             buffer: Chunk::default(),
         })
+    }
+
+    /// The same writer, writing into `run_dir/trajectory` (after a resume).
+    pub fn in_run_dir(mut self, run_dir: &Path) -> Self {
+        self.dir = run_dir.join("trajectory");
+        self
     }
 
     /// Records a frame at `step` (time `time`) if one is due.

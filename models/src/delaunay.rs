@@ -39,7 +39,7 @@ pub enum DelaunayError {
 }
 
 /// One triangle of a periodic triangulation.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Triangle {
     /// Point indices of the three corners, counter-clockwise.
     pub corners: [u32; 3],
@@ -54,7 +54,7 @@ pub struct Triangle {
 }
 
 /// A periodic Delaunay triangulation: `2 N` triangles for `N` points.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PeriodicDelaunay {
     /// The box.
     pub periodic_box: PeriodicBox,

@@ -4,7 +4,7 @@ use crate::Vec2;
 
 /// A periodic rectangular box with sides `lx` and `ly` (lengths in units of
 /// `1/sqrt(density)`), lower-left corner at the origin.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PeriodicBox {
     lx: f64,
     ly: f64,

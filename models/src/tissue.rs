@@ -83,4 +83,26 @@ pub trait Tissue: Send {
     fn sanity_check(&self) -> Result<(), ModelError>;
     /// The state as arrays, for output.
     fn snapshot(&self) -> Snapshot;
+    /// The whole state, for a checkpoint ([`ModelState::into_tissue`]
+    /// gives the model back, bit for bit).
+    fn state(&self) -> ModelState;
+}
+
+/// The whole state of a model, serialisable, for checkpoints.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub enum ModelState {
+    /// A vertex model (AVM, TVM).
+    Vertex(crate::vertex_model::VertexModel),
+    /// A Voronoi model (SPV).
+    Voronoi(crate::voronoi_model::VoronoiModel),
+}
+
+impl ModelState {
+    /// The model again.
+    pub fn into_tissue(self) -> Box<dyn Tissue> {
+        match self {
+            ModelState::Vertex(m) => Box::new(m),
+            ModelState::Voronoi(m) => Box::new(m),
+        }
+    }
 }

@@ -2,7 +2,7 @@
 //! motility rule and T1 protocol. Both the active (AVM) and the thermal (TVM)
 //! vertex models are this type; they differ only in the drive.
 
-use crate::tissue::{ModelError, Snapshot, Tissue};
+use crate::tissue::{ModelError, ModelState, Snapshot, Tissue};
 use crate::vertex_mesh::forces::{ForceWorkspace, Targets};
 use crate::vertex_mesh::t1::T1Stats;
 use crate::vertex_mesh::{Motility, ShapeParams, VertexMesh};
@@ -10,7 +10,7 @@ use crate::{PeriodicBox, Vec2};
 
 /// The T1 protocol: every `interval_steps` steps, every edge shorter than
 /// `threshold` is flipped and its new length is `lambda` times the old.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct T1Protocol {
     /// Edge length below which an edge is flipped (`l_c`, default 0.04).
     pub threshold: f64,
@@ -21,7 +21,7 @@ pub struct T1Protocol {
 }
 
 /// A vertex model: mesh, shape energy, motility rule, T1 protocol.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct VertexModel {
     mesh: VertexMesh,
     shape: ShapeParams,
@@ -33,6 +33,8 @@ pub struct VertexModel {
     repairs: u64,
     /// Folds the repair could not undo.
     repair_failed: u64,
+    /// Scratch memory, rebuilt on demand (not part of a checkpoint).
+    #[serde(skip)]
     workspace: ForceWorkspace,
 }
 
@@ -164,6 +166,10 @@ impl Tissue for VertexModel {
 
     fn sanity_check(&self) -> Result<(), ModelError> {
         Ok(self.mesh.sanity_check()?)
+    }
+
+    fn state(&self) -> ModelState {
+        ModelState::Vertex(self.clone())
     }
 
     fn snapshot(&self) -> Snapshot {

@@ -17,7 +17,7 @@
 
 use crate::delaunay::{circumcentre, PeriodicDelaunay};
 use crate::polygon::{self, area_gradient, perimeter_gradient};
-use crate::tissue::{ModelError, Snapshot, Tissue};
+use crate::tissue::{ModelError, ModelState, Snapshot, Tissue};
 use crate::vertex_mesh::forces::Targets;
 use crate::vertex_mesh::{MeshError, ShapeParams};
 use crate::{PeriodicBox, Vec2};
@@ -53,7 +53,7 @@ pub fn circumcentre_jacobians(b: Vec2, c: Vec2) -> [[[f64; 2]; 2]; 2] {
 }
 
 /// The Voronoi model: centres, their triangulation, energy parameters.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct VoronoiModel {
     periodic_box: PeriodicBox,
     /// Centres, wrapped, in cell order.
@@ -67,7 +67,9 @@ pub struct VoronoiModel {
     rebuilds: u64,
     flips: u64,
     /// Per triangle: `dE/dh`, and the Jacobians of `h` for its 3 corners.
+    #[serde(skip)]
     de_dh: Vec<Vec2>,
+    #[serde(skip)]
     jacobians: Vec<[[[f64; 2]; 2]; 3]>,
 }
 
@@ -515,6 +517,10 @@ impl Tissue for VoronoiModel {
             .into());
         }
         Ok(())
+    }
+
+    fn state(&self) -> ModelState {
+        ModelState::Voronoi(self.clone())
     }
 
     fn snapshot(&self) -> Snapshot {

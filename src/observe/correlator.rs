@@ -15,7 +15,7 @@
 //! about `1 + (B / tau)^2 / 12` for `B << tau` ([`block_mean_factor`]).
 
 /// One level of the correlator.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct Level {
     /// Newest value first.
     shift: Vec<f64>,
@@ -44,7 +44,7 @@ impl Level {
 }
 
 /// Multiple-tau autocorrelation of a scalar series sampled every `interval`.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Correlator {
     p: usize,
     m: usize,

@@ -13,7 +13,7 @@
 use tissue_models::Vec2;
 
 /// Sums for one lag.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct LagSums {
     msd: f64,
     overlap: f64,
@@ -25,7 +25,7 @@ struct LagSums {
     origins: u64,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct Origin {
     sample: u64,
     positions: Vec<Vec2>,
@@ -34,7 +34,7 @@ struct Origin {
 }
 
 /// Accumulates MSD and Q(t) on the fly.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct DynamicsAccumulator {
     interval: f64,
     /// Lags in samples, increasing, distinct.

@@ -25,6 +25,7 @@ fn interval_steps(every: f64, dt: f64) -> u64 {
     ((every / dt).round() as u64).max(1)
 }
 
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct DynamicsObserver {
     every_steps: u64,
     config: DynamicsSection,
@@ -32,6 +33,7 @@ struct DynamicsObserver {
     accumulator: DynamicsAccumulator,
 }
 
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct StressObserver {
     every_steps: u64,
     /// `(t, sigma_xx, sigma_xy, sigma_yy)` per sample.
@@ -40,10 +42,13 @@ struct StressObserver {
 }
 
 /// The observers a scene asked for.
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 pub struct Observers {
     dt: f64,
     dynamics: Option<DynamicsObserver>,
     stress: Option<StressObserver>,
+    /// Scratch for the centres of one sample.
+    #[serde(skip)]
     centres: Vec<Vec2>,
 }
 

@@ -11,7 +11,7 @@ use std::collections::HashMap;
 use tissue_models::{PeriodicBox, Vec2};
 
 /// Unwrapped positions of the cells seen at the first sample.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Unwrapper {
     periodic_box: PeriodicBox,
     /// Tags in slot order (the order of the first sample).

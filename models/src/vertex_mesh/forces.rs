@@ -22,7 +22,7 @@ const CELL_CHUNK: usize = 512;
 const VERTEX_CHUNK: usize = 1024;
 
 /// How a cell's self-propulsion `v0 n_a` reaches its vertices.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Motility {
     /// The paper's rule: the force propels the cell centroid,
     /// `(dC_a/dr_m)^T v0 n_a` on vertex `m`; the forces on a cell's vertices
@@ -34,7 +34,7 @@ pub enum Motility {
 }
 
 /// The area and perimeter moduli (`kA`, `kP`), shared by all cells.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShapeParams {
     /// Area modulus `kA` (> 0).
     pub ka: f64,
@@ -43,7 +43,7 @@ pub struct ShapeParams {
 }
 
 /// Per-cell target area and perimeter (`A0_a`, `P0_a`), in cell order.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Targets {
     /// Target areas.
     pub a0: Vec<f64>,

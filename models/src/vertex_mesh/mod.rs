@@ -33,7 +33,7 @@ pub use sanity::MeshError;
 /// by exactly two cells with opposite orientations; `V - E + F = 0`; cell
 /// areas are positive and sum to the box area; no two edges cross; positions
 /// lie in the box.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct VertexMesh {
     periodic_box: PeriodicBox,
     /// Vertex positions, wrapped into the box.

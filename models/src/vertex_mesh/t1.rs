@@ -36,7 +36,7 @@ pub enum T1Refusal {
 }
 
 /// Counts of one T1 pass.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct T1Stats {
     /// T1s performed.
     pub performed: u64,

@@ -1,0 +1,180 @@
+//! Checkpoints and resume: a run stopped part-way (at a step, or by SIGTERM)
+//! and resumed gives exactly the outputs of an uninterrupted run, for the
+//! AVM, the TVM and the SPV.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tissue(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tissue"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(o: Output) {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+const SCENE: &str = "[model]\nn_cells = 64\nv0 = 0.1\n[run]\nduration = 30.0\nrelax = 5.0\n\
+    [observe.dynamics]\nevery = 0.1\norigin_every = 1.0\n[observe.stress]\nevery = 0.1\n\
+    [trajectory]\nevery = 0.5\nchunk_frames = 7\n";
+
+/// Every file under `dir` but the ones that hold timings or dates.
+fn files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if !["summary.json", "meta.json"]
+                .contains(&p.file_name().unwrap().to_str().unwrap())
+            {
+                out.push(p.strip_prefix(dir).unwrap().to_path_buf());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn summary_without_timings(dir: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "wall_seconds",
+        "relax_seconds",
+        "loop_seconds",
+        "steps_per_second",
+        "microseconds_per_cell_step",
+        "threads",
+    ] {
+        v.as_object_mut().unwrap().remove(k);
+    }
+    v
+}
+
+fn assert_same_outputs(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(fa, fb, "different files");
+    assert!(
+        fa.iter().any(|f| f.starts_with("trajectory")) && fa.iter().any(|f| f.starts_with("final"))
+    );
+    for f in &fa {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(x == y, "{} differs after resume", f.display());
+    }
+    assert_eq!(summary_without_timings(a), summary_without_timings(b));
+}
+
+#[test]
+fn stopped_and_resumed_runs_equal_uninterrupted_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    for kind in ["avm", "tvm", "spv"] {
+        let text = match kind {
+            "tvm" => SCENE.replace("v0 = 0.1", "kind = \"tvm\"\nv0 = 0.0\ntemperature = 1e-3"),
+            k => SCENE.replace("[model]\n", &format!("[model]\nkind = \"{k}\"\n")),
+        };
+        let scene = dir.path().join(format!("{kind}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let whole = dir.path().join(format!("{kind}-whole"));
+        let pieces = dir.path().join(format!("{kind}-pieces"));
+        ok(tissue(&[
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            whole.to_str().unwrap(),
+        ]));
+        ok(tissue(&[
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            pieces.to_str().unwrap(),
+            "--stop-after",
+            "1234",
+        ]));
+        let s = summary_without_timings(&pieces);
+        assert_eq!(
+            (s["status"].as_str(), s["steps"].as_u64()),
+            (Some("incomplete"), Some(1234))
+        );
+        assert!(pieces.join("checkpoint.json").is_file());
+        ok(tissue(&[
+            "run",
+            "--resume",
+            pieces.to_str().unwrap(),
+            "--stop-after",
+            "2001",
+        ]));
+        ok(tissue(&["run", "--resume", pieces.to_str().unwrap()]));
+        assert!(
+            !pieces.join("checkpoint.json").exists(),
+            "{kind}: stale checkpoint left"
+        );
+        assert_same_outputs(&whole, &pieces);
+        // A complete run is not resumed again, and says why.
+        let o = tissue(&["run", "--resume", pieces.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("complete"));
+    }
+}
+
+/// SIGTERM checkpoints and stops the run (`interrupted`, exit 130); the
+/// resumed run equals an uninterrupted one.
+#[cfg(unix)]
+#[test]
+fn sigterm_checkpoints_and_the_run_resumes_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, SCENE.replace("duration = 30.0", "duration = 600.0")).unwrap();
+    let whole = dir.path().join("whole");
+    let killed = dir.path().join("killed");
+    ok(tissue(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        whole.to_str().unwrap(),
+    ]));
+    let child = Command::new(env!("CARGO_BIN_EXE_tissue"))
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            killed.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the run proper has started (the trajectory directory is
+    // created with the run directory, its first chunk after 7 frames).
+    let start = std::time::Instant::now();
+    while !killed.join("trajectory/chunk_000000").exists() {
+        assert!(start.elapsed().as_secs() < 60, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait_with_output().unwrap().status;
+    let s = summary_without_timings(&killed);
+    if s["status"] == "complete" {
+        // The run finished before the signal arrived: nothing to test here.
+        assert_eq!(status.code(), Some(0));
+        return;
+    }
+    assert_eq!(
+        (status.code(), s["status"].as_str()),
+        (Some(130), Some("interrupted"))
+    );
+    let steps = s["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps < 60000, "{steps}");
+    ok(tissue(&["run", "--resume", killed.to_str().unwrap()]));
+    assert_same_outputs(&whole, &killed);
+}
