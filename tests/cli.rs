@@ -1,5 +1,8 @@
 //! The `tissue` command line: bad input, determinism, run directory.
 
+mod common;
+
+use common::summary_without_timings;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -172,23 +175,6 @@ fn existing_output_is_never_overwritten() {
 }
 
 /// Everything in summary.json except the timing fields.
-fn summary_without_timings(dir: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let obj = v.as_object_mut().unwrap();
-    for k in [
-        "wall_seconds",
-        "relax_seconds",
-        "loop_seconds",
-        "steps_per_second",
-        "microseconds_per_cell_step",
-        "threads",
-    ] {
-        assert!(obj.remove(k).is_some(), "summary lacks {k}");
-    }
-    v
-}
-
 #[test]
 fn same_seed_same_results_with_one_or_two_threads() {
     let dir = tmp();

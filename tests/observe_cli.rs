@@ -1,15 +1,10 @@
 //! Observers, trajectories, `tissue analyze` and replicas through the
 //! command line.
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
-fn tissue(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tissue"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::tissue;
+use std::path::Path;
 
 /// `tissue run SCENE --out OUT --set ...`, asserting success.
 fn run(scene: &Path, out: &Path, sets: &[&str]) {

@@ -2,15 +2,11 @@
 //! and resumed gives exactly the outputs of an uninterrupted run, for the
 //! AVM, the TVM and the SPV.
 
+mod common;
+
+use common::{summary_without_timings, tissue};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn tissue(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tissue"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
 
 fn ok(o: Output) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -38,22 +34,6 @@ fn files(dir: &Path) -> Vec<PathBuf> {
     }
     out.sort();
     out
-}
-
-fn summary_without_timings(dir: &Path) -> serde_json::Value {
-    let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    for k in [
-        "wall_seconds",
-        "relax_seconds",
-        "loop_seconds",
-        "steps_per_second",
-        "microseconds_per_cell_step",
-        "threads",
-    ] {
-        v.as_object_mut().unwrap().remove(k);
-    }
-    v
 }
 
 fn assert_same_outputs(a: &Path, b: &Path) {
