@@ -11,8 +11,10 @@
 //!   models only);
 //! * `frame_vertices` (F + 1) and `vertices` (vertices x 2, wrapped): polygon
 //!   corners of each frame;
-//! * `cell_sizes` (cells) and `cell_vertices`: corner indices of each cell,
-//!   counter-clockwise, into its frame's block of `vertices`.
+//! * `cell_offsets` (cells + 1) and `cell_vertices`: compressed rows, cell
+//!   `a`'s corners are `cell_vertices[cell_offsets[a]..cell_offsets[a+1]]`,
+//!   counter-clockwise, indices into its frame's block of `vertices`;
+//! * `box` (2): the box sides.
 //!
 //! A chunk is assembled in `chunk_NNNNNN.partial/` and renamed when complete,
 //! so a killed run leaves only whole chunks (the frames of the chunk in
@@ -46,8 +48,9 @@ struct Chunk {
     polarity: Vec<f64>,
     frame_vertices: Vec<u64>,
     vertices: Vec<f64>,
-    cell_sizes: Vec<u64>,
+    cell_offsets: Vec<u64>,
     cell_vertices: Vec<u64>,
+    box_sides: [f64; 2],
 }
 
 impl TrajectoryWriter {
@@ -87,6 +90,9 @@ impl TrajectoryWriter {
         if b.frame_cells.is_empty() {
             b.frame_cells.push(0);
             b.frame_vertices.push(0);
+            b.cell_offsets.push(0);
+            let bx = model.periodic_box();
+            b.box_sides = [bx.lx(), bx.ly()];
         }
         b.time.push(time);
         b.tags.extend_from_slice(&snap.tags);
@@ -97,8 +103,9 @@ impl TrajectoryWriter {
         }
         b.vertices
             .extend(snap.vertices.iter().flat_map(|p| [p.x, p.y]));
-        b.cell_sizes
-            .extend(snap.cell_offsets.windows(2).map(|w| w[1] - w[0]));
+        let base = b.cell_vertices.len() as u64;
+        b.cell_offsets
+            .extend(snap.cell_offsets[1..].iter().map(|o| base + o));
         b.cell_vertices.extend_from_slice(&snap.cell_vertices);
         b.frame_cells.push(b.tags.len() as u64);
         b.frame_vertices.push((b.vertices.len() / 2) as u64);
@@ -131,7 +138,8 @@ impl TrajectoryWriter {
             &b.frame_vertices,
         )?;
         write_npy(&f("vertices"), &[b.vertices.len() / 2, 2], &b.vertices)?;
-        write_npy(&f("cell_sizes"), &[b.cell_sizes.len()], &b.cell_sizes)?;
+        write_npy(&f("cell_offsets"), &[b.cell_offsets.len()], &b.cell_offsets)?;
+        write_npy(&f("box"), &[2], &b.box_sides)?;
         write_npy(
             &f("cell_vertices"),
             &[b.cell_vertices.len()],

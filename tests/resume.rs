@@ -158,3 +158,71 @@ fn sigterm_checkpoints_and_the_run_resumes_exactly() {
     ok(tissue(&["run", "--resume", killed.to_str().unwrap()]));
     assert_same_outputs(&whole, &killed);
 }
+
+/// A run killed outright (SIGKILL, no chance to flush) leaves every
+/// completed trajectory chunk readable: `tissue analyze` reads them all, and
+/// each chunk's arrays are whole.
+#[cfg(unix)]
+#[test]
+fn sigkill_leaves_every_complete_chunk_readable() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    let text = SCENE
+        .replace("duration = 30.0", "duration = 600.0")
+        .replace(
+            "every = 0.5\nchunk_frames = 7",
+            "every = 0.1\nchunk_frames = 20",
+        );
+    std::fs::write(&scene, text).unwrap();
+    let run = dir.path().join("killed");
+    let child = Command::new(env!("CARGO_BIN_EXE_tissue"))
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !run.join("trajectory/chunk_000003").exists() {
+        assert!(start.elapsed().as_secs() < 60, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    Command::new("kill")
+        .args(["-KILL", &child.id().to_string()])
+        .status()
+        .unwrap();
+    child.wait_with_output().unwrap();
+    let chunks: Vec<_> = std::fs::read_dir(run.join("trajectory"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| !p.to_string_lossy().ends_with(".partial"))
+        .collect();
+    assert!(chunks.len() >= 4);
+    for c in &chunks {
+        for f in [
+            "time",
+            "frame_cells",
+            "tags",
+            "centres",
+            "frame_vertices",
+            "vertices",
+            "cell_offsets",
+            "cell_vertices",
+            "box",
+        ] {
+            let p = c.join(format!("{f}.npy"));
+            assert!(p.is_file(), "{} missing", p.display());
+        }
+    }
+    let o = tissue(&["analyze", run.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("analysis/analysis.json")).unwrap())
+            .unwrap();
+    assert_eq!(a["chunks"].as_u64(), Some(chunks.len() as u64));
+    assert_eq!(a["frames"].as_u64(), Some(20 * chunks.len() as u64));
+}
