@@ -9,7 +9,7 @@
 
 use crate::observe::write::write_observables;
 use crate::observe::{Observables, ObservablesSummary};
-use crate::output::{create_run_dir, utc_now, write_atomic, write_json, write_state};
+use crate::output::{create_run_dir, utc_now, write_atomic, write_json, write_npy, write_state};
 use crate::scene::Scene;
 use crate::simulation::{Checkpoint, Control, Outcome, RunError, Simulation};
 use crate::trajectory::TrajectoryWriter;
@@ -32,6 +32,10 @@ pub struct Summary {
     /// Why the run failed (step, cell or edge, cause), when it did.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// When the run failed: the step of the state in `last_valid/`, the
+    /// last one that passed a full check.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub last_valid_step: Option<u64>,
     /// Model name (`avm`).
     pub model: &'static str,
     /// Number of cells.
@@ -303,17 +307,29 @@ fn drive(
         (_, true, false) => "incomplete",
         _ => "complete",
     };
+    let model = sim.model();
+    let box_sides = [model.periodic_box().lx(), model.periodic_box().ly()];
     let observables = if stopped {
         Observables::default()
     } else {
-        let model = sim.model();
-        let box_sides = [model.periodic_box().lx(), model.periodic_box().ly()];
-        write_state(
-            &out.join("final"),
-            &sim.snapshot(),
-            box_sides,
-            sim.polarity().as_deref(),
-        )?;
+        if result.is_ok() {
+            write_state(
+                &out.join("final"),
+                &sim.snapshot(),
+                box_sides,
+                sim.polarity().as_deref(),
+            )?;
+        } else if let Some(v) = sim.last_valid() {
+            // A failed run's state is invalid: the last checked one is
+            // written instead, never the broken one.
+            write_state(
+                &out.join("last_valid"),
+                &v.snapshot,
+                box_sides,
+                v.polarity.as_deref(),
+            )?;
+            write_npy(&out.join("last_valid").join("step.npy"), &[1], &[v.step])?;
+        }
         let observables = sim.observables();
         write_observables(out, &observables)?;
         observables
@@ -328,6 +344,9 @@ fn drive(
         wall,
     );
     summary.status = status;
+    if status == "failed" {
+        summary.last_valid_step = sim.last_valid().map(|v| v.step);
+    }
     write_json(&out.join("summary.json"), &summary)?;
     if status == "complete" {
         // The checkpoint of a finished run is stale; the summary is written.
@@ -369,6 +388,7 @@ fn summarise(
             "complete"
         },
         error: error.map(|e| e.to_string()),
+        last_valid_step: None,
         model: scene.model.kind.name(),
         n_cells: n,
         n_dof: model.n_dof(),

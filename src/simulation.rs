@@ -62,6 +62,17 @@ pub enum Failure {
     Output(String),
 }
 
+/// A state that passed the full sanity check, as arrays.
+#[derive(Clone, Debug)]
+pub struct ValidState {
+    /// Step of the run proper (0: after relaxation).
+    pub step: u64,
+    /// The state.
+    pub snapshot: Snapshot,
+    /// Polarity angles, for active models.
+    pub polarity: Option<Vec<f64>>,
+}
+
 /// What the caller of [`Simulation::run`] wants after a step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Control {
@@ -103,6 +114,9 @@ pub struct Simulation {
     drive: Option<ActiveDrive>,
     /// The thermal drive, when `model.temperature > 0`.
     thermal: Option<ThermalDrive>,
+    /// The last state that passed a full check (after relaxation, then at
+    /// every check), written out instead of an invalid one when a run fails.
+    last_valid: Option<ValidState>,
     velocity: Vec<Vec2>,
     displacement: Vec<Vec2>,
     /// Steps of the run proper completed.
@@ -236,6 +250,7 @@ impl Simulation {
             model,
             drive,
             thermal,
+            last_valid: None,
             velocity: vec![Vec2::zeros(); n_dof],
             displacement: vec![Vec2::zeros(); n_dof],
             steps_done: 0,
@@ -288,6 +303,7 @@ impl Simulation {
                 }
             }
         }
+        self.last_valid = Some(self.valid_state(0));
         self.relax_counters = self
             .model
             .counters()
@@ -316,6 +332,19 @@ impl Simulation {
                 time,
                 source: Failure::Output(format!("{e:#}")),
             })
+    }
+
+    fn valid_state(&self, step: u64) -> ValidState {
+        ValidState {
+            step,
+            snapshot: self.model.snapshot(),
+            polarity: self.polarity(),
+        }
+    }
+
+    /// The last state that passed a full check, if any.
+    pub fn last_valid(&self) -> Option<&ValidState> {
+        self.last_valid.as_ref()
     }
 
     /// The model's counters when relaxation ended (empty before).
@@ -403,6 +432,7 @@ impl Simulation {
             model,
             drive: checkpoint.drive,
             thermal: (m.temperature > 0.0).then(|| ThermalDrive::new(m.temperature, scene.seed)),
+            last_valid: None,
             velocity: vec![Vec2::zeros(); n_dof],
             displacement: vec![Vec2::zeros(); n_dof],
             steps_done: checkpoint.steps_done,
@@ -444,6 +474,7 @@ impl Simulation {
         if settled && self.check_pending {
             self.model.sanity_check()?;
             self.check_pending = false;
+            self.last_valid = Some(self.valid_state(step));
         }
         self.steps_done = step;
         self.settled = settled;

@@ -324,3 +324,56 @@ fn check_validates_without_writing() {
     assert!(String::from_utf8_lossy(&o.stdout).starts_with("ok: avm with 64 cells"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }
+
+/// A deliberately too-large time step is caught by the checks: exit 1, the
+/// error names the step and the cell, the invalid state is not written, the
+/// last checked one is (`last_valid/`), and no array holds a NaN.
+#[test]
+fn too_large_a_time_step_is_caught_and_nothing_invalid_is_written() {
+    let dir = tmp();
+    let out = dir.path().join("run");
+    let o = tissue(
+        &[
+            "run",
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "run.dt=0.2",
+            "--set",
+            "t1.interval=0.2",
+            "--set",
+            "run.sanity_every=1",
+            "--set",
+            "run.duration=100",
+        ],
+        None,
+    );
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("run step") && err.contains("cell"), "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "failed");
+    let last = s["last_valid_step"].as_u64().unwrap();
+    assert!(!out.join("final").exists());
+    let (_, step) = tissue::output::read_npy::<u64>(&out.join("last_valid/step.npy")).unwrap();
+    assert_eq!(step, vec![last]);
+    let mut stack = vec![out.clone()];
+    let mut checked = 0;
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if let Ok((_, x)) = tissue::output::read_npy::<f64>(&p) {
+                assert!(
+                    x.iter().all(|v| v.is_finite()),
+                    "{} holds a non-finite value",
+                    p.display()
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 4, "only {checked} float arrays");
+}
