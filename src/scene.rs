@@ -274,6 +274,10 @@ pub struct RunSection {
     /// Steps between full sanity checks of the state (0 = only at the end; default 1000).
     #[serde(default = "defaults::sanity_every")]
     pub sanity_every: u64,
+    /// `"euler"` (Euler-Maruyama, default) or `"heun"` (stochastic Heun);
+    /// see `tissue::integrator`.
+    #[serde(default = "defaults::integrator")]
+    pub integrator: crate::integrator::Integrator,
     /// Steps between checkpoints (0 = none by count, default 0).
     #[serde(default)]
     pub checkpoint_every: u64,
@@ -330,6 +334,9 @@ mod defaults {
     }
     pub fn sanity_every() -> u64 {
         1000
+    }
+    pub fn integrator() -> crate::integrator::Integrator {
+        crate::integrator::Integrator::Euler
     }
     pub fn checkpoint_seconds() -> f64 {
         600.0

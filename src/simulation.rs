@@ -19,7 +19,7 @@
 //! topology (see [`Tissue::after_step`]); a run ends on a settled topology.
 
 use crate::drive::{ActiveDrive, ThermalDrive};
-use crate::integrator::euler_displacement;
+use crate::integrator::{euler_displacement, heun_correction, Integrator};
 use crate::noise::{Purpose, Stream};
 use crate::observe::{Observables, Observers};
 use crate::scene::{ModelKind, MotilityRule, Scene, SceneError};
@@ -118,6 +118,8 @@ pub struct Simulation {
     /// every check), written out instead of an invalid one when a run fails.
     last_valid: Option<ValidState>,
     velocity: Vec<Vec2>,
+    /// Heun's velocities at the predicted point.
+    predicted: Vec<Vec2>,
     displacement: Vec<Vec2>,
     /// Steps of the run proper completed.
     steps_done: u64,
@@ -252,6 +254,7 @@ impl Simulation {
             thermal,
             last_valid: None,
             velocity: vec![Vec2::zeros(); n_dof],
+            predicted: vec![Vec2::zeros(); n_dof],
             displacement: vec![Vec2::zeros(); n_dof],
             steps_done: 0,
             relax_counters: Vec::new(),
@@ -434,6 +437,7 @@ impl Simulation {
             thermal: (m.temperature > 0.0).then(|| ThermalDrive::new(m.temperature, scene.seed)),
             last_valid: None,
             velocity: vec![Vec2::zeros(); n_dof],
+            predicted: vec![Vec2::zeros(); n_dof],
             displacement: vec![Vec2::zeros(); n_dof],
             steps_done: checkpoint.steps_done,
             relax_counters: checkpoint.relax_counters,
@@ -467,6 +471,14 @@ impl Simulation {
         self.model.displace(&self.displacement)?;
         if let Some(d) = self.drive.as_mut() {
             d.advance(step, dt, self.model.cell_tags());
+        }
+        if self.scene.run.integrator == Integrator::Heun {
+            // Corrector: forces at the predicted point with the polarities
+            // at the end of the step; the noise increment is already in.
+            let propulsion = self.drive.as_ref().map(|d| d.propulsion());
+            self.model.velocities(propulsion, &mut self.predicted);
+            heun_correction(&self.velocity, &self.predicted, dt, &mut self.displacement);
+            self.model.displace(&self.displacement)?;
         }
         let settled = self.model.after_step(step);
         let every = self.scene.run.sanity_every;

@@ -412,6 +412,9 @@ impl Tissue for VoronoiModel {
         for (p, d) in self.points.iter_mut().zip(displacement) {
             *p = self.periodic_box.wrap(*p + d);
         }
+        // The Voronoi vertices follow the centres at once, so that forces
+        // at an intermediate point (Heun's predictor) see them.
+        self.update_circumcentres();
         Ok(())
     }
 
@@ -421,7 +424,6 @@ impl Tissue for VoronoiModel {
     }
 
     fn maintain_topology(&mut self) {
-        self.update_circumcentres();
         if self.first_non_delaunay().is_none() || self.repair_by_flips() {
             return;
         }

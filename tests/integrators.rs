@@ -1,0 +1,96 @@
+//! Convergence orders of the integrators on a small smooth case: the
+//! deterministic relaxation of a thermal vertex model at T = 0 with T1s
+//! disabled (threshold 0), so nothing but the ODE is integrated. Theory:
+//! Euler's global error is O(dt), Heun's O(dt^2).
+
+use tissue::scene::{Scene, DEFAULT_SCENE};
+use tissue::simulation::Simulation;
+use tissue_models::Vec2;
+
+fn scene(integrator: &str, dt: f64, horizon: f64) -> Scene {
+    let o: Vec<String> = [
+        "model.kind=tvm".to_string(),
+        "model.v0=0".into(),
+        "model.temperature=0".into(),
+        "model.n_cells=36".into(),
+        "model.s0=3.7".into(),
+        "model.lloyd_iterations=10".into(),
+        "t1.threshold=0".into(),
+        format!("t1.interval={dt}"),
+        format!("run.dt={dt}"),
+        format!("run.duration={horizon}"),
+        "run.relax=0.5".into(),
+        "run.sanity_every=0".into(),
+        format!("run.integrator={integrator}"),
+    ]
+    .into();
+    let mut scene = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
+    scene.observe = Default::default();
+    scene
+}
+
+/// Vertex positions after `horizon` with step `dt` and `integrator`, all
+/// from one state: a Voronoi start (10 Lloyd steps) relaxed for 0.5 time
+/// units, so that no edge is near zero length, handed over as a checkpoint.
+fn positions(start: &str, integrator: &str, dt: f64, horizon: f64) -> Vec<Vec2> {
+    let sc = scene(integrator, dt, horizon);
+    let mut sim = Simulation::resume(
+        &sc,
+        serde_json::from_str(start).unwrap(),
+        std::path::Path::new("."),
+    );
+    for step in 1..=sc.steps() {
+        sim.step(step).unwrap();
+    }
+    let repairs = sim
+        .model()
+        .counters()
+        .iter()
+        .filter(|(k, _)| k.starts_with("t1"))
+        .map(|c| c.1)
+        .sum::<u64>();
+    assert_eq!(repairs, 0, "a topology change in the horizon");
+    sim.snapshot().vertices
+}
+
+fn distance(a: &[Vec2], b: &[Vec2], l: f64) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| {
+            let mut d = p - q;
+            d.x -= l * (d.x / l).round();
+            d.y -= l * (d.y / l).round();
+            d.norm_squared()
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Fitted orders from errors at dt, dt/2, dt/4 against a Heun reference
+/// at dt/64: within 0.2 of 1 (Euler) and 2 (Heun). The tolerance allows
+/// the next term of the error expansion at these step sizes; the measured
+/// orders are printed on failure.
+#[test]
+fn euler_is_first_order_and_heun_second_order() {
+    let horizon = 0.2;
+    let l = 6.0;
+    let mut sim = Simulation::new(&scene("euler", 0.01, horizon)).unwrap();
+    sim.relax(&mut |_| {}).unwrap();
+    let start = serde_json::to_string(&sim.checkpoint()).unwrap();
+    let positions = |integrator: &str, dt: f64| positions(&start, integrator, dt, horizon);
+    let reference = positions("heun", 0.02 / 64.0);
+    for (integrator, expected) in [("euler", 1.0), ("heun", 2.0)] {
+        let errors: Vec<f64> = [0.02, 0.01, 0.005]
+            .iter()
+            .map(|&dt| distance(&positions(integrator, dt), &reference, l))
+            .collect();
+        let orders: Vec<f64> = errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+        eprintln!("{integrator}: errors {errors:?}, orders {orders:?}");
+        for o in &orders {
+            assert!(
+                (o - expected).abs() < 0.2,
+                "{integrator}: errors {errors:?}, orders {orders:?}"
+            );
+        }
+    }
+}
