@@ -12,6 +12,7 @@
 //!   stress, multiple-tau correlator), built only when a scene asks.
 //! * [`simulation`]: initial state and the step loop.
 //! * [`plot`]: PNG and SVG plots with an embedded font.
+//! * [`stability`]: largest stable dt per model, integrator and extreme case.
 //! * [`trajectory`]: chunked trajectory files and their reader.
 //! * [`output`]: the run directory (`.npy` arrays, JSON, atomic writes).
 //! * [`replicas`]: independent replicas in parallel and their averages.
@@ -30,4 +31,5 @@ pub mod replicas;
 pub mod run;
 pub mod scene;
 pub mod simulation;
+pub mod stability;
 pub mod trajectory;

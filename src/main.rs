@@ -55,6 +55,16 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Largest stable time step per model, integrator and stiff or extreme
+    /// case (bisection), and what breaks first above it.
+    Stability {
+        /// Output directory (must not exist or be empty); default runs/stability-<UTC time>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Include N = 30000 (slow).
+        #[arg(long)]
+        large: bool,
+    },
     /// Recompute the dynamics observables of a run from its trajectory.
     Analyze {
         /// Run directory with a `trajectory/`.
@@ -100,6 +110,23 @@ fn main() -> ExitCode {
     // handler (it cannot be installed) the default of dying stays.
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed));
     match cli.command {
+        Command::Stability { out, large } => {
+            let out = out.unwrap_or_else(|| default_out("stability"));
+            if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
+                return input_error(e);
+            }
+            match tissue::stability::write(&out, large) {
+                Ok(rows) => {
+                    print!("{}", tissue::stability::markdown(&rows));
+                    println!("results in {}", out.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Command::Compare { scenes, out, set } => {
             let out = out.unwrap_or_else(|| default_out("compare"));
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {

@@ -1,0 +1,243 @@
+//! `tissue stability`: for each model, integrator and stiff or extreme case,
+//! the largest stable time step found by bisection, and what breaks first
+//! above it.
+//!
+//! A time step is stable when a run of `DURATION` time units (after the
+//! scene's relaxation) completes with a full check at every settled step, no
+//! non-finite value and an energy per cell that stays below `BLOW_UP`.
+//! The bisection is geometric between `DT_MIN` and `DT_MAX`, `ITERATIONS`
+//! times (a final bracket ratio of (DT_MAX / DT_MIN)^(1/2^ITERATIONS) = 1.05).
+
+use crate::scene::Scene;
+use crate::simulation::Simulation;
+use anyhow::Result;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Run length of one trial (time units).
+pub const DURATION: f64 = 5.0;
+/// Smallest and largest step tried.
+pub const DT_MIN: f64 = 1e-3;
+/// Largest step tried.
+pub const DT_MAX: f64 = 0.5;
+/// Bisection steps.
+pub const ITERATIONS: u32 = 7;
+/// Energy per cell counted as a blow-up.
+pub const BLOW_UP: f64 = 100.0;
+
+/// One case: a name and the scene fields it sets.
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// What the case stresses.
+    pub name: &'static str,
+    /// `--set` overrides on top of the model's base scene.
+    pub overrides: Vec<String>,
+}
+
+/// The cases of issue 6 that the program can run today (cell cycling is
+/// not written yet, so apoptosis and tau_delta = 30 are not among them).
+pub fn cases(large: bool) -> Vec<Case> {
+    let c = |name, o: &[&str]| Case {
+        name,
+        overrides: o.iter().map(|s| s.to_string()).collect(),
+    };
+    let mut v = vec![
+        c("reference (N = 100)", &[]),
+        c("kA = 100", &["model.ka=100"]),
+        c("s0 = 3.0", &["model.s0=3.0"]),
+        c("s0 = 4.6", &["model.s0=4.6"]),
+        c("v0 = 1", &["model.v0=1"]),
+        c("T = 0.1", &["model.temperature=0.1"]),
+        c("N = 16", &["model.n_cells=16"]),
+    ];
+    if large {
+        v.push(c("N = 30000", &["model.n_cells=30000"]));
+    }
+    v
+}
+
+/// One row of the table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// Model.
+    pub model: &'static str,
+    /// Integrator.
+    pub integrator: &'static str,
+    /// Case name.
+    pub case: &'static str,
+    /// Largest step found stable (`None`: unstable even at `DT_MIN`, or not
+    /// applicable).
+    pub largest_stable_dt: Option<f64>,
+    /// Smallest step found unstable (`None`: stable up to `DT_MAX`).
+    pub smallest_unstable_dt: Option<f64>,
+    /// What broke at `smallest_unstable_dt`.
+    pub first_failure: Option<String>,
+}
+
+fn base(model: &str) -> Vec<String> {
+    let mut o = vec![
+        format!("model.kind={model}"),
+        "model.n_cells=100".into(),
+        format!("run.duration={DURATION}"),
+        "run.relax=2".into(),
+        "run.sanity_every=1".into(),
+    ];
+    if model == "tvm" {
+        o.extend(["model.v0=0".into(), "model.temperature=4.5e-4".into()]);
+    }
+    o
+}
+
+/// The outcome of one trial: `None` if stable, else what broke.
+fn trial(model: &str, integrator: &str, case: &Case, dt: f64) -> Option<String> {
+    let mut o = base(model);
+    o.extend(case.overrides.iter().cloned());
+    o.push(format!("run.dt={dt}"));
+    o.push(format!("t1.interval={}", dt.max(0.05)));
+    o.push(format!("run.integrator={integrator}"));
+    let mut scene = match Scene::from_text(crate::scene::DEFAULT_SCENE, "stability", &o) {
+        Ok(s) => s,
+        Err(e) => return Some(format!("scene: {e}")),
+    };
+    scene.observe = Default::default();
+    let mut sim = match Simulation::new(&scene) {
+        Ok(s) => s,
+        Err(e) => return Some(format!("initial state: {e}")),
+    };
+    if let Err(e) = sim.relax(&mut |_| {}) {
+        return Some(classify(&e.to_string()));
+    }
+    let n = sim.model().n_cells() as f64;
+    if let Err(e) = sim.run(&mut |_| crate::simulation::Control::Continue) {
+        return Some(classify(&e.to_string()));
+    }
+    let e = sim.model().shape_energy() / n;
+    (!(e.is_finite() && e < BLOW_UP)).then(|| format!("energy blow-up: {e:.3e} per cell"))
+}
+
+/// A short cause from a failure message.
+fn classify(message: &str) -> String {
+    let kind = if message.contains("non-finite") {
+        "NaN"
+    } else if message.contains("spans half the box") {
+        "cell stretched over half the box"
+    } else if message.contains("not simple") || message.contains("cross") {
+        "crossing or folded cell"
+    } else if message.contains("area") {
+        "negative or degenerate area"
+    } else if message.contains("Delaunay") {
+        "triangulation not Delaunay"
+    } else {
+        "invalid state"
+    };
+    format!("{kind} ({message})")
+}
+
+/// Bisection for one model, integrator and case.
+pub fn bisect(model: &'static str, integrator: &'static str, case: &Case) -> Row {
+    let mut row = Row {
+        model,
+        integrator,
+        case: case.name,
+        largest_stable_dt: None,
+        smallest_unstable_dt: None,
+        first_failure: None,
+    };
+    if model == "tvm" && case.name == "v0 = 1" {
+        row.first_failure = Some("not applicable: the TVM has no self-propulsion".into());
+        return row;
+    }
+    if let Some(f) = trial(model, integrator, case, DT_MIN) {
+        row.smallest_unstable_dt = Some(DT_MIN);
+        row.first_failure = Some(f);
+        return row;
+    }
+    let Some(f) = trial(model, integrator, case, DT_MAX) else {
+        row.largest_stable_dt = Some(DT_MAX);
+        return row;
+    };
+    let (mut lo, mut hi, mut failure) = (DT_MIN, DT_MAX, f);
+    for _ in 0..ITERATIONS {
+        let mid = (lo * hi).sqrt();
+        match trial(model, integrator, case, mid) {
+            None => lo = mid,
+            Some(f) => {
+                hi = mid;
+                failure = f;
+            }
+        }
+    }
+    row.largest_stable_dt = Some(lo);
+    row.smallest_unstable_dt = Some(hi);
+    row.first_failure = Some(failure);
+    row
+}
+
+/// Every model x integrator x case, in parallel.
+pub fn table(large: bool) -> Vec<Row> {
+    let mut jobs = Vec::new();
+    for model in ["avm", "tvm", "spv"] {
+        for integrator in ["euler", "heun"] {
+            for case in cases(large) {
+                jobs.push((model, integrator, case));
+            }
+        }
+    }
+    jobs.into_par_iter()
+        .map(|(m, i, c)| bisect(m, i, &c))
+        .collect()
+}
+
+/// The rows as a Markdown table.
+pub fn markdown(rows: &[Row]) -> String {
+    let dt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
+    let mut t = String::from(
+        "| model | integrator | case | largest stable dt | smallest unstable dt | what breaks first |\n\
+         | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for r in rows {
+        let f = r.first_failure.as_deref().unwrap_or("-");
+        let short = f.split(" (").next().unwrap_or(f);
+        t.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            r.model,
+            r.integrator,
+            r.case,
+            dt(r.largest_stable_dt),
+            dt(r.smallest_unstable_dt),
+            short
+        ));
+    }
+    t
+}
+
+/// Runs the table and writes `stability.json` and `stability.md` into `out`.
+pub fn write(out: &std::path::Path, large: bool) -> Result<Vec<Row>> {
+    crate::output::create_run_dir(out)?;
+    let rows = table(large);
+    crate::output::write_json(&out.join("stability.json"), &rows)?;
+    crate::output::write_atomic(&out.join("stability.md"), markdown(&rows).as_bytes())?;
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bisection brackets the stability limit of the reference AVM case:
+    /// stable at the lower end, unstable at the upper, with a named cause.
+    #[test]
+    fn bisection_brackets_the_limit() {
+        let case = &cases(false)[0];
+        let row = bisect("avm", "euler", case);
+        let (lo, hi) = (
+            row.largest_stable_dt.unwrap(),
+            row.smallest_unstable_dt.unwrap(),
+        );
+        assert!(DT_MIN <= lo && lo < hi && hi <= DT_MAX, "{lo} {hi}");
+        assert!(hi / lo < 1.06, "bracket {lo}..{hi} too wide");
+        assert!(trial("avm", "euler", case, lo).is_none());
+        assert!(trial("avm", "euler", case, hi).is_some());
+        assert!(row.first_failure.is_some());
+    }
+}
