@@ -65,7 +65,7 @@ fn observers(c: &mut Criterion) {
                 model.velocities(Some(drive.propulsion()), &mut v);
                 euler_displacement(&v, sc.run.dt, &mut d);
                 model.displace(&d).expect("finite");
-                drive.advance(step, sc.run.dt, model.cell_tags());
+                drive.advance(step, sc.run.dt, 1, model.cell_tags());
                 model.after_step(step);
             })
         })

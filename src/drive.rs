@@ -66,8 +66,14 @@ impl ActiveDrive {
     }
 
     /// Euler-Maruyama step of the rotational diffusion for step `step`.
-    pub fn advance(&mut self, step: u64, dt: f64, tags: &[u64]) {
-        let amplitude = (2.0 * self.dr * dt).sqrt();
+    ///
+    /// With `substeps = k > 1` the increment is the sum of the `k` increments
+    /// of a grid `k` times finer (fine steps `(step - 1) k + 1 ..= step k`),
+    /// so that runs with steps `dt` and `dt / k` follow the same Brownian
+    /// path (`tissue accuracy`); `k = 1` is the plain increment.
+    pub fn advance(&mut self, step: u64, dt: f64, substeps: u64, tags: &[u64]) {
+        let k = substeps.max(1);
+        let amplitude = (2.0 * self.dr * dt / k as f64).sqrt();
         if amplitude == 0.0 {
             return;
         }
@@ -78,8 +84,13 @@ impl ActiveDrive {
             .zip(tags.par_iter())
             .with_min_len(CHUNK)
             .for_each(|((n, p), &tag)| {
-                let mut noise = Stream::new(seed, step, tag, Purpose::PolarityNoise);
-                let (s, c) = sin_cos_small(amplitude * standard_normal(&mut noise));
+                let angle: f64 = (1..=k)
+                    .map(|j| {
+                        let fine = (step - 1) * k + j;
+                        standard_normal(&mut Stream::new(seed, fine, tag, Purpose::PolarityNoise))
+                    })
+                    .sum();
+                let (s, c) = sin_cos_small(amplitude * angle);
                 let r = Vec2::new(c * n.x - s * n.y, s * n.x + c * n.y);
                 // One Newton step towards |n| = 1 keeps rounding from
                 // accumulating over 1e9 rotations.
@@ -105,8 +116,10 @@ impl ThermalDrive {
     /// Adds the Euler-Maruyama noise increment of step `step`,
     /// `sqrt(2 T dt) (xi_x, xi_y)`, to the displacement of every degree of
     /// freedom (id = its index).
-    pub fn add_noise(&self, step: u64, dt: f64, displacement: &mut [Vec2]) {
-        let amplitude = (2.0 * self.temperature * dt).sqrt();
+    /// `substeps` as in [`ActiveDrive::advance`].
+    pub fn add_noise(&self, step: u64, dt: f64, substeps: u64, displacement: &mut [Vec2]) {
+        let k = substeps.max(1);
+        let amplitude = (2.0 * self.temperature * dt / k as f64).sqrt();
         if amplitude == 0.0 {
             return;
         }
@@ -117,11 +130,14 @@ impl ThermalDrive {
             .for_each(|(chunk, ds)| {
                 let first = (chunk * 2 * CHUNK) as u64;
                 for (i, d) in ds.iter_mut().enumerate() {
-                    let mut noise =
-                        Stream::new(seed, step, first + i as u64, Purpose::ThermalNoise);
-                    let x = standard_normal(&mut noise);
-                    let y = standard_normal(&mut noise);
-                    *d += amplitude * Vec2::new(x, y);
+                    for j in 1..=k {
+                        let fine = (step - 1) * k + j;
+                        let mut noise =
+                            Stream::new(seed, fine, first + i as u64, Purpose::ThermalNoise);
+                        let x = standard_normal(&mut noise);
+                        let y = standard_normal(&mut noise);
+                        *d += amplitude * Vec2::new(x, y);
+                    }
                 }
             });
     }
@@ -191,9 +207,9 @@ mod tests {
         let (t, dt) = (4.5e-4, 0.01);
         let drive = ThermalDrive::new(t, 7);
         let mut d = vec![Vec2::zeros(); 10_000];
-        drive.add_noise(3, dt, &mut d);
+        drive.add_noise(3, dt, 1, &mut d);
         let mut second = vec![Vec2::zeros(); 10_000];
-        drive.add_noise(4, dt, &mut second);
+        drive.add_noise(4, dt, 1, &mut second);
         d.extend(second);
         let n = d.len() as f64;
         let var = 2.0 * t * dt;
@@ -222,7 +238,7 @@ mod tests {
         let mut d = ActiveDrive::new(1.0, 1.0, 3, &tags);
         let start = d.angles();
         for step in 1..=100 {
-            d.advance(step, 0.01, &tags);
+            d.advance(step, 0.01, 1, &tags);
         }
         let c: f64 = d
             .angles()

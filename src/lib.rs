@@ -3,6 +3,7 @@
 //! [`Tissue`](tissue_models::Tissue) trait, and writes run directories.
 //!
 //! * [`scene`]: scene files, `--set` overrides, validation.
+//! * [`accuracy`]: work-precision report of the integrators.
 //! * [`analyze`]: observables recomputed from a saved trajectory.
 //! * [`compare`]: several scenes side by side, one table and overlaid plots.
 //! * [`noise`]: counter-based random numbers keyed by (seed, step, tag, purpose).
@@ -19,6 +20,7 @@
 //! * [`run`]: one whole run from scene to run directory (what `tissue run` does).
 #![forbid(unsafe_code)]
 
+pub mod accuracy;
 pub mod analyze;
 pub mod compare;
 pub mod drive;

@@ -55,6 +55,22 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Work-precision report: strong error of each integrator at a ladder of
+    /// time steps against a fine reference on the same Brownian path.
+    Accuracy {
+        /// Scene file (TOML); the embedded default scene when none is given.
+        scene: Option<PathBuf>,
+        /// Output directory (must not exist or be empty); default runs/accuracy-<UTC time>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene field (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Horizon after relaxation (time units), shortened to end before
+        /// the first topology change.
+        #[arg(long, default_value_t = 1.0)]
+        horizon: f64,
+    },
     /// Largest stable time step per model, integrator and stiff or extreme
     /// case (bisection), and what breaks first above it.
     Stability {
@@ -110,6 +126,37 @@ fn main() -> ExitCode {
     // handler (it cannot be installed) the default of dying stays.
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed));
     match cli.command {
+        Command::Accuracy {
+            scene,
+            out,
+            set,
+            horizon,
+        } => {
+            let (scene, _) = match load(scene.as_deref(), &set) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            if !(horizon.is_finite() && horizon > 0.0) {
+                return input_error(format!(
+                    "--horizon {horizon} is not allowed: must be a finite number > 0"
+                ));
+            }
+            let out = out.unwrap_or_else(|| default_out("accuracy"));
+            if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
+                return input_error(e);
+            }
+            match tissue::accuracy::accuracy(&scene, horizon, &out) {
+                Ok(r) => {
+                    print!("{}", tissue::accuracy::markdown(&r));
+                    println!("results in {}", out.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Command::Stability { out, large } => {
             let out = out.unwrap_or_else(|| default_out("stability"));
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {

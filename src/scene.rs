@@ -278,6 +278,11 @@ pub struct RunSection {
     /// see `tissue::integrator`.
     #[serde(default = "defaults::integrator")]
     pub integrator: crate::integrator::Integrator,
+    /// Noise increments as sums of this many increments of a finer grid
+    /// (>= 1, default 1), so that runs at different dt share one Brownian
+    /// path; `tissue accuracy` sets it.
+    #[serde(default = "defaults::noise_substeps")]
+    pub noise_substeps: u64,
     /// Steps between checkpoints (0 = none by count, default 0).
     #[serde(default)]
     pub checkpoint_every: u64,
@@ -337,6 +342,9 @@ mod defaults {
     }
     pub fn integrator() -> crate::integrator::Integrator {
         crate::integrator::Integrator::Euler
+    }
+    pub fn noise_substeps() -> u64 {
+        1
     }
     pub fn checkpoint_seconds() -> f64 {
         600.0
@@ -505,6 +513,13 @@ impl Scene {
         positive("run.duration", self.run.duration)?;
         non_negative("run.relax", self.run.relax)?;
         non_negative("run.checkpoint_seconds", self.run.checkpoint_seconds)?;
+        if !(1..=1_000_000).contains(&self.run.noise_substeps) {
+            return Err(invalid(
+                "run.noise_substeps",
+                self.run.noise_substeps,
+                "an integer from 1 to 1000000".into(),
+            ));
+        }
         if !(self.t1.interval.is_finite() && self.t1.interval >= self.run.dt) {
             return Err(invalid(
                 "t1.interval",

@@ -466,11 +466,21 @@ impl Simulation {
         self.model.velocities(propulsion, &mut self.velocity);
         euler_displacement(&self.velocity, dt, &mut self.displacement);
         if let Some(t) = &self.thermal {
-            t.add_noise(step, dt, &mut self.displacement);
+            t.add_noise(
+                step,
+                dt,
+                self.scene.run.noise_substeps,
+                &mut self.displacement,
+            );
         }
         self.model.displace(&self.displacement)?;
         if let Some(d) = self.drive.as_mut() {
-            d.advance(step, dt, self.model.cell_tags());
+            d.advance(
+                step,
+                dt,
+                self.scene.run.noise_substeps,
+                self.model.cell_tags(),
+            );
         }
         if self.scene.run.integrator == Integrator::Heun {
             // Corrector: forces at the predicted point with the polarities

@@ -94,3 +94,32 @@ fn euler_is_first_order_and_heun_second_order() {
         }
     }
 }
+
+/// With the active drive's polarity noise (the default scene at N = 64),
+/// both schemes converge strongly with order 1 when the coarse runs follow
+/// the reference's Brownian path (`tissue accuracy`): the noise enters the
+/// positions additively through n(theta). Tolerance 0.25 on the fitted
+/// order over dt = 2 .. 32 reference steps (the strong error of one path is
+/// itself random, so the fit scatters around its expectation).
+#[test]
+fn strong_order_one_with_noise_on_a_shared_path() {
+    let o: Vec<String> = [
+        "model.n_cells=64".to_string(),
+        "model.v0=0.2".into(),
+        "run.relax=2".into(),
+    ]
+    .into();
+    let scene = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let report = tissue::accuracy::accuracy(&scene, 0.5, &dir.path().join("acc")).unwrap();
+    for (integrator, order) in &report.orders {
+        assert!(
+            (order - 1.0).abs() < 0.25,
+            "{integrator}: order {order}; {report:?}"
+        );
+    }
+    assert!(
+        dir.path().join("acc/accuracy.png").is_file()
+            && dir.path().join("acc/accuracy.json").is_file()
+    );
+}
