@@ -372,6 +372,13 @@ fn run_replicas(scene: &Scene, out: &Path, source: &str) -> ExitCode {
                 eprintln!("error: {failed} replicas failed (see their summary.json)");
                 return ExitCode::from(1);
             }
+            if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                eprintln!(
+                    "interrupted: each replica is checkpointed; continue one with tissue run --resume {}/replicas/rNNN",
+                    out.display()
+                );
+                return ExitCode::from(130);
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {

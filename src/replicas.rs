@@ -147,6 +147,13 @@ pub fn run_replicas(
         })
         .collect::<Result<_>>()?;
     let failed = results.iter().filter(|r| r.2.error.is_some()).count();
+    // Replicas stopped by a signal are resumable one by one
+    // (`tissue run --resume OUT/replicas/rNNN`); the averages then need a
+    // new replicated run: they are not redone from the resumed replicas.
+    let stopped = results
+        .iter()
+        .filter(|r| matches!(r.2.status, "interrupted" | "incomplete"))
+        .count();
     let per = |f: &dyn Fn(&Summary) -> Option<f64>| {
         mean_se(&results.iter().filter_map(|r| f(&r.2)).collect::<Vec<_>>())
     };
@@ -169,7 +176,11 @@ pub fn run_replicas(
         write_averaged(out, mean, se)?;
     }
     let summary = ReplicasSummary {
-        status: if failed == 0 { "complete" } else { "failed" },
+        status: match (failed, stopped) {
+            (0, 0) => "complete",
+            (0, _) => "interrupted",
+            _ => "failed",
+        },
         replicas: results.len(),
         failed,
         wall_seconds: wall.elapsed().as_secs_f64(),
