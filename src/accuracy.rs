@@ -37,8 +37,17 @@ pub struct Point {
     pub dt: f64,
     /// Strong error at the horizon (RMS over degrees of freedom).
     pub strong_error: f64,
-    /// Wall time of the run (s).
+    /// Wall time of the run (s), replica 0.
     pub seconds: f64,
+    /// Weak error of the mean energy per cell at the horizon, relative to
+    /// the reference, over the replicas (paired on their Brownian paths).
+    pub weak_error_energy: f64,
+    /// Its standard error.
+    pub weak_error_energy_se: f64,
+    /// Weak error of the MSD over the horizon, relative.
+    pub weak_error_msd: f64,
+    /// Its standard error.
+    pub weak_error_msd_se: f64,
 }
 
 /// The whole report.
@@ -48,6 +57,8 @@ pub struct Report {
     pub dt_ref: f64,
     /// Horizon after the relaxation (time units).
     pub horizon: f64,
+    /// Replicas of the weak errors (seeds derived from the scene's).
+    pub replicas: usize,
     /// Every run.
     pub points: Vec<Point>,
     /// Fitted order of the strong error, per integrator.
@@ -70,19 +81,64 @@ fn with(scene: &Scene, integrator: &str, dt: f64, substeps: u64, horizon: f64) -
     Ok(s)
 }
 
-/// Runs `scene` from `start` for its whole duration; returns the positions
-/// of its degrees of freedom, the wall time and whether the topology changed.
-fn run_from(scene: &Scene, start: &str) -> Result<(Vec<Vec2>, f64, bool)> {
+/// What one run from a start state gives.
+struct Run {
+    /// Degrees of freedom at the horizon.
+    positions: Vec<Vec2>,
+    /// Wall time of the steps.
+    seconds: f64,
+    /// The topology changed on the way.
+    changed: bool,
+    /// Shape energy per cell at the horizon.
+    energy: f64,
+    /// Mean square displacement of the cell centres over the horizon.
+    msd: f64,
+}
+
+/// Runs `scene` from `start` for its whole duration.
+fn run_from(scene: &Scene, start: &str) -> Result<Run> {
     let checkpoint: Checkpoint = serde_json::from_str(start)?;
     let mut sim = Simulation::resume(scene, checkpoint, Path::new("."));
     let before = topology_changes(&sim);
+    let mut c0 = Vec::new();
+    sim.model().cell_centres(&mut c0);
     let t = Instant::now();
     for step in 1..=scene.steps() {
         sim.step(step)?;
     }
     let seconds = t.elapsed().as_secs_f64();
-    let changed = topology_changes(&sim) != before;
-    Ok((dof_positions(&sim), seconds, changed))
+    let mut c1 = Vec::new();
+    sim.model().cell_centres(&mut c1);
+    let bx = sim.model().periodic_box();
+    let n = c0.len() as f64;
+    let msd = c0
+        .iter()
+        .zip(&c1)
+        .map(|(a, b)| bx.delta(*a, *b).norm_squared())
+        .sum::<f64>()
+        / n;
+    Ok(Run {
+        positions: dof_positions(&sim),
+        seconds,
+        changed: topology_changes(&sim) != before,
+        energy: sim.model().shape_energy() / n,
+        msd,
+    })
+}
+
+/// Mean and standard error of paired differences, relative to the mean of
+/// the reference values.
+fn relative_difference(values: &[f64], reference: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let d: Vec<f64> = values.iter().zip(reference).map(|(a, b)| a - b).collect();
+    let mean = d.iter().sum::<f64>() / n;
+    let se = if values.len() > 1 {
+        (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+    } else {
+        0.0
+    };
+    let scale = reference.iter().sum::<f64>() / n;
+    (mean / scale, se / scale)
 }
 
 fn topology_changes(sim: &Simulation) -> u64 {
@@ -123,36 +179,69 @@ fn order(points: &[(f64, f64)]) -> f64 {
 
 /// The report for `scene` with horizon `horizon` (shortened to end before
 /// the reference's first topology change), written into `out`.
-pub fn accuracy(scene: &Scene, horizon: f64, out: &Path) -> Result<Report> {
-    let mut sim = Simulation::new(scene)?;
-    sim.relax(&mut |_| {})?;
-    let start = serde_json::to_string(&sim.checkpoint())?;
-    let bx = sim.model().periodic_box();
+pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Result<Report> {
+    let replicas = replicas.max(1);
+    let starts: Vec<(String, tissue_models::PeriodicBox)> = crate::replicas::replica_scenes(&{
+        let mut s = scene.clone();
+        s.run.replicas = replicas as u32;
+        s
+    })
+    .iter()
+    .map(|s| -> Result<_> {
+        let mut sim = Simulation::new(s)?;
+        sim.relax(&mut |_| {})?;
+        Ok((
+            serde_json::to_string(&sim.checkpoint())?,
+            sim.model().periodic_box(),
+        ))
+    })
+    .collect::<Result<_>>()?;
+    let (start, bx) = (&starts[0].0, starts[0].1);
     let dt_ref = scene.run.dt / REFINE as f64;
     let coarsest = dt_ref * LADDER[LADDER.len() - 1] as f64;
-    // Halve the horizon (in whole coarsest steps) until the reference keeps
-    // its topology.
+    // Halve the horizon (in whole coarsest steps) until the reference of
+    // replica 0 keeps its topology (strong errors need the same equations).
     let mut h = (horizon / coarsest).floor().max(1.0) * coarsest;
     let reference = loop {
-        let (p, _, changed) = run_from(&with(scene, "heun", dt_ref, 1, h)?, &start)?;
-        if !changed {
-            break p;
+        let r = run_from(&with(scene, "heun", dt_ref, 1, h)?, start)?;
+        if !r.changed {
+            break r;
         }
         if h <= coarsest {
             bail!("the topology changes within one coarsest step ({coarsest}): no horizon is free of T1s; lower run.dt");
         }
         h = ((h / 2.0) / coarsest).floor().max(1.0) * coarsest;
     };
+    // References of the other replicas, for the weak errors.
+    let mut ref_energy = vec![reference.energy];
+    let mut ref_msd = vec![reference.msd];
+    for (s, _) in &starts[1..] {
+        let r = run_from(&with(scene, "heun", dt_ref, 1, h)?, s)?;
+        ref_energy.push(r.energy);
+        ref_msd.push(r.msd);
+    }
     let mut points = Vec::new();
     for integrator in ["euler", "heun"] {
         for k in LADDER {
             let dt = dt_ref * k as f64;
-            let (p, seconds, _) = run_from(&with(scene, integrator, dt, k, h)?, &start)?;
+            let sc = with(scene, integrator, dt, k, h)?;
+            let runs: Vec<Run> = starts
+                .iter()
+                .map(|(s, _)| run_from(&sc, s))
+                .collect::<Result<_>>()?;
+            let energy: Vec<f64> = runs.iter().map(|r| r.energy).collect();
+            let msd: Vec<f64> = runs.iter().map(|r| r.msd).collect();
+            let (we, we_se) = relative_difference(&energy, &ref_energy);
+            let (wm, wm_se) = relative_difference(&msd, &ref_msd);
             points.push(Point {
                 integrator,
                 dt,
-                strong_error: rms_distance(&p, &reference, bx),
-                seconds,
+                strong_error: rms_distance(&runs[0].positions, &reference.positions, bx),
+                seconds: runs[0].seconds,
+                weak_error_energy: we,
+                weak_error_energy_se: we_se,
+                weak_error_msd: wm,
+                weak_error_msd_se: wm_se,
             });
         }
     }
@@ -170,6 +259,7 @@ pub fn accuracy(scene: &Scene, horizon: f64, out: &Path) -> Result<Report> {
     let report = Report {
         dt_ref,
         horizon: h,
+        replicas,
         points,
         orders,
     };
@@ -207,14 +297,23 @@ pub fn accuracy(scene: &Scene, horizon: f64, out: &Path) -> Result<Report> {
 /// The report as a Markdown table.
 pub fn markdown(r: &Report) -> String {
     let mut t = format!(
-        "reference: Heun at dt = {:.3e}, horizon {:.4} after relaxation\n\n\
-         | integrator | dt | strong error | wall seconds |\n| --- | --- | --- | --- |\n",
-        r.dt_ref, r.horizon
+        "reference: Heun at dt = {:.3e}, horizon {:.4} after relaxation; weak errors \
+         relative, over {} replicas, +- standard error\n\n\
+         | integrator | dt | strong error | weak error, energy | weak error, MSD | wall seconds |\n\
+         | --- | --- | --- | --- | --- | --- |\n",
+        r.dt_ref, r.horizon, r.replicas
     );
     for p in &r.points {
         t.push_str(&format!(
-            "| {} | {:.5} | {:.3e} | {:.4} |\n",
-            p.integrator, p.dt, p.strong_error, p.seconds
+            "| {} | {:.5} | {:.3e} | {:.2e} +- {:.1e} | {:.2e} +- {:.1e} | {:.4} |\n",
+            p.integrator,
+            p.dt,
+            p.strong_error,
+            p.weak_error_energy,
+            p.weak_error_energy_se,
+            p.weak_error_msd,
+            p.weak_error_msd_se,
+            p.seconds
         ));
     }
     for (i, o) in &r.orders {

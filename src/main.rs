@@ -70,6 +70,9 @@ enum Command {
         /// the first topology change.
         #[arg(long, default_value_t = 1.0)]
         horizon: f64,
+        /// Independent replicas for the weak errors (1 to 1000).
+        #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=1000))]
+        replicas: u64,
     },
     /// Largest stable time step per model, integrator and stiff or extreme
     /// case (bisection), and what breaks first above it.
@@ -131,6 +134,7 @@ fn main() -> ExitCode {
             out,
             set,
             horizon,
+            replicas,
         } => {
             let (scene, _) = match load(scene.as_deref(), &set) {
                 Ok(s) => s,
@@ -145,7 +149,7 @@ fn main() -> ExitCode {
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
                 return input_error(e);
             }
-            match tissue::accuracy::accuracy(&scene, horizon, &out) {
+            match tissue::accuracy::accuracy(&scene, horizon, replicas as usize, &out) {
                 Ok(r) => {
                     print!("{}", tissue::accuracy::markdown(&r));
                     println!("results in {}", out.display());
