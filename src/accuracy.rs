@@ -37,7 +37,7 @@ pub struct Point {
     pub dt: f64,
     /// Strong error at the horizon (RMS over degrees of freedom).
     pub strong_error: f64,
-    /// Wall time of the run (s), replica 0.
+    /// Wall time of the strong-error run (s).
     pub seconds: f64,
     /// Weak error of the mean energy per cell at the horizon, relative to
     /// the reference, over the replicas (paired on their Brownian paths).
@@ -55,8 +55,11 @@ pub struct Point {
 pub struct Report {
     /// Reference step.
     pub dt_ref: f64,
-    /// Horizon after the relaxation (time units).
+    /// Horizon of the strong errors after the relaxation (time units): the
+    /// requested one, shortened to end before the first topology change.
     pub horizon: f64,
+    /// Horizon of the weak errors: the requested one.
+    pub weak_horizon: f64,
     /// Replicas of the weak errors (seeds derived from the scene's).
     pub replicas: usize,
     /// Every run.
@@ -212,11 +215,13 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
         }
         h = ((h / 2.0) / coarsest).floor().max(1.0) * coarsest;
     };
-    // References of the other replicas, for the weak errors.
-    let mut ref_energy = vec![reference.energy];
-    let mut ref_msd = vec![reference.msd];
-    for (s, _) in &starts[1..] {
-        let r = run_from(&with(scene, "heun", dt_ref, 1, h)?, s)?;
+    // Weak errors over the whole requested horizon (topology changes are
+    // part of the dynamics there), in whole coarsest steps.
+    let weak_horizon = (horizon / coarsest).round().max(1.0) * coarsest;
+    let mut ref_energy = Vec::new();
+    let mut ref_msd = Vec::new();
+    for (s, _) in &starts {
+        let r = run_from(&with(scene, "heun", dt_ref, 1, weak_horizon)?, s)?;
         ref_energy.push(r.energy);
         ref_msd.push(r.msd);
     }
@@ -224,7 +229,8 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
     for integrator in ["euler", "heun"] {
         for k in LADDER {
             let dt = dt_ref * k as f64;
-            let sc = with(scene, integrator, dt, k, h)?;
+            let strong = run_from(&with(scene, integrator, dt, k, h)?, start)?;
+            let sc = with(scene, integrator, dt, k, weak_horizon)?;
             let runs: Vec<Run> = starts
                 .iter()
                 .map(|(s, _)| run_from(&sc, s))
@@ -236,8 +242,8 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
             points.push(Point {
                 integrator,
                 dt,
-                strong_error: rms_distance(&runs[0].positions, &reference.positions, bx),
-                seconds: runs[0].seconds,
+                strong_error: rms_distance(&strong.positions, &reference.positions, bx),
+                seconds: strong.seconds,
                 weak_error_energy: we,
                 weak_error_energy_se: we_se,
                 weak_error_msd: wm,
@@ -259,6 +265,7 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
     let report = Report {
         dt_ref,
         horizon: h,
+        weak_horizon,
         replicas,
         points,
         orders,
@@ -297,11 +304,11 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
 /// The report as a Markdown table.
 pub fn markdown(r: &Report) -> String {
     let mut t = format!(
-        "reference: Heun at dt = {:.3e}, horizon {:.4} after relaxation; weak errors \
-         relative, over {} replicas, +- standard error\n\n\
+        "reference: Heun at dt = {:.3e}; strong errors at t = {:.4} after relaxation, weak \
+         errors at t = {:.4}, relative, over {} replicas, +- standard error\n\n\
          | integrator | dt | strong error | weak error, energy | weak error, MSD | wall seconds |\n\
          | --- | --- | --- | --- | --- | --- |\n",
-        r.dt_ref, r.horizon, r.replicas
+        r.dt_ref, r.horizon, r.weak_horizon, r.replicas
     );
     for p in &r.points {
         t.push_str(&format!(
