@@ -7,10 +7,14 @@
 //! follows the reference's Brownian path, polarity noise included. The
 //! strong error of a run is the RMS distance of its degrees of freedom to
 //! those of the reference (Heun at `dt_ref`) at the horizon; the horizon
-//! ends before the reference's first topology change (T1, fold repair,
-//! Delaunay flip), so that every run integrates the same equations. Each
-//! error is reported against the measured wall time of its run, and the
-//! order of convergence is fitted per integrator.
+//! ends before the reference's first T1 or fold repair, so that every run
+//! integrates the same equations (Delaunay flips do not change them: the
+//! Voronoi energy is continuous across a flip). Each error is reported
+//! against the measured wall time of its run, and the order of convergence
+//! is fitted per integrator. Weak errors (mean energy per cell, MSD of the
+//! cell centres) are measured over the whole requested horizon on
+//! independent replicas, as paired differences with the reference on each
+//! replica's own path, with their standard errors.
 
 use crate::observe::write::log10_points;
 use crate::output::{create_run_dir, write_atomic, write_json};
@@ -148,7 +152,9 @@ fn topology_changes(sim: &Simulation) -> u64 {
     sim.model()
         .counters()
         .iter()
-        .filter(|(k, _)| *k != "t1_deferred")
+        // Delaunay flips do not count: the Voronoi energy and forces are
+        // continuous across them, so the equations stay the same.
+        .filter(|(k, _)| k.starts_with("t1_") && *k != "t1_deferred")
         .map(|c| c.1)
         .sum()
 }

@@ -7,8 +7,8 @@
 //! three cells that share `h`, and the force on centre `i` is
 //! `-sum_h (dh/dr_i)^T dE/dh` with the 2 x 2 circumcentre Jacobian.
 //!
-//! Topology: after every move the circumcentres are updated and every edge
-//! is tested (the opposite corner of the neighbouring triangle must lie
+//! Topology: after every move (in `displace`) the circumcentres are updated
+//! and every edge is tested (the opposite corner of the neighbouring triangle must lie
 //! outside the circumcircle). Failing edges are flipped (Lawson's algorithm,
 //! `delaunay_flips`) until every edge passes; if a triangle is inverted, a
 //! flip would make one, or the flips do not converge, the triangulation is
@@ -412,14 +412,17 @@ impl Tissue for VoronoiModel {
         for (p, d) in self.points.iter_mut().zip(displacement) {
             *p = self.periodic_box.wrap(*p + d);
         }
-        // The Voronoi vertices follow the centres at once, so that forces
-        // at an intermediate point (Heun's predictor) see them.
+        // The tessellation follows the centres at once (circumcentres, then
+        // Delaunay repair): it is a function of the positions, not an event
+        // of a protocol, and forces at an intermediate point (Heun's
+        // predictor) must be those of the Voronoi cells there.
         self.update_circumcentres();
+        self.maintain_topology();
         Ok(())
     }
 
     fn after_step(&mut self, _step: u64) -> bool {
-        self.maintain_topology();
+        // Already repaired by `displace`.
         true
     }
 
