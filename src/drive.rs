@@ -84,20 +84,60 @@ impl ActiveDrive {
             .zip(tags.par_iter())
             .with_min_len(CHUNK)
             .for_each(|((n, p), &tag)| {
-                let angle: f64 = (1..=k)
-                    .map(|j| {
-                        let fine = (step - 1) * k + j;
-                        standard_normal(&mut Stream::new(seed, fine, tag, Purpose::PolarityNoise))
-                    })
-                    .sum();
-                let (s, c) = sin_cos_small(amplitude * angle);
-                let r = Vec2::new(c * n.x - s * n.y, s * n.x + c * n.y);
-                // One Newton step towards |n| = 1 keeps rounding from
-                // accumulating over 1e9 rotations.
-                *n = r * (1.5 - 0.5 * r.norm_squared());
+                let angle = amplitude * unit_angle_sum(seed, step, k, tag);
+                *n = rotate_unit(*n, angle);
                 *p = *n * v0;
             });
     }
+
+    /// The angle increments of step `step` (as [`ActiveDrive::advance`]
+    /// would apply them), in cell order, without applying them.
+    pub fn increments(&self, step: u64, dt: f64, substeps: u64, tags: &[u64]) -> Vec<f64> {
+        let k = substeps.max(1);
+        let amplitude = (2.0 * self.dr * dt / k as f64).sqrt();
+        tags.iter()
+            .map(|&tag| amplitude * unit_angle_sum(self.seed, step, k, tag))
+            .collect()
+    }
+
+    /// Rotates every polarity by its angle (cell order).
+    pub fn rotate(&mut self, angles: &[f64]) {
+        for ((n, p), &a) in self
+            .polarity
+            .iter_mut()
+            .zip(&mut self.propulsion)
+            .zip(angles)
+        {
+            *n = rotate_unit(*n, a);
+            *p = *n * self.v0;
+        }
+    }
+
+    /// Rotational diffusion constant.
+    pub fn dr(&self) -> f64 {
+        self.dr
+    }
+}
+
+/// The sum of the `k` standard normals of the fine steps of `step` for
+/// cell `tag`.
+#[inline]
+fn unit_angle_sum(seed: u64, step: u64, k: u64, tag: u64) -> f64 {
+    (1..=k)
+        .map(|j| {
+            let fine = (step - 1) * k + j;
+            standard_normal(&mut Stream::new(seed, fine, tag, Purpose::PolarityNoise))
+        })
+        .sum()
+}
+
+/// `n` rotated by `angle`, renormalised by one Newton step towards |n| = 1
+/// (which keeps rounding from accumulating over 1e9 rotations).
+#[inline]
+fn rotate_unit(n: Vec2, angle: f64) -> Vec2 {
+    let (s, c) = sin_cos_small(angle);
+    let r = Vec2::new(c * n.x - s * n.y, s * n.x + c * n.y);
+    r * (1.5 - 0.5 * r.norm_squared())
 }
 
 /// Brownian noise on the degrees of freedom at temperature `T` (friction 1).

@@ -5,6 +5,7 @@
 //! * [`scene`]: scene files, `--set` overrides, validation.
 //! * [`accuracy`]: work-precision report of the integrators.
 //! * [`analyze`]: observables recomputed from a saved trajectory.
+//! * [`bridge`]: Brownian-bridge splitting of a step (displacement cap).
 //! * [`compare`]: several scenes side by side, one table and overlaid plots.
 //! * [`noise`]: counter-based random numbers keyed by (seed, step, tag, purpose).
 //! * [`drive`]: the active drive (polarity with rotational diffusion).
@@ -22,6 +23,7 @@
 
 pub mod accuracy;
 pub mod analyze;
+pub mod bridge;
 pub mod compare;
 pub mod drive;
 pub mod integrator;

@@ -24,6 +24,9 @@ pub enum Purpose {
     ReplicaSeed = 4,
     /// Thermal noise on degrees of freedom (id = their index).
     ThermalNoise = 5,
+    /// Brownian-bridge splitting of a step's increments (id = degree of
+    /// freedom or cell tag; the step counter holds step x 1024 + substep).
+    Bridge = 6,
 }
 
 const M0: u32 = 0xD251_1F53;

@@ -70,6 +70,11 @@ pub struct Summary {
     /// The same counters for the preparation (initial T1 pass and
     /// relaxation), where a random start makes them large.
     pub relaxation: BTreeMap<String, u64>,
+    /// Steps split by the displacement cap (`run.max_move`), and the
+    /// sub-steps they took.
+    pub capped_steps: u64,
+    /// Sub-steps of the capped steps.
+    pub substeps: u64,
     /// T1s per cell per unit time of the run proper.
     pub t1_rate: f64,
     /// Shape energy per cell at the end.
@@ -408,6 +413,8 @@ fn summarise(
         threads,
         counters,
         relaxation,
+        capped_steps: sim.split_steps().0,
+        substeps: sim.split_steps().1,
         t1_rate: per_step(t1 as f64 / (n as f64 * scene.run.dt)),
         energy_per_cell: model.shape_energy() / n as f64,
         mean_shape_index: model.mean_shape_index(),

@@ -278,6 +278,12 @@ pub struct RunSection {
     /// see `tissue::integrator`.
     #[serde(default = "defaults::integrator")]
     pub integrator: crate::integrator::Integrator,
+    /// Largest move of a degree of freedom in one step (>= 0, default 0 =
+    /// no cap): a step whose moves exceed it is split into equal Euler
+    /// sub-steps, its noise increments by a Brownian bridge (for stiff
+    /// phases; Euler only).
+    #[serde(default)]
+    pub max_move: f64,
     /// Noise increments as sums of this many increments of a finer grid
     /// (>= 1, default 1), so that runs at different dt share one Brownian
     /// path; `tissue accuracy` sets it.
@@ -513,6 +519,14 @@ impl Scene {
         positive("run.duration", self.run.duration)?;
         non_negative("run.relax", self.run.relax)?;
         non_negative("run.checkpoint_seconds", self.run.checkpoint_seconds)?;
+        non_negative("run.max_move", self.run.max_move)?;
+        if self.run.max_move > 0.0 && self.run.integrator != crate::integrator::Integrator::Euler {
+            return Err(invalid(
+                "run.max_move",
+                self.run.max_move,
+                "0 with run.integrator = \"heun\" (the capped step is an Euler scheme)".into(),
+            ));
+        }
         if !(1..=1_000_000).contains(&self.run.noise_substeps) {
             return Err(invalid(
                 "run.noise_substeps",

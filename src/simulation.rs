@@ -18,6 +18,7 @@
 //! every `run.sanity_every` steps, deferred to the next step with settled
 //! topology (see [`Tissue::after_step`]); a run ends on a settled topology.
 
+use crate::bridge::{split, MAX_SUBSTEPS};
 use crate::drive::{ActiveDrive, ThermalDrive};
 use crate::integrator::{euler_displacement, heun_correction, Integrator};
 use crate::noise::{Purpose, Stream};
@@ -100,6 +101,8 @@ pub struct Checkpoint {
     pub steps_done: u64,
     check_pending: bool,
     settled: bool,
+    /// Steps split by the displacement cap and their sub-steps.
+    split_steps: (u64, u64),
     relax_counters: Vec<(String, u64)>,
     model: tissue_models::tissue::ModelState,
     drive: Option<ActiveDrive>,
@@ -133,6 +136,10 @@ pub struct Simulation {
     check_pending: bool,
     /// The topology was settled after the last step.
     settled: bool,
+    /// Steps split by the displacement cap.
+    capped_steps: u64,
+    /// Sub-steps those took.
+    substeps: u64,
 }
 
 /// Scales every displacement longer than `cap` down to length `cap`.
@@ -262,6 +269,8 @@ impl Simulation {
             trajectory: None,
             check_pending: false,
             settled: true,
+            capped_steps: 0,
+            substeps: 0,
         })
     }
 
@@ -416,6 +425,7 @@ impl Simulation {
             steps_done: self.steps_done,
             check_pending: self.check_pending,
             settled: self.settled,
+            split_steps: (self.capped_steps, self.substeps),
             relax_counters: self.relax_counters.clone(),
             model: self.model.state(),
             drive: self.drive.clone(),
@@ -445,6 +455,8 @@ impl Simulation {
             trajectory: checkpoint.trajectory.map(|w| w.in_run_dir(run_dir)),
             check_pending: checkpoint.check_pending,
             settled: checkpoint.settled,
+            capped_steps: checkpoint.split_steps.0,
+            substeps: checkpoint.split_steps.1,
         }
     }
 
@@ -473,6 +485,18 @@ impl Simulation {
                 &mut self.displacement,
             );
         }
+        let max_move = self.scene.run.max_move;
+        if max_move > 0.0 {
+            let largest = self
+                .displacement
+                .iter()
+                .map(|d| d.norm())
+                .fold(0.0, f64::max);
+            let m = ((largest / max_move).ceil() as u64).clamp(1, MAX_SUBSTEPS);
+            if m > 1 {
+                return self.advance_split(step, m);
+            }
+        }
         self.model.displace(&self.displacement)?;
         if let Some(d) = self.drive.as_mut() {
             d.advance(
@@ -490,6 +514,12 @@ impl Simulation {
             heun_correction(&self.velocity, &self.predicted, dt, &mut self.displacement);
             self.model.displace(&self.displacement)?;
         }
+        self.finish_step(step)
+    }
+
+    /// Topology maintenance and the sanity check when due, after the moves
+    /// of step `step`.
+    fn finish_step(&mut self, step: u64) -> Result<(), ModelError> {
         let settled = self.model.after_step(step);
         let every = self.scene.run.sanity_every;
         self.check_pending |= every > 0 && step % every == 0;
@@ -501,6 +531,68 @@ impl Simulation {
         self.steps_done = step;
         self.settled = settled;
         Ok(())
+    }
+
+    /// Step `step` as `m` Euler sub-steps of `dt / m` (the displacement cap):
+    /// the step's thermal and polarity increments are split by a Brownian
+    /// bridge ([`crate::bridge`]), so their sums, and the noise statistics,
+    /// are those of the unsplit step. `self.velocity` holds the forces at
+    /// the start of the step.
+    fn advance_split(&mut self, step: u64, m: u64) -> Result<(), ModelError> {
+        let dt = self.scene.run.dt;
+        let h = dt / m as f64;
+        let seed = self.scene.seed;
+        let k = self.scene.run.noise_substeps;
+        // The step's thermal increments, split per degree of freedom.
+        let thermal: Option<Vec<[Vec<f64>; 2]>> = self.thermal.as_ref().map(|t| {
+            let mut xi = vec![Vec2::zeros(); self.model.n_dof()];
+            t.add_noise(step, dt, k, &mut xi);
+            let sigma = (2.0 * self.scene.model.temperature * h).sqrt();
+            xi.iter()
+                .enumerate()
+                .map(|(i, x)| {
+                    [0u64, 1].map(|c| split(seed, step, i as u64, c, x[c as usize], sigma, m))
+                })
+                .collect()
+        });
+        // The step's polarity increments, split per cell.
+        let angles: Option<Vec<Vec<f64>>> = self.drive.as_ref().map(|d| {
+            let tags = self.model.cell_tags();
+            let sigma = (2.0 * d.dr() * h).sqrt();
+            d.increments(step, dt, k, tags)
+                .iter()
+                .zip(tags)
+                .map(|(&a, &tag)| split(seed, step, tag, 2, a, sigma, m))
+                .collect()
+        });
+        let mut sub_angles = vec![0.0; self.model.n_cells()];
+        for j in 0..m as usize {
+            if j > 0 {
+                let propulsion = self.drive.as_ref().map(|d| d.propulsion());
+                self.model.velocities(propulsion, &mut self.velocity);
+            }
+            euler_displacement(&self.velocity, h, &mut self.displacement);
+            if let Some(th) = &thermal {
+                for (d, parts) in self.displacement.iter_mut().zip(th) {
+                    *d += Vec2::new(parts[0][j], parts[1][j]);
+                }
+            }
+            self.model.displace(&self.displacement)?;
+            if let (Some(d), Some(a)) = (self.drive.as_mut(), &angles) {
+                for (s, parts) in sub_angles.iter_mut().zip(a) {
+                    *s = parts[j];
+                }
+                d.rotate(&sub_angles);
+            }
+        }
+        self.capped_steps += 1;
+        self.substeps += m;
+        self.finish_step(step)
+    }
+
+    /// Steps split by the displacement cap, and the sub-steps they took.
+    pub fn split_steps(&self) -> (u64, u64) {
+        (self.capped_steps, self.substeps)
     }
 
     /// One step of the run proper, for benchmarks and tests that drive the

@@ -123,3 +123,40 @@ fn strong_order_one_with_noise_on_a_shared_path() {
             && dir.path().join("acc/accuracy.json").is_file()
     );
 }
+
+/// The displacement cap survives a stiff case that plain Euler does not:
+/// kA = 100 at dt = 0.01 (its stability limit is near 0.003, see
+/// `tissue stability`) folds a cell without the cap and runs valid with
+/// moves capped at 0.002, taking sub-steps only where needed.
+#[test]
+fn displacement_cap_survives_a_stiff_case() {
+    let run = |cap: &str| {
+        let o: Vec<String> = [
+            "model.n_cells=100".to_string(),
+            "model.ka=100".into(),
+            "run.duration=5".into(),
+            "run.relax=2".into(),
+            "run.sanity_every=1".into(),
+            format!("run.max_move={cap}"),
+        ]
+        .into();
+        let mut scene = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
+        scene.observe = Default::default();
+        let mut sim = Simulation::new(&scene).unwrap();
+        sim.relax(&mut |_| {}).unwrap();
+        let r = sim.run(&mut |_| tissue::simulation::Control::Continue);
+        (r.is_ok(), sim.split_steps(), scene.steps())
+    };
+    let (plain_ok, _, _) = run("0");
+    assert!(
+        !plain_ok,
+        "plain Euler survived: the case is not stiff enough to test the cap"
+    );
+    let (capped_ok, (capped, substeps), steps) = run("0.002");
+    assert!(capped_ok, "the capped run failed");
+    assert!(
+        capped > 0 && substeps > capped,
+        "{capped} capped steps, {substeps} sub-steps"
+    );
+    assert!(capped < steps, "every step was split: {capped} of {steps}");
+}
