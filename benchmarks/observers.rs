@@ -19,9 +19,8 @@ fn scene(dynamics: bool, stress: bool) -> Scene {
     let mut scene = Scene::from_text(tissue::scene::DEFAULT_SCENE, "benchmark", &[])
         .expect("valid benchmark scene");
     scene.run.sanity_every = 0;
-    scene.observe.dynamics =
-        dynamics.then(|| toml::from_str::<DynamicsSection>("").expect("defaults"));
-    scene.observe.stress = stress.then(|| toml::from_str::<StressSection>("").expect("defaults"));
+    scene.observe.dynamics = dynamics.then(DynamicsSection::default);
+    scene.observe.stress = stress.then(StressSection::default);
     scene
 }
 

@@ -16,9 +16,11 @@
 //! independent replicas, as paired differences with the reference on each
 //! replica's own path, with their standard errors.
 
+use crate::observe::analysis::linear_fit;
 use crate::observe::write::log10_points;
 use crate::output::{create_run_dir, write_atomic, write_json};
 use crate::plot::{write_plot, Plot, Series};
+use crate::replicas::mean_se;
 use crate::scene::Scene;
 use crate::simulation::{Checkpoint, Simulation};
 use anyhow::{bail, Result};
@@ -136,16 +138,9 @@ fn run_from(scene: &Scene, start: &str) -> Result<Run> {
 /// Mean and standard error of paired differences, relative to the mean of
 /// the reference values.
 fn relative_difference(values: &[f64], reference: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
     let d: Vec<f64> = values.iter().zip(reference).map(|(a, b)| a - b).collect();
-    let mean = d.iter().sum::<f64>() / n;
-    let se = if values.len() > 1 {
-        (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
-    } else {
-        0.0
-    };
-    let scale = reference.iter().sum::<f64>() / n;
-    (mean / scale, se / scale)
+    let scale = reference.iter().sum::<f64>() / reference.len() as f64;
+    mean_se(&d).map_or((f64::NAN, f64::NAN), |m| (m.mean / scale, m.se / scale))
 }
 
 fn topology_changes(sim: &Simulation) -> u64 {
@@ -176,14 +171,10 @@ fn rms_distance(a: &[Vec2], b: &[Vec2], bx: tissue_models::PeriodicBox) -> f64 {
         .sqrt()
 }
 
-/// Least-squares slope of ln y against ln x.
+/// Least-squares slope of ln y against ln x (NaN when it cannot be fitted).
 fn order(points: &[(f64, f64)]) -> f64 {
-    let n = points.len() as f64;
     let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.ln())).unzip();
-    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
-    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
-    let sxx: f64 = lx.iter().map(|x| (x - mx).powi(2)).sum();
-    sxy / sxx
+    linear_fit(&lx, &ly).map_or(f64::NAN, |(slope, _)| slope)
 }
 
 /// The report for `scene` with horizon `horizon` (shortened to end before

@@ -8,7 +8,7 @@ use crate::observe::unwrap::Unwrapper;
 use crate::observe::write::write_observables;
 use crate::observe::{accumulator_for, summarise_dynamics, Observables};
 use crate::output::{check_fresh_run_dir, create_run_dir, write_json};
-use crate::scene::{DynamicsSection, Scene};
+use crate::scene::Scene;
 use crate::trajectory::{chunk_dirs, read_chunk};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
@@ -30,11 +30,7 @@ pub fn analyze(run_dir: &Path, out: &Path) -> Result<Observables> {
     check_fresh_run_dir(out).map_err(anyhow::Error::msg)?;
     let scene = Scene::from_file(&run_dir.join("scene.toml"), &[])
         .with_context(|| format!("{} is not a run directory", run_dir.display()))?;
-    let config = scene
-        .observe
-        .dynamics
-        .clone()
-        .unwrap_or_else(|| toml::from_str::<DynamicsSection>("").expect("defaults"));
+    let config = scene.observe.dynamics.clone().unwrap_or_default();
     let chunks = chunk_dirs(run_dir)?;
     if chunks.is_empty() {
         bail!(

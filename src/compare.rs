@@ -41,7 +41,7 @@ pub struct Row {
 /// Adds the default dynamics observer to a scene that has none.
 pub fn with_dynamics(mut scene: Scene) -> Scene {
     if scene.observe.dynamics.is_none() {
-        scene.observe.dynamics = Some(toml::from_str::<DynamicsSection>("").expect("defaults"));
+        scene.observe.dynamics = Some(DynamicsSection::default());
     }
     scene
 }

@@ -59,7 +59,8 @@ pub struct MeanSe {
     pub n: usize,
 }
 
-fn mean_se(values: &[f64]) -> Option<MeanSe> {
+/// Mean and standard error of `values` (`None` when empty).
+pub fn mean_se(values: &[f64]) -> Option<MeanSe> {
     let n = values.len();
     if n == 0 {
         return None;

@@ -187,7 +187,7 @@ pub fn run_scene_with(
     write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
     write_meta(out, scene, scene_source)?;
     if let Some(t) = &scene.trajectory {
-        let every = ((t.every / scene.run.dt).round() as u64).max(1);
+        let every = scene.interval_steps(t.every);
         sim.set_trajectory(TrajectoryWriter::new(out, every, t.chunk_frames as usize)?);
     }
     drive(scene, sim, out, options, None, wall)

@@ -459,9 +459,15 @@ impl Scene {
         (self.run.relax / self.run.dt).round() as u64
     }
 
+    /// A time interval in whole steps of `run.dt` (at least 1): how T1
+    /// passes, samples and frames are scheduled.
+    pub fn interval_steps(&self, time: f64) -> u64 {
+        ((time / self.run.dt).round() as u64).max(1)
+    }
+
     /// Steps between T1 passes (at least 1).
     pub fn t1_interval_steps(&self) -> u64 {
-        ((self.t1.interval / self.run.dt).round() as u64).max(1)
+        self.interval_steps(self.t1.interval)
     }
 
     /// Box sides (Lx, Ly) at unit density.

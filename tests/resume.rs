@@ -36,6 +36,33 @@ fn files(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// Runs `scene` into `out` in a child process, sends it `signal` as soon as
+/// `out/trajectory/<chunk>` exists, and returns its exit status.
+#[cfg(unix)]
+fn run_and_signal(scene: &Path, out: &Path, chunk: &str, signal: &str) -> std::process::ExitStatus {
+    let child = Command::new(env!("CARGO_BIN_EXE_tissue"))
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !out.join("trajectory").join(chunk).exists() {
+        assert!(start.elapsed().as_secs() < 60, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    child.wait_with_output().unwrap().status
+}
+
 fn assert_same_outputs(a: &Path, b: &Path) {
     let (fa, fb) = (files(a), files(b));
     assert_eq!(fa, fb, "different files");
@@ -120,29 +147,8 @@ fn sigterm_checkpoints_and_the_run_resumes_exactly() {
         "--out",
         whole.to_str().unwrap(),
     ]));
-    let child = Command::new(env!("CARGO_BIN_EXE_tissue"))
-        .args([
-            "run",
-            scene.to_str().unwrap(),
-            "--out",
-            killed.to_str().unwrap(),
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    // Wait until the run proper has started (the trajectory directory is
-    // created with the run directory, its first chunk after 7 frames).
-    let start = std::time::Instant::now();
-    while !killed.join("trajectory/chunk_000000").exists() {
-        assert!(start.elapsed().as_secs() < 60, "the run did not start");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    let status = child.wait_with_output().unwrap().status;
+    // Signalled once the run proper has written its first chunk (7 frames).
+    let status = run_and_signal(&scene, &killed, "chunk_000000", "-TERM");
     let s = summary_without_timings(&killed);
     if s["status"] == "complete" {
         // The run finished before the signal arrived: nothing to test here.
@@ -175,27 +181,7 @@ fn sigkill_leaves_every_complete_chunk_readable() {
         );
     std::fs::write(&scene, text).unwrap();
     let run = dir.path().join("killed");
-    let child = Command::new(env!("CARGO_BIN_EXE_tissue"))
-        .args([
-            "run",
-            scene.to_str().unwrap(),
-            "--out",
-            run.to_str().unwrap(),
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = std::time::Instant::now();
-    while !run.join("trajectory/chunk_000003").exists() {
-        assert!(start.elapsed().as_secs() < 60, "the run did not start");
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    Command::new("kill")
-        .args(["-KILL", &child.id().to_string()])
-        .status()
-        .unwrap();
-    child.wait_with_output().unwrap();
+    run_and_signal(&scene, &run, "chunk_000003", "-KILL");
     let chunks: Vec<_> = std::fs::read_dir(run.join("trajectory"))
         .unwrap()
         .map(|e| e.unwrap().path())

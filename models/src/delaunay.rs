@@ -43,9 +43,6 @@ pub enum DelaunayError {
 pub struct Triangle {
     /// Point indices of the three corners, counter-clockwise.
     pub corners: [u32; 3],
-    /// Image shift of each corner (in box lengths) in the copy of the
-    /// triangle whose circumcentre lies in the box.
-    pub shifts: [[i32; 2]; 3],
     /// The circumcentre, wrapped into the box.
     pub circumcentre: Vec2,
     /// For each edge `k` (corner `k` to corner `k+1`): the triangle on its
@@ -136,6 +133,7 @@ impl PeriodicDelaunay {
         })?;
 
         let mut triangles = Vec::with_capacity(2 * points.len());
+        let mut shifts = Vec::with_capacity(2 * points.len());
         for face in dt.inner_faces() {
             let s = face.vertices().map(|v| *v.data());
             // Canonical corner: the one with the smallest id, so both copies of
@@ -162,9 +160,9 @@ impl PeriodicDelaunay {
                     cc.norm()
                 )));
             }
+            shifts.push(s.map(|t| t.shift));
             triangles.push(Triangle {
                 corners: s.map(|t| t.id),
-                shifts: s.map(|t| t.shift),
                 circumcentre: bx.wrap(w),
                 neighbours: [(u32::MAX, 0); 3],
             });
@@ -176,7 +174,7 @@ impl PeriodicDelaunay {
                 points.len()
             )));
         }
-        link_neighbours(&mut triangles)?;
+        link_neighbours(&mut triangles, &shifts)?;
         Ok(Self {
             periodic_box: bx,
             points: points.to_vec(),
@@ -241,29 +239,33 @@ pub(crate) fn circumcentre(b: Vec2, c: Vec2) -> Vec2 {
 
 type EdgeKey = (u32, u32, [i32; 2]);
 
-fn link_neighbours(triangles: &mut [Triangle]) -> Result<(), DelaunayError> {
-    let key = |tri: &Triangle, k: usize| -> EdgeKey {
+/// Links each triangle edge to its reverse; `shifts[t]` are the image
+/// shifts of triangle `t`'s corners in the copy that was kept, which tell
+/// apart edges between the same two points through different images.
+fn link_neighbours(
+    triangles: &mut [Triangle],
+    shifts: &[[[i32; 2]; 3]],
+) -> Result<(), DelaunayError> {
+    let key = |t: usize, tri: &Triangle, k: usize| -> EdgeKey {
         let (i, j) = (k, (k + 1) % 3);
-        let d = [
-            tri.shifts[j][0] - tri.shifts[i][0],
-            tri.shifts[j][1] - tri.shifts[i][1],
-        ];
+        let sh = &shifts[t];
+        let d = [sh[j][0] - sh[i][0], sh[j][1] - sh[i][1]];
         (tri.corners[i], tri.corners[j], d)
     };
     let mut edges: HashMap<EdgeKey, (u32, u8)> = HashMap::with_capacity(3 * triangles.len());
     for (t, tri) in triangles.iter().enumerate() {
         for k in 0..3 {
-            if edges.insert(key(tri, k), (t as u32, k as u8)).is_some() {
+            if edges.insert(key(t, tri, k), (t as u32, k as u8)).is_some() {
                 return Err(DelaunayError::Invalid(format!(
                     "directed edge {:?} appears twice",
-                    key(tri, k)
+                    key(t, tri, k)
                 )));
             }
         }
     }
-    for tri in triangles.iter_mut() {
+    for (t, tri) in triangles.iter_mut().enumerate() {
         for k in 0..3 {
-            let (i, j, d) = key(tri, k);
+            let (i, j, d) = key(t, tri, k);
             let reverse = (j, i, [-d[0], -d[1]]);
             let other = edges
                 .get(&reverse)

@@ -27,6 +27,27 @@ pub enum ModelError {
     },
 }
 
+/// The error for the first degree of freedom whose move in `displacement`
+/// is not finite (from `positions`), if any: every model's `displace` checks
+/// this before it moves anything.
+pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<(), ModelError> {
+    match displacement
+        .iter()
+        .enumerate()
+        .find(|(_, d)| !(d.x.is_finite() && d.y.is_finite()))
+    {
+        Some((index, d)) => {
+            let r = positions[index] + d;
+            Err(ModelError::NonFinite {
+                index,
+                x: r.x,
+                y: r.y,
+            })
+        }
+        None => Ok(()),
+    }
+}
+
 /// Arrays describing one state, for writing out (compressed-row polygons).
 #[derive(Clone, Debug, Default)]
 pub struct Snapshot {

@@ -2,7 +2,7 @@
 //! motility rule and T1 protocol. Both the active (AVM) and the thermal (TVM)
 //! vertex models are this type; they differ only in the drive.
 
-use crate::tissue::{ModelError, ModelState, Snapshot, Tissue};
+use crate::tissue::{check_finite, ModelError, ModelState, Snapshot, Tissue};
 use crate::vertex_mesh::forces::{ForceWorkspace, Targets};
 use crate::vertex_mesh::t1::T1Stats;
 use crate::vertex_mesh::{Motility, ShapeParams, VertexMesh};
@@ -105,18 +105,7 @@ impl Tissue for VertexModel {
     }
 
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {
-        if let Some((index, d)) = displacement
-            .iter()
-            .enumerate()
-            .find(|(_, d)| !(d.x.is_finite() && d.y.is_finite()))
-        {
-            let r = self.mesh.positions()[index] + d;
-            return Err(ModelError::NonFinite {
-                index,
-                x: r.x,
-                y: r.y,
-            });
-        }
+        check_finite(self.mesh.positions(), displacement)?;
         self.mesh.displace(displacement);
         Ok(())
     }

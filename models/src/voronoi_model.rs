@@ -17,7 +17,7 @@
 
 use crate::delaunay::{circumcentre, PeriodicDelaunay};
 use crate::polygon::{self, area_gradient, perimeter_gradient};
-use crate::tissue::{ModelError, ModelState, Snapshot, Tissue};
+use crate::tissue::{check_finite, ModelError, ModelState, Snapshot, Tissue};
 use crate::vertex_mesh::forces::Targets;
 use crate::vertex_mesh::{MeshError, ShapeParams};
 use crate::{PeriodicBox, Vec2};
@@ -134,12 +134,16 @@ impl VoronoiModel {
         ]
     }
 
+    /// Triangle `t`'s circumcentre from the current centres, wrapped.
+    fn circumcentre_of(&self, t: usize) -> Vec2 {
+        let [p0, p1, p2] = self.corners(t);
+        self.periodic_box.wrap(p0 + circumcentre(p1 - p0, p2 - p0))
+    }
+
     /// Recomputes every circumcentre from the current centres.
     fn update_circumcentres(&mut self) {
         for t in 0..self.delaunay.triangles.len() {
-            let [p0, p1, p2] = self.corners(t);
-            self.delaunay.triangles[t].circumcentre =
-                self.periodic_box.wrap(p0 + circumcentre(p1 - p0, p2 - p0));
+            self.delaunay.triangles[t].circumcentre = self.circumcentre_of(t);
         }
     }
 
@@ -287,12 +291,7 @@ impl VoronoiModel {
             self.delaunay.triangles[x as usize].neighbours[e as usize] = (owner as u32, edge);
         }
         for x in [t, u] {
-            let [p0, p1, p2] = self.corners(x);
-            let tri = &mut self.delaunay.triangles[x];
-            tri.circumcentre = bx.wrap(p0 + circumcentre(p1 - p0, p2 - p0));
-            // A consistent copy with corner 0 unshifted (the shifts of the
-            // construction no longer apply once corners have moved).
-            tri.shifts = [[0, 0]; 3];
+            self.delaunay.triangles[x].circumcentre = self.circumcentre_of(x);
         }
         true
     }
@@ -397,18 +396,7 @@ impl Tissue for VoronoiModel {
     }
 
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {
-        if let Some((index, d)) = displacement
-            .iter()
-            .enumerate()
-            .find(|(_, d)| !(d.x.is_finite() && d.y.is_finite()))
-        {
-            let r = self.points[index] + d;
-            return Err(ModelError::NonFinite {
-                index,
-                x: r.x,
-                y: r.y,
-            });
-        }
+        check_finite(&self.points, displacement)?;
         for (p, d) in self.points.iter_mut().zip(displacement) {
             *p = self.periodic_box.wrap(*p + d);
         }

@@ -39,8 +39,9 @@ pub fn local_exponent(lag: &[f64], msd: &[f64]) -> (Vec<f64>, Vec<f64>) {
         .unzip()
 }
 
-/// Least-squares slope and intercept of `y` against `x`.
-fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
+/// Least-squares slope and intercept of `y` against `x` (`None` for fewer
+/// than two points or all `x` equal).
+pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
     let n = x.len() as f64;
     if x.len() < 2 {
         return None;

@@ -20,11 +20,6 @@ use serde::Serialize;
 use tissue_models::{Tissue, Vec2};
 use unwrap::Unwrapper;
 
-/// Steps between samples for an interval in time units (at least 1).
-fn interval_steps(every: f64, dt: f64) -> u64 {
-    ((every / dt).round() as u64).max(1)
-}
-
 #[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct DynamicsObserver {
     every_steps: u64,
@@ -108,7 +103,7 @@ impl Observers {
     pub fn new(scene: &Scene) -> Self {
         let dt = scene.run.dt;
         let dynamics = scene.observe.dynamics.as_ref().map(|d| {
-            let every_steps = interval_steps(d.every, dt);
+            let every_steps = scene.interval_steps(d.every);
             let interval = every_steps as f64 * dt;
             let total_samples = scene.steps() / every_steps;
             DynamicsObserver {
@@ -119,7 +114,7 @@ impl Observers {
             }
         });
         let stress = scene.observe.stress.as_ref().map(|s: &StressSection| {
-            let every_steps = interval_steps(s.every, dt);
+            let every_steps = scene.interval_steps(s.every);
             StressObserver {
                 every_steps,
                 series: Vec::new(),
