@@ -543,7 +543,10 @@ impl Simulation {
         let h = dt / m as f64;
         let seed = self.scene.seed;
         let k = self.scene.run.noise_substeps;
-        // The step's thermal increments, split per degree of freedom.
+        // The step's thermal increments, split per degree of freedom. They
+        // are drawn again here (they are keyed by step and id, so these are
+        // the ones already in `self.displacement`): only split steps, which
+        // are rare, pay for it, not every step.
         let thermal: Option<Vec<[Vec<f64>; 2]>> = self.thermal.as_ref().map(|t| {
             let mut xi = vec![Vec2::zeros(); self.model.n_dof()];
             t.add_noise(step, dt, k, &mut xi);

@@ -71,6 +71,9 @@ pub struct VoronoiModel {
     de_dh: Vec<Vec2>,
     #[serde(skip)]
     jacobians: Vec<[[[f64; 2]; 2]; 3]>,
+    /// Scratch for one cell's polygon (no allocation in the step loop).
+    #[serde(skip)]
+    poly: Vec<Vec2>,
 }
 
 impl VoronoiModel {
@@ -99,6 +102,7 @@ impl VoronoiModel {
             flips: 0,
             de_dh: Vec::new(),
             jacobians: Vec::new(),
+            poly: Vec::new(),
         };
         model.rings = model
             .delaunay
@@ -370,7 +374,7 @@ impl Tissue for VoronoiModel {
             }
             self.jacobians.push([ja, jb, jc]);
         }
-        let mut poly = Vec::new();
+        let mut poly = std::mem::take(&mut self.poly);
         for a in 0..self.points.len() {
             self.polygon(a, &mut poly);
             let n = poly.len();
@@ -384,6 +388,7 @@ impl Tissue for VoronoiModel {
                     ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, cur, next);
             }
         }
+        self.poly = poly;
         for (a, v) in out.iter_mut().enumerate() {
             let mut f = Vec2::zeros();
             for &(t, k) in &self.rings[a] {
