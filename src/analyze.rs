@@ -1,12 +1,12 @@
 //! `tissue analyze RUN_DIR`: the dynamics observables recomputed from a
 //! saved trajectory, with the settings of the run's `[observe.dynamics]`
 //! (defaults when it had none) and the trajectory's frame interval.
+//! With `[cycling]` the tracers are followed, as in the run.
 //! Frames are read one chunk at a time, so memory stays at one chunk plus
 //! the accumulator.
 
-use crate::observe::unwrap::Unwrapper;
 use crate::observe::write::write_observables;
-use crate::observe::{accumulator_for, summarise_dynamics, Observables};
+use crate::observe::{accumulator_for, summarise_dynamics, tracked_cells, Observables};
 use crate::output::{check_fresh_run_dir, create_run_dir, write_json};
 use crate::scene::Scene;
 use crate::trajectory::{chunk_dirs, read_chunk};
@@ -63,14 +63,12 @@ pub fn analyze(run_dir: &Path, out: &Path) -> Result<Observables> {
     let mut acc = accumulator_for(&config, interval, times.len() as u64 - 1);
     let (lx, ly) = scene.box_sides();
     let bx = PeriodicBox::new(lx, ly);
-    let mut unwrap: Option<Unwrapper> = None;
+    let mut tracked = tracked_cells(&scene);
     for c in &chunks {
         for f in read_chunk(c)? {
-            match unwrap.as_mut() {
-                None => unwrap = Some(Unwrapper::new(bx, &f.tags, &f.centres)),
-                Some(u) => u.update(&f.tags, &f.centres).map_err(anyhow::Error::msg)?,
-            }
-            acc.add(unwrap.as_ref().map(|u| u.positions()).unwrap_or(&[]));
+            tracked
+                .sample(bx, &f.tags, &f.centres, &mut acc)
+                .map_err(anyhow::Error::msg)?;
         }
     }
     let mut obs = Observables::default();

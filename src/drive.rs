@@ -36,15 +36,7 @@ pub struct ActiveDrive {
 impl ActiveDrive {
     /// Polarities uniform on the circle, drawn per cell tag.
     pub fn new(v0: f64, dr: f64, seed: u64, tags: &[u64]) -> Self {
-        let polarity: Vec<Vec2> = tags
-            .iter()
-            .map(|&t| {
-                let theta = Stream::new(seed, 0, t, Purpose::InitialPolarity)
-                    .random_range(0.0..std::f64::consts::TAU);
-                let (s, c) = theta.sin_cos();
-                Vec2::new(c, s)
-            })
-            .collect();
+        let polarity: Vec<Vec2> = tags.iter().map(|&t| initial_polarity(seed, t)).collect();
         let propulsion = polarity.iter().map(|n| n * v0).collect();
         Self {
             v0,
@@ -53,6 +45,21 @@ impl ActiveDrive {
             polarity,
             propulsion,
         }
+    }
+
+    /// A cell born by division joins as the last cell, with a random
+    /// polarity drawn for its tag (as at the start).
+    pub fn add_cell(&mut self, tag: u64) {
+        let n = initial_polarity(self.seed, tag);
+        self.polarity.push(n);
+        self.propulsion.push(n * self.v0);
+    }
+
+    /// Cell `index` left the tissue; the last cell takes its index (the
+    /// models' `swap_remove` order).
+    pub fn remove_cell(&mut self, index: usize) {
+        self.polarity.swap_remove(index);
+        self.propulsion.swap_remove(index);
     }
 
     /// `v0 n_a` per cell, in cell order.
@@ -117,6 +124,14 @@ impl ActiveDrive {
     pub fn dr(&self) -> f64 {
         self.dr
     }
+}
+
+/// The polarity a cell of tag `tag` starts with: uniform on the circle.
+fn initial_polarity(seed: u64, tag: u64) -> Vec2 {
+    let theta = Stream::new(seed, 0, tag, Purpose::InitialPolarity)
+        .random_range(0.0..std::f64::consts::TAU);
+    let (s, c) = theta.sin_cos();
+    Vec2::new(c, s)
 }
 
 /// The sum of the `k` standard normals of the fine steps of `step` for

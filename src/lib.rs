@@ -6,6 +6,7 @@
 //! * [`accuracy`]: work-precision report of the integrators.
 //! * [`analyze`]: observables recomputed from a saved trajectory.
 //! * [`bridge`]: Brownian-bridge splitting of a step (displacement cap).
+//! * [`cycling`]: the shared mitosis/apoptosis protocol and its event log.
 //! * [`compare`]: several scenes side by side, one table and overlaid plots.
 //! * [`noise`]: counter-based random numbers keyed by (seed, step, tag, purpose).
 //! * [`drive`]: the active drive (polarity with rotational diffusion).
@@ -25,6 +26,7 @@ pub mod accuracy;
 pub mod analyze;
 pub mod bridge;
 pub mod compare;
+pub mod cycling;
 pub mod drive;
 pub mod integrator;
 pub mod noise;

@@ -27,6 +27,13 @@ pub enum Purpose {
     /// Brownian-bridge splitting of a step's increments (id = degree of
     /// freedom or cell tag; the step counter holds step x 1024 + substep).
     Bridge = 6,
+    /// Choice of the tracer cells (id 0; the step counter is unused).
+    Tracers = 7,
+    /// Waiting time before cell-cycling event `step` (id 0): the schedule,
+    /// identical for every model with the same seed.
+    CycleTime = 8,
+    /// Cells and division choices of cell-cycling event `step` (id = draw).
+    CycleChoice = 9,
 }
 
 const M0: u32 = 0xD251_1F53;

@@ -84,6 +84,10 @@ pub struct Summary {
     /// Scalars of the observers the scene asked for.
     #[serde(flatten)]
     pub observables: ObservablesSummary,
+    /// The cell-cycling protocol's counts, when the scene has `[cycling]`
+    /// (the events themselves are in `events.csv`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycling: Option<crate::cycling::CyclingSummary>,
 }
 
 #[derive(Serialize)]
@@ -337,6 +341,10 @@ fn drive(
         }
         let observables = sim.observables();
         write_observables(out, &observables)?;
+        if let Some(c) = sim.cycling() {
+            c.write_log(out)
+                .with_context(|| format!("cannot write {}", out.join("events.csv").display()))?;
+        }
         observables
     };
     let mut summary = summarise(
@@ -419,6 +427,7 @@ fn summarise(
         energy_per_cell: model.shape_energy() / n as f64,
         mean_shape_index: model.mean_shape_index(),
         observables,
+        cycling: sim.cycling().map(|c| c.summary(duration, model)),
     }
 }
 

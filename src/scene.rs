@@ -130,6 +130,31 @@ pub struct Scene {
     /// `[trajectory]`: write frames to disk (none by default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trajectory: Option<TrajectorySection>,
+    /// `[cycling]`: cell division and death (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycling: Option<CyclingSection>,
+}
+
+/// `[cycling]`: the mitosis/apoptosis protocol (`MODEL_SPEC.md`, "Cell
+/// cycling"; see `tissue::cycling`). Lengths and areas are in units where
+/// `model.a0 = 1` (scaled by `sqrt(a0)` and `a0`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CyclingSection {
+    /// Cycle time per cell `tau_delta` (> 0, required): events (one death
+    /// and one division each) come at the global rate `N / tau_delta`.
+    pub tau_delta: f64,
+    /// Fraction of cells that never cycle and carry the dynamics
+    /// observables (0 to 0.5, default 0.1).
+    #[serde(default = "defaults::tracer_fraction")]
+    pub tracer_fraction: f64,
+    /// Area below which a dying cell is removed (> 0, < 0.5, default 0.01).
+    #[serde(default = "defaults::a_min")]
+    pub a_min: f64,
+    /// Distance between the two daughter centres of a Voronoi division
+    /// (> 0, < 0.5, default 0.1).
+    #[serde(default = "defaults::division_distance")]
+    pub division_distance: f64,
 }
 
 /// `[trajectory]`: frames written in chunks (see `tissue::trajectory`).
@@ -379,6 +404,15 @@ mod defaults {
     pub fn correlator_p() -> u32 {
         16
     }
+    pub fn tracer_fraction() -> f64 {
+        0.1
+    }
+    pub fn a_min() -> f64 {
+        0.01
+    }
+    pub fn division_distance() -> f64 {
+        0.1
+    }
     pub fn correlator_m() -> u32 {
         2
     }
@@ -606,6 +640,44 @@ impl Scene {
                     "observe.stress.m",
                     st.m,
                     format!("an integer >= 2 that divides observe.stress.p = {}", st.p),
+                ));
+            }
+        }
+        if let Some(c) = &self.cycling {
+            positive("cycling.tau_delta", c.tau_delta)?;
+            let open_unit = |field: &'static str, x: f64, max: f64| {
+                if x.is_finite() && x > 0.0 && x < max {
+                    Ok(())
+                } else {
+                    Err(invalid(field, x, format!("a number > 0 and < {max}")))
+                }
+            };
+            open_unit("cycling.a_min", c.a_min, 0.5)?;
+            open_unit("cycling.division_distance", c.division_distance, 0.5)?;
+            if !(c.tracer_fraction.is_finite() && (0.0..=0.5).contains(&c.tracer_fraction)) {
+                return Err(invalid(
+                    "cycling.tracer_fraction",
+                    c.tracer_fraction,
+                    "a number from 0 to 0.5".into(),
+                ));
+            }
+            if m.kind == ModelKind::Spv && self.run.max_move == 0.0 {
+                return Err(invalid(
+                    "run.max_move",
+                    self.run.max_move,
+                    "a displacement cap > 0 with [cycling] in the SPV (0.01 recommended): a dying Voronoi cell (A0 = P0 = 0) is stiff as it collapses (measured centre speeds up to 1000 at dt = 0.01; uncapped runs fail)".into(),
+                ));
+            }
+            if self.observe.dynamics.is_some()
+                && crate::cycling::tracer_count(self.model.n_cells, c.tracer_fraction) == 0
+            {
+                return Err(invalid(
+                    "cycling.tracer_fraction",
+                    c.tracer_fraction,
+                    format!(
+                        "a fraction that leaves at least one tracer among model.n_cells = {} (observe.dynamics measures tracers only)",
+                        self.model.n_cells
+                    ),
                 ));
             }
         }

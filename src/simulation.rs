@@ -19,6 +19,7 @@
 //! topology (see [`Tissue::after_step`]); a run ends on a settled topology.
 
 use crate::bridge::{split, MAX_SUBSTEPS};
+use crate::cycling::Cycling;
 use crate::drive::{ActiveDrive, ThermalDrive};
 use crate::integrator::{euler_displacement, heun_correction, Integrator};
 use crate::noise::{Purpose, Stream};
@@ -108,6 +109,7 @@ pub struct Checkpoint {
     drive: Option<ActiveDrive>,
     observers: Observers,
     trajectory: Option<TrajectoryWriter>,
+    cycling: Option<Cycling>,
 }
 
 /// A model being stepped, with its drive and scratch arrays.
@@ -140,6 +142,8 @@ pub struct Simulation {
     capped_steps: u64,
     /// Sub-steps those took.
     substeps: u64,
+    /// The cell-cycling protocol, when the scene has `[cycling]`.
+    cycling: Option<Cycling>,
 }
 
 /// Scales every displacement longer than `cap` down to length `cap`.
@@ -253,6 +257,10 @@ impl Simulation {
         let drive = (m.kind != ModelKind::Tvm && (m.v0 > 0.0 || m.dr > 0.0))
             .then(|| ActiveDrive::new(m.v0, m.dr, scene.seed, model.cell_tags()));
         let thermal = (m.temperature > 0.0).then(|| ThermalDrive::new(m.temperature, scene.seed));
+        let cycling = scene
+            .cycling
+            .as_ref()
+            .map(|c| Cycling::new(c, scene.seed, model.as_ref(), m.a0));
         let n_dof = model.n_dof();
         Ok(Self {
             scene: scene.clone(),
@@ -271,6 +279,7 @@ impl Simulation {
             settled: true,
             capped_steps: 0,
             substeps: 0,
+            cycling,
         })
     }
 
@@ -431,6 +440,7 @@ impl Simulation {
             drive: self.drive.clone(),
             observers: self.observers.clone(),
             trajectory: self.trajectory.clone(),
+            cycling: self.cycling.clone(),
         }
     }
 
@@ -457,6 +467,7 @@ impl Simulation {
             settled: checkpoint.settled,
             capped_steps: checkpoint.split_steps.0,
             substeps: checkpoint.split_steps.1,
+            cycling: checkpoint.cycling,
         }
     }
 
@@ -521,6 +532,19 @@ impl Simulation {
     /// of step `step`.
     fn finish_step(&mut self, step: u64) -> Result<(), ModelError> {
         let settled = self.model.after_step(step);
+        if let Some(c) = self.cycling.as_mut() {
+            let time = step as f64 * self.scene.run.dt;
+            if c.apply(step, time, self.model.as_mut(), self.drive.as_mut()) {
+                let n = self.model.n_dof();
+                for v in [
+                    &mut self.velocity,
+                    &mut self.predicted,
+                    &mut self.displacement,
+                ] {
+                    v.resize(n, Vec2::zeros());
+                }
+            }
+        }
         let every = self.scene.run.sanity_every;
         self.check_pending |= every > 0 && step % every == 0;
         if settled && self.check_pending {
@@ -533,11 +557,14 @@ impl Simulation {
         Ok(())
     }
 
-    /// Step `step` as `m` Euler sub-steps of `dt / m` (the displacement cap):
-    /// the step's thermal and polarity increments are split by a Brownian
+    /// Step `step` as `m` sub-steps of `dt / m` (the displacement cap): the
+    /// step's thermal and polarity increments are split by a Brownian
     /// bridge ([`crate::bridge`]), so their sums, and the noise statistics,
-    /// are those of the unsplit step. `self.velocity` holds the forces at
-    /// the start of the step.
+    /// are those of the unsplit step. Within a sub-step the move is cut
+    /// further where the velocities grow (at most [`MAX_SUBSTEPS`] moves
+    /// per sub-step), the sub-step's noise shared in proportion to time: a
+    /// linear path between the bridge points, exact in sum.
+    /// `self.velocity` holds the forces at the start of the step.
     fn advance_split(&mut self, step: u64, m: u64) -> Result<(), ModelError> {
         let dt = self.scene.run.dt;
         let h = dt / m as f64;
@@ -569,18 +596,38 @@ impl Simulation {
                 .collect()
         });
         let mut sub_angles = vec![0.0; self.model.n_cells()];
+        let max_move = self.scene.run.max_move;
+        let mut moves = 0;
         for j in 0..m as usize {
-            if j > 0 {
-                let propulsion = self.drive.as_ref().map(|d| d.propulsion());
-                self.model.velocities(propulsion, &mut self.velocity);
-            }
-            euler_displacement(&self.velocity, h, &mut self.displacement);
-            if let Some(th) = &thermal {
-                for (d, parts) in self.displacement.iter_mut().zip(th) {
-                    *d += Vec2::new(parts[0][j], parts[1][j]);
+            // Bridge sub-step j, itself cut into Euler moves none of which
+            // goes further than the cap at the velocities it starts from
+            // (they can grow within the step: a collapsing cell), each
+            // taking its share of the sub-step's noise increment.
+            let mut left = h;
+            let mut inner = 0;
+            while left > 0.0 {
+                if j > 0 || inner > 0 {
+                    let propulsion = self.drive.as_ref().map(|d| d.propulsion());
+                    self.model.velocities(propulsion, &mut self.velocity);
                 }
+                let fastest = self.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                let tau = if fastest * left > max_move && inner + 1 < MAX_SUBSTEPS {
+                    (max_move / fastest).max(h / MAX_SUBSTEPS as f64)
+                } else {
+                    left
+                };
+                euler_displacement(&self.velocity, tau, &mut self.displacement);
+                if let Some(th) = &thermal {
+                    let share = tau / h;
+                    for (d, parts) in self.displacement.iter_mut().zip(th) {
+                        *d += share * Vec2::new(parts[0][j], parts[1][j]);
+                    }
+                }
+                self.model.displace(&self.displacement)?;
+                left -= tau;
+                inner += 1;
             }
-            self.model.displace(&self.displacement)?;
+            moves += inner;
             if let (Some(d), Some(a)) = (self.drive.as_mut(), &angles) {
                 for (s, parts) in sub_angles.iter_mut().zip(a) {
                     *s = parts[j];
@@ -589,8 +636,13 @@ impl Simulation {
             }
         }
         self.capped_steps += 1;
-        self.substeps += m;
+        self.substeps += moves;
         self.finish_step(step)
+    }
+
+    /// The cell-cycling protocol, when the scene has one.
+    pub fn cycling(&self) -> Option<&Cycling> {
+        self.cycling.as_ref()
     }
 
     /// Steps split by the displacement cap, and the sub-steps they took.

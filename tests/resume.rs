@@ -1,6 +1,6 @@
 //! Checkpoints and resume: a run stopped part-way (at a step, or by SIGTERM)
 //! and resumed gives exactly the outputs of an uninterrupted run, for the
-//! AVM, the TVM and the SPV.
+//! AVM, the TVM and the SPV, with and without cell cycling.
 
 mod common;
 
@@ -82,11 +82,25 @@ fn assert_same_outputs(a: &Path, b: &Path) {
 #[test]
 fn stopped_and_resumed_runs_equal_uninterrupted_ones() {
     let dir = tempfile::tempdir().unwrap();
-    for kind in ["avm", "tvm", "spv"] {
-        let text = match kind {
+    for kind in [
+        "avm",
+        "tvm",
+        "spv",
+        "avm-cycling",
+        "tvm-cycling",
+        "spv-cycling",
+    ] {
+        let (model, cycling) = kind.split_once('-').unwrap_or((kind, ""));
+        let mut text = match model {
             "tvm" => SCENE.replace("v0 = 0.1", "kind = \"tvm\"\nv0 = 0.0\ntemperature = 1e-3"),
             k => SCENE.replace("[model]\n", &format!("[model]\nkind = \"{k}\"\n")),
         };
+        if !cycling.is_empty() {
+            // About 100 events in 30 time units: the protocol's state
+            // (schedule, dying cells, log) is part of the checkpoint.
+            text = text.replace("relax = 5.0\n", "relax = 5.0\nmax_move = 0.01\n")
+                + "[cycling]\ntau_delta = 20.0\ntracer_fraction = 0.2\n";
+        }
         let scene = dir.path().join(format!("{kind}.toml"));
         std::fs::write(&scene, text).unwrap();
         let whole = dir.path().join(format!("{kind}-whole"));
@@ -124,6 +138,7 @@ fn stopped_and_resumed_runs_equal_uninterrupted_ones() {
             "{kind}: stale checkpoint left"
         );
         assert_same_outputs(&whole, &pieces);
+        assert_eq!(cycling.is_empty(), !whole.join("events.csv").exists());
         // A complete run is not resumed again, and says why.
         let o = tissue(&["run", "--resume", pieces.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2));

@@ -25,4 +25,4 @@ pub mod voronoi_model;
 pub type Vec2 = nalgebra::Vector2<f64>;
 
 pub use periodic_box::PeriodicBox;
-pub use tissue::{ModelError, Tissue};
+pub use tissue::{CyclingRefusal, Division, ModelError, Tissue};

@@ -48,6 +48,55 @@ pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<
     }
 }
 
+/// Why a cell-cycling operation was not performed; the state is unchanged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
+pub enum CyclingRefusal {
+    /// A vertex-model triangle has no two non-adjacent edges to divide across.
+    #[error("the cell is a triangle: it has no two non-adjacent edges")]
+    TooFewSides,
+    /// The two edges chosen for a division share a vertex.
+    #[error("the two division edges are adjacent")]
+    AdjacentEdges,
+    /// The cells around the edit are not distinct (a tiny periodic box).
+    #[error("the cells around the cell are not distinct")]
+    DegenerateCells,
+    /// The edit would fold (invert or make non-simple) a cell.
+    #[error("the edit would fold a cell")]
+    WouldFold,
+    /// Every edge pair would give a daughter less than
+    /// `MIN_DAUGHTER_FRACTION` of the parent's area.
+    #[error("every division would cut off a sliver")]
+    Sliver,
+    /// Only triangles are removed from a vertex mesh.
+    #[error("the cell is not a triangle")]
+    NotATriangle,
+    /// A neighbour of the removed triangle is itself a triangle and would be
+    /// left with two sides.
+    #[error("a neighbour is a triangle")]
+    NeighbourTooSmall,
+    /// No edge of a dying vertex-model cell could be flipped to make it a
+    /// triangle (each T1 would fold a cell or leave a neighbour with two
+    /// sides).
+    #[error("no edge of the cell can be flipped to make it a triangle")]
+    NoT1,
+    /// The triangulation of the new centres could not be built.
+    #[error("the new centres could not be triangulated")]
+    Triangulation,
+}
+
+/// What one division did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Division {
+    /// The parent's centre (centroid or generator), wrapped.
+    pub centre: Vec2,
+    /// Unit vector along the division line: the new boundary between the
+    /// daughters (vertex models: through the two edge midpoints; Voronoi
+    /// models: perpendicular to the displacement of the two centres).
+    pub axis: Vec2,
+    /// Edge pairs (vertex models) tried and refused before this one.
+    pub retries: u32,
+}
+
 /// Arrays describing one state, for writing out (compressed-row polygons).
 #[derive(Clone, Debug, Default)]
 pub struct Snapshot {
@@ -107,6 +156,42 @@ pub trait Tissue: Send {
     /// The whole state, for a checkpoint ([`ModelState::into_tissue`]
     /// gives the model back, bit for bit).
     fn state(&self) -> ModelState;
+
+    // Cell cycling (`MODEL_SPEC.md`, "Cell cycling"): the protocol lives in
+    // the shared layer, these are the geometry's operations. Cell indices
+    // change: a division appends the daughter as the last cell; a removal
+    // moves the last cell into the removed one's index (`Vec::swap_remove`),
+    // and the caller reorders its per-cell arrays the same way.
+
+    /// Target area and perimeter `(A0_a, P0_a)` of cell `cell`.
+    fn targets(&self, cell: usize) -> (f64, f64);
+    /// Sets the target area and perimeter of cell `cell`.
+    fn set_targets(&mut self, cell: usize, a0: f64, p0: f64);
+    /// Divides cell `cell`; the daughter (appended, tag `new_tag`) and the
+    /// parent (which keeps its index and tag) both take the parent's
+    /// targets. `choice` in `[0, 1)` is the random choice: the edge pair
+    /// (vertex models; the next pairs in order are tried when one would
+    /// fold a cell) or the axis angle `2 pi choice` (Voronoi models, whose
+    /// centres move `separation / 2` either way along it).
+    fn divide(
+        &mut self,
+        cell: usize,
+        choice: f64,
+        separation: f64,
+        new_tag: u64,
+    ) -> Result<Division, CyclingRefusal>;
+    /// Topology maintenance of the cells `cells` alone, called every step
+    /// for the dying cells (vertex models: T1s on their short edges, which
+    /// shrink too fast for the T1 schedule; Voronoi models: nothing, their
+    /// topology follows every move).
+    fn maintain_cells(&mut self, cells: &[usize]);
+    /// Whether the dying cell `cell` is ready to be removed: its area is
+    /// below `a_min`.
+    fn removable(&self, cell: usize, a_min: f64) -> bool;
+    /// Removes cell `cell` and returns its centre; the last cell takes
+    /// index `cell`. A vertex model first makes the cell a triangle by T1s
+    /// on its shortest edges, then merges its three vertices.
+    fn remove(&mut self, cell: usize) -> Result<Vec2, CyclingRefusal>;
 }
 
 /// The whole state of a model, serialisable, for checkpoints.

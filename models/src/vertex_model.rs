@@ -2,7 +2,10 @@
 //! motility rule and T1 protocol. Both the active (AVM) and the thermal (TVM)
 //! vertex models are this type; they differ only in the drive.
 
-use crate::tissue::{check_finite, ModelError, ModelState, Snapshot, Tissue};
+use crate::polygon;
+use crate::tissue::{
+    check_finite, CyclingRefusal, Division, ModelError, ModelState, Snapshot, Tissue,
+};
 use crate::vertex_mesh::forces::{ForceWorkspace, Targets};
 use crate::vertex_mesh::t1::T1Stats;
 use crate::vertex_mesh::{Motility, ShapeParams, VertexMesh};
@@ -20,6 +23,14 @@ pub struct T1Protocol {
     pub interval_steps: u64,
 }
 
+/// The smallest share of its parent's area a daughter of a vertex-model
+/// division may get. The random edge pair of an irregular cell can cut off
+/// a sliver (measured: a daughter of 6% of its parent, which was crushed
+/// to an inverted triangle within one step); such a pair is skipped like
+/// one that would fold a cell, and the next pair is tried. A regular
+/// hexagon's smallest daughter has about a quarter.
+pub const MIN_DAUGHTER_FRACTION: f64 = 0.1;
+
 /// A vertex model: mesh, shape energy, motility rule, T1 protocol.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct VertexModel {
@@ -33,6 +44,9 @@ pub struct VertexModel {
     repairs: u64,
     /// Folds the repair could not undo.
     repair_failed: u64,
+    /// T1s that made dying cells triangles for their removal (or gave
+    /// their triangular neighbours a fourth side).
+    apoptosis_t1s: u64,
     /// Scratch memory, rebuilt on demand (not part of a checkpoint).
     #[serde(skip)]
     workspace: ForceWorkspace,
@@ -66,6 +80,7 @@ impl VertexModel {
             t1_stats,
             repairs: 0,
             repair_failed: 0,
+            apoptosis_t1s: 0,
             workspace: ForceWorkspace::default(),
         }
     }
@@ -120,9 +135,16 @@ impl Tissue for VertexModel {
 
     fn maintain_topology(&mut self) {
         self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
-        let (repaired, failed) = self.mesh.fold_repair_pass(self.t1.lambda);
-        self.repairs += repaired;
-        self.repair_failed += failed;
+        // A fold can need two exchanges (two vertices of a collapsing wedge
+        // crossed): passes go on while they repair something, four at most.
+        for _ in 0..4 {
+            let (repaired, failed) = self.mesh.fold_repair_pass(self.t1.lambda);
+            self.repairs += repaired;
+            if repaired == 0 {
+                self.repair_failed += failed;
+                break;
+            }
+        }
     }
 
     fn cell_centres(&self, out: &mut Vec<Vec2>) {
@@ -146,6 +168,7 @@ impl Tissue for VertexModel {
             ("t1_would_fold", self.t1_stats.would_fold),
             ("t1_repairs", self.repairs),
             ("t1_repair_failed", self.repair_failed),
+            ("t1_apoptosis", self.apoptosis_t1s),
         ]
     }
 
@@ -172,5 +195,126 @@ impl Tissue for VertexModel {
             centres,
             tags: self.mesh.cell_tags().to_vec(),
         }
+    }
+
+    fn targets(&self, cell: usize) -> (f64, f64) {
+        self.targets.of(cell)
+    }
+
+    fn set_targets(&mut self, cell: usize, a0: f64, p0: f64) {
+        self.targets.set(cell, a0, p0);
+    }
+
+    fn divide(
+        &mut self,
+        cell: usize,
+        choice: f64,
+        _separation: f64,
+        new_tag: u64,
+    ) -> Result<Division, CyclingRefusal> {
+        let pairs = self.mesh.division_pairs(cell);
+        if pairs.is_empty() {
+            return Err(CyclingRefusal::TooFewSides);
+        }
+        let mut poly = Vec::new();
+        let origin = self.mesh.cell_polygon(cell, &mut poly);
+        let bx = self.mesh.periodic_box();
+        let centre = bx.wrap(origin + polygon::centroid(&poly));
+        let start = ((choice * pairs.len() as f64) as usize).min(pairs.len() - 1);
+        let parent_area = polygon::area(&poly);
+        let mut sliver = false;
+        for retries in 0..pairs.len() {
+            let (k, l) = pairs[(start + retries) % pairs.len()];
+            let saved = self.mesh.clone();
+            match self.mesh.divide_cell(cell, k, l, new_tag) {
+                Ok(split) => {
+                    let smaller = [cell, split.daughter]
+                        .map(|x| {
+                            self.mesh.cell_polygon(x, &mut poly);
+                            polygon::area(&poly)
+                        })
+                        .into_iter()
+                        .fold(f64::INFINITY, f64::min);
+                    if smaller < MIN_DAUGHTER_FRACTION * parent_area {
+                        self.mesh = saved;
+                        sliver = true;
+                        continue;
+                    }
+                    self.targets.push_copy_of(cell);
+                    let [p, q] = split.midpoints;
+                    return Ok(Division {
+                        centre,
+                        axis: bx.delta(p, q).normalize(),
+                        retries: retries as u32,
+                    });
+                }
+                Err(CyclingRefusal::WouldFold) => continue,
+                Err(e) => return Err(e),
+            }
+        }
+        Err(if sliver {
+            CyclingRefusal::Sliver
+        } else {
+            CyclingRefusal::WouldFold
+        })
+    }
+
+    fn maintain_cells(&mut self, cells: &[usize]) {
+        self.t1_stats += self
+            .mesh
+            .t1_pass_cells(cells, self.t1.threshold, self.t1.lambda);
+    }
+
+    fn removable(&self, cell: usize, a_min: f64) -> bool {
+        let mut poly = Vec::new();
+        self.mesh.cell_polygon(cell, &mut poly);
+        polygon::area(&poly) < a_min
+    }
+
+    /// A dying cell collapses faster than the T1 schedule can reduce it
+    /// (measured: a quadrilateral went from area 0.01 to inverted between
+    /// two passes, all its edges above the threshold at the first), so the
+    /// T1s that make it a triangle are done here, shortest edge first, and
+    /// counted as `t1_apoptosis`.
+    fn remove(&mut self, cell: usize) -> Result<Vec2, CyclingRefusal> {
+        let saved = self.mesh.clone();
+        let mut flips = 0;
+        while self.mesh.cell(cell).len() > 3 {
+            let c = self.mesh.cell(cell).to_vec();
+            let mut edges: Vec<(usize, usize)> = (0..c.len())
+                .map(|k| (c[k] as usize, c[(k + 1) % c.len()] as usize))
+                .collect();
+            edges.sort_by(|&(a, b), &(x, y)| {
+                self.mesh
+                    .edge_length(a, b)
+                    .total_cmp(&self.mesh.edge_length(x, y))
+            });
+            if !edges
+                .into_iter()
+                .any(|(i, j)| self.mesh.flip(i, j, self.t1.lambda).is_ok())
+            {
+                self.mesh = saved;
+                return Err(CyclingRefusal::NoT1);
+            }
+            flips += 1;
+        }
+        let mut removed = self.mesh.remove_triangle(cell);
+        if removed == Err(CyclingRefusal::NeighbourTooSmall)
+            && self.mesh.grow_triangular_neighbours(cell, self.t1.lambda)
+        {
+            // The merge would have left a triangular neighbour two sides.
+            flips += 1;
+            removed = self.mesh.remove_triangle(cell);
+        }
+        let centre = match removed {
+            Ok(c) => c,
+            Err(e) => {
+                self.mesh = saved;
+                return Err(e);
+            }
+        };
+        self.apoptosis_t1s += flips;
+        self.targets.swap_remove(cell);
+        Ok(centre)
     }
 }

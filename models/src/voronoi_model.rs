@@ -17,7 +17,9 @@
 
 use crate::delaunay::{circumcentre, PeriodicDelaunay};
 use crate::polygon::{self, area_gradient, perimeter_gradient};
-use crate::tissue::{check_finite, ModelError, ModelState, Snapshot, Tissue};
+use crate::tissue::{
+    check_finite, CyclingRefusal, Division, ModelError, ModelState, Snapshot, Tissue,
+};
 use crate::vertex_mesh::forces::Targets;
 use crate::vertex_mesh::{MeshError, ShapeParams};
 use crate::{PeriodicBox, Vec2};
@@ -111,16 +113,31 @@ impl VoronoiModel {
         Ok(model)
     }
 
-    /// Rebuilds the triangulation of the current centres.
+    /// Rebuilds the triangulation of the current centres (the rescue of
+    /// the flip repair, counted as `delaunay_rebuilds`).
     fn rebuild(&mut self) -> Result<(), MeshError> {
-        self.delaunay = PeriodicDelaunay::new(self.periodic_box, &self.points)
-            .map_err(|e| MeshError::Topology(e.to_string()))?;
-        self.rings = self
-            .delaunay
-            .corners_around_points()
-            .map_err(|e| MeshError::Topology(e.to_string()))?;
+        self.triangulate()?;
         self.rebuilds += 1;
         Ok(())
+    }
+
+    /// Triangulates the current centres afresh; on failure the old
+    /// triangulation is kept.
+    fn triangulate(&mut self) -> Result<(), MeshError> {
+        let delaunay = PeriodicDelaunay::new(self.periodic_box, &self.points)
+            .map_err(|e| MeshError::Topology(e.to_string()))?;
+        self.rings = delaunay
+            .corners_around_points()
+            .map_err(|e| MeshError::Topology(e.to_string()))?;
+        self.delaunay = delaunay;
+        Ok(())
+    }
+
+    /// Area of cell `a`'s Voronoi polygon.
+    fn cell_area(&self, a: usize) -> f64 {
+        let mut poly = Vec::new();
+        self.polygon(a, &mut poly);
+        polygon::area(&poly)
     }
 
     /// Corner positions of triangle `t` as one consistent periodic copy:
@@ -517,6 +534,66 @@ impl Tissue for VoronoiModel {
         Ok(())
     }
 
+    fn targets(&self, cell: usize) -> (f64, f64) {
+        self.targets.of(cell)
+    }
+
+    fn set_targets(&mut self, cell: usize, a0: f64, p0: f64) {
+        self.targets.set(cell, a0, p0);
+    }
+
+    fn divide(
+        &mut self,
+        cell: usize,
+        choice: f64,
+        separation: f64,
+        new_tag: u64,
+    ) -> Result<Division, CyclingRefusal> {
+        let (s, c) = (std::f64::consts::TAU * choice).sin_cos();
+        let offset = Vec2::new(c, s) * (0.5 * separation);
+        let centre = self.points[cell];
+        let saved = (
+            self.points.clone(),
+            self.rings.clone(),
+            self.delaunay.clone(),
+        );
+        self.points[cell] = self.periodic_box.wrap(centre + offset);
+        self.points.push(self.periodic_box.wrap(centre - offset));
+        if self.triangulate().is_err() {
+            (self.points, self.rings, self.delaunay) = saved;
+            return Err(CyclingRefusal::Triangulation);
+        }
+        self.tags.push(new_tag);
+        self.targets.push_copy_of(cell);
+        Ok(Division {
+            centre,
+            axis: Vec2::new(-s, c),
+            retries: 0,
+        })
+    }
+
+    fn maintain_cells(&mut self, _cells: &[usize]) {}
+
+    fn removable(&self, cell: usize, a_min: f64) -> bool {
+        self.cell_area(cell) < a_min
+    }
+
+    fn remove(&mut self, cell: usize) -> Result<Vec2, CyclingRefusal> {
+        let saved = (
+            self.points.clone(),
+            self.rings.clone(),
+            self.delaunay.clone(),
+        );
+        let centre = self.points.swap_remove(cell);
+        if self.triangulate().is_err() {
+            (self.points, self.rings, self.delaunay) = saved;
+            return Err(CyclingRefusal::Triangulation);
+        }
+        self.tags.swap_remove(cell);
+        self.targets.swap_remove(cell);
+        Ok(centre)
+    }
+
     fn state(&self) -> ModelState {
         ModelState::Voronoi(self.clone())
     }
@@ -674,5 +751,48 @@ mod tests {
             VoronoiModel::new(bx, &pts, ShapeParams { ka: 1.0, kp: 1.0 }, 1.0, 3.8).unwrap();
         model.sanity_check().unwrap();
         model.check_delaunay_brute_force().unwrap();
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(32))]
+        /// Random sequences of divisions (random cell and axis) and removals
+        /// (random cell) keep the triangulation Delaunay (brute force) with
+        /// areas summing to the box; the count and the targets follow; a
+        /// dying cell (targets 0) is removable once below `a_min` only.
+        #[test]
+        fn random_insertions_and_removals_keep_it_delaunay(
+            seed in 0u64..1000,
+            ops in proptest::collection::vec((proptest::bool::ANY, 0usize..100_000, 0.0f64..1.0), 1..40),
+        ) {
+            let (bx, pts) = random_points(40, seed);
+            let mut model =
+                VoronoiModel::new(bx, &pts, ShapeParams { ka: 1.0, kp: 1.0 }, 1.0, 3.8).unwrap();
+            let mut next_tag = 1000;
+            for (divide, pick, u) in ops {
+                let n = model.n_cells();
+                let a = pick % n;
+                let targets: f64 = model.targets.a0.iter().sum();
+                if divide {
+                    model.divide(a, u, 0.1, next_tag).unwrap();
+                    next_tag += 1;
+                    proptest::prop_assert_eq!(model.n_cells(), n + 1);
+                    proptest::prop_assert_eq!(model.targets(n), model.targets(a));
+                    proptest::prop_assert_eq!(*model.cell_tags().last().unwrap(), next_tag - 1);
+                } else {
+                    let gone = model.targets(a).0;
+                    let tag = model.cell_tags()[a];
+                    model.remove(a).unwrap();
+                    proptest::prop_assert_eq!(model.n_cells(), n - 1);
+                    proptest::prop_assert!(!model.cell_tags().contains(&tag));
+                    proptest::prop_assert!((model.targets.a0.iter().sum::<f64>() - (targets - gone)).abs() < 1e-9);
+                }
+                proptest::prop_assert!(model.sanity_check().is_ok(), "{:?}", model.sanity_check());
+                proptest::prop_assert!(model.check_delaunay_brute_force().is_ok());
+                let a = pick % model.n_cells();
+                let area = model.cell_area(a);
+                proptest::prop_assert_eq!(model.removable(a, area * 1.01), true);
+                proptest::prop_assert_eq!(model.removable(a, area * 0.99), false);
+            }
+        }
     }
 }

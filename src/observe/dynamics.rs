@@ -98,10 +98,17 @@ impl DynamicsAccumulator {
         }
     }
 
-    /// Adds the sample of unwrapped positions (fixed slot order).
+    /// Adds the sample of unwrapped positions (fixed slot order); the drift
+    /// removed is that of their centre of mass.
     pub fn add(&mut self, positions: &[Vec2]) {
+        self.add_with_drift(positions, mean(positions));
+    }
+
+    /// Adds the sample of unwrapped positions with `drift`, the tissue's
+    /// accumulated drift to remove (with cell cycling: measured on all
+    /// cells, while `positions` are the tracers').
+    pub fn add_with_drift(&mut self, positions: &[Vec2], com: Vec2) {
         let s = self.samples;
-        let com = mean(positions);
         let b2 = self.b * self.b;
         for o in &mut self.origins {
             if o.next_lag < self.lags.len() && s - o.sample == self.lags[o.next_lag] {

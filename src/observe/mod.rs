@@ -18,13 +18,13 @@ use correlator::Correlator;
 use dynamics::{DynamicsAccumulator, DynamicsCurves};
 use serde::Serialize;
 use tissue_models::{Tissue, Vec2};
-use unwrap::Unwrapper;
+use unwrap::TrackedCells;
 
 #[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct DynamicsObserver {
     every_steps: u64,
     config: DynamicsSection,
-    unwrapper: Option<Unwrapper>,
+    tracked: TrackedCells,
     accumulator: DynamicsAccumulator,
 }
 
@@ -109,7 +109,7 @@ impl Observers {
             DynamicsObserver {
                 every_steps,
                 config: d.clone(),
-                unwrapper: None,
+                tracked: tracked_cells(scene),
                 accumulator: accumulator_for(d, interval, total_samples),
             }
         });
@@ -140,16 +140,12 @@ impl Observers {
         if let Some(d) = self.dynamics.as_mut() {
             if step % d.every_steps == 0 {
                 model.cell_centres(&mut self.centres);
-                let tags = model.cell_tags();
-                match d.unwrapper.as_mut() {
-                    None => {
-                        d.unwrapper =
-                            Some(Unwrapper::new(model.periodic_box(), tags, &self.centres))
-                    }
-                    Some(u) => u.update(tags, &self.centres)?,
-                }
-                let positions = d.unwrapper.as_ref().map(|u| u.positions()).unwrap_or(&[]);
-                d.accumulator.add(positions);
+                d.tracked.sample(
+                    model.periodic_box(),
+                    model.cell_tags(),
+                    &self.centres,
+                    &mut d.accumulator,
+                )?;
             }
         }
         if let Some(s) = self.stress.as_mut() {
@@ -181,6 +177,16 @@ impl Observers {
         }
         out
     }
+}
+
+/// The cells `scene`'s dynamics observables follow: every cell, or the
+/// tracers when it has `[cycling]`.
+pub fn tracked_cells(scene: &Scene) -> TrackedCells {
+    TrackedCells::new(
+        scene.cycling.as_ref().map(|c| {
+            crate::cycling::tracer_tags(scene.seed, scene.model.n_cells, c.tracer_fraction)
+        }),
+    )
 }
 
 /// Fills `out` with the curves `c` and their scalars (tau_alpha, alpha(t),

@@ -69,6 +69,93 @@ impl Unwrapper {
     }
 }
 
+/// The tissue's centre-of-mass drift when cells come and go: the mean
+/// minimum-image displacement, between two samples, of the cells present at
+/// both, accumulated. (The centre of mass of the cells present jumps when a
+/// cell is added or removed although nothing moved; this does not.)
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct DriftTracker {
+    last: HashMap<u64, Vec2>,
+    drift: Vec2,
+}
+
+impl DriftTracker {
+    /// Adds one sample of all cells and returns the drift so far.
+    pub fn update(&mut self, periodic_box: PeriodicBox, tags: &[u64], centres: &[Vec2]) -> Vec2 {
+        let (mut sum, mut n) = (Vec2::zeros(), 0usize);
+        for (tag, &c) in tags.iter().zip(centres) {
+            if let Some(&last) = self.last.get(tag) {
+                sum += periodic_box.delta(last, c);
+                n += 1;
+            }
+        }
+        if n > 0 {
+            self.drift += sum / n as f64;
+        }
+        self.last.clear();
+        self.last
+            .extend(tags.iter().copied().zip(centres.iter().copied()));
+        self.drift
+    }
+}
+
+/// The cells the dynamics observables follow: all of them, or, with cell
+/// cycling, the tracers only, with the drift measured on the whole tissue.
+/// Used alike by the run's observer and by `tissue analyze`.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct TrackedCells {
+    /// Tracer tags (sorted), when cycling is on.
+    tracers: Option<Vec<u64>>,
+    unwrapper: Option<Unwrapper>,
+    drift: Option<DriftTracker>,
+}
+
+impl TrackedCells {
+    /// Follows every cell (`tracers = None`) or the `tracers` (sorted).
+    pub fn new(tracers: Option<Vec<u64>>) -> Self {
+        Self {
+            drift: tracers.as_ref().map(|_| DriftTracker::default()),
+            tracers,
+            unwrapper: None,
+        }
+    }
+
+    /// Adds the sample of all cells (`tags`, wrapped `centres`) to `acc`.
+    pub fn sample(
+        &mut self,
+        periodic_box: PeriodicBox,
+        tags: &[u64],
+        centres: &[Vec2],
+        acc: &mut super::dynamics::DynamicsAccumulator,
+    ) -> Result<(), String> {
+        match (self.unwrapper.as_mut(), &self.tracers) {
+            (None, None) => self.unwrapper = Some(Unwrapper::new(periodic_box, tags, centres)),
+            (None, Some(tracers)) => {
+                let (t, c): (Vec<u64>, Vec<Vec2>) = tags
+                    .iter()
+                    .zip(centres)
+                    .filter(|(t, _)| tracers.binary_search(t).is_ok())
+                    .unzip();
+                self.unwrapper = Some(Unwrapper::new(periodic_box, &t, &c));
+            }
+            (Some(u), _) => u.update(tags, centres)?,
+        }
+        let positions = self
+            .unwrapper
+            .as_ref()
+            .map(|u| u.positions())
+            .unwrap_or(&[]);
+        match self.drift.as_mut() {
+            Some(drift) => {
+                let com = drift.update(periodic_box, tags, centres);
+                acc.add_with_drift(positions, com);
+            }
+            None => acc.add(positions),
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -85,5 +172,26 @@ mod tests {
         assert!(u
             .update(&[7, 9], &[Vec2::new(5.0, 5.0), Vec2::new(1.0, 1.5)])
             .is_err());
+    }
+
+    #[test]
+    fn drift_ignores_cells_that_come_and_go() {
+        let bx = PeriodicBox::new(10.0, 10.0);
+        let mut d = DriftTracker::default();
+        d.update(bx, &[1, 2], &[Vec2::new(9.9, 1.0), Vec2::new(3.0, 3.0)]);
+        // Both move by (0.2, 0); cell 3 appears far away, cell 2 stays.
+        let drift = d.update(
+            bx,
+            &[3, 1, 2],
+            &[
+                Vec2::new(7.0, 7.0),
+                Vec2::new(0.1, 1.0),
+                Vec2::new(3.2, 3.0),
+            ],
+        );
+        assert!((drift - Vec2::new(0.2, 0.0)).norm() < 1e-12);
+        // Cell 2 leaves: the drift is cell 1's and 3's mean move.
+        let drift = d.update(bx, &[3, 1], &[Vec2::new(7.1, 7.0), Vec2::new(0.2, 1.0)]);
+        assert!((drift - Vec2::new(0.3, 0.0)).norm() < 1e-12);
     }
 }

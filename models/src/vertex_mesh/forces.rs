@@ -51,6 +51,31 @@ pub struct Targets {
     pub p0: Vec<f64>,
 }
 
+impl Targets {
+    /// `(A0_a, P0_a)` of cell `a`.
+    pub fn of(&self, a: usize) -> (f64, f64) {
+        (self.a0[a], self.p0[a])
+    }
+
+    /// Sets the targets of cell `a`.
+    pub fn set(&mut self, a: usize, a0: f64, p0: f64) {
+        self.a0[a] = a0;
+        self.p0[a] = p0;
+    }
+
+    /// Appends a cell (a daughter) with the targets of cell `a`.
+    pub fn push_copy_of(&mut self, a: usize) {
+        self.a0.push(self.a0[a]);
+        self.p0.push(self.p0[a]);
+    }
+
+    /// Removes cell `a`; the last cell takes its index.
+    pub fn swap_remove(&mut self, a: usize) {
+        self.a0.swap_remove(a);
+        self.p0.swap_remove(a);
+    }
+}
+
 /// Scratch memory for [`VertexMesh::velocities`], reused between steps so the
 /// step loop does not allocate.
 #[derive(Clone, Debug, Default)]

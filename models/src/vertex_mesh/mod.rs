@@ -7,12 +7,15 @@
 //! counter-clockwise in a flat array with a fixed stride (grown when a cell
 //! outgrows it), so the force loop walks contiguous memory.
 //!
-//! The only topology edits are T1 flips ([`t1`]); every edit keeps the
-//! invariants that [`VertexMesh::sanity_check`] validates.
+//! The only topology edits are T1 flips ([`t1`]) and the division and
+//! removal of cells ([`cycling`]); every edit keeps the invariants that
+//! [`VertexMesh::sanity_check`] validates.
 //!
-//! Submodules: [`forces`] (shape and motility forces), [`t1`] (neighbour
-//! exchanges), [`sanity`] (invariant checks).
+//! Submodules: [`cycling`] (division, removal), [`forces`] (shape and
+//! motility forces), [`t1`] (neighbour exchanges), [`sanity`] (invariant
+//! checks), [`stress`] (tissue stress).
 
+pub mod cycling;
 pub mod forces;
 pub mod sanity;
 pub mod stress;

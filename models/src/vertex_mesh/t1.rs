@@ -109,6 +109,43 @@ impl VertexMesh {
         stats
     }
 
+    /// [`VertexMesh::t1_pass`] restricted to the edges of `cells` (dying
+    /// cells, which collapse within a few T1 intervals: their edges shrink
+    /// by up to 0.05 per step at dt = 0.01 and would pass through zero
+    /// length between two passes).
+    pub fn t1_pass_cells(&mut self, cells: &[usize], threshold: f64, lambda: f64) -> T1Stats {
+        let mut stats = T1Stats::default();
+        let mut touched: Vec<u32> = Vec::new();
+        let stride = self.stride;
+        for &a in cells {
+            let mut k = 0;
+            while k < self.cell_len[a] as usize {
+                let c = self.cell(a);
+                let (i, j) = (c[k], c[(k + 1) % c.len()]);
+                k += 1;
+                if self.edge_length(i as usize, j as usize) >= threshold {
+                    continue;
+                }
+                if touched.contains(&i) || touched.contains(&j) {
+                    stats.deferred += 1;
+                    continue;
+                }
+                match self.flip_edge(i as usize, j as usize, lambda) {
+                    Ok(()) => {
+                        stats.performed += 1;
+                        touched.extend([i, j]);
+                    }
+                    Err(T1Refusal::WouldFold) => stats.would_fold += 1,
+                    Err(_) => stats.refused += 1,
+                }
+            }
+        }
+        if stats.performed > 0 || self.stride != stride {
+            self.rebuild_vertex_slots();
+        }
+        stats
+    }
+
     /// Repairs the folds a single T1 undoes and returns how many it repaired
     /// and how many it could not.
     ///
@@ -145,16 +182,22 @@ impl VertexMesh {
             }
             let c = self.cell(a);
             let edge = |e: usize| (c[e % n] as usize, c[(e + 1) % n] as usize);
-            let (i, j) = (first..first + count)
-                .map(edge)
-                .min_by(|&(a1, b1), &(a2, b2)| {
-                    self.edge_length(a1, b1)
-                        .total_cmp(&self.edge_length(a2, b2))
-                })
-                .expect("count > 0");
-            match self.flip_edge(i, j, lambda) {
-                Ok(()) => repaired += 1,
-                Err(_) => failed += 1,
+            let mut middle: Vec<(usize, usize)> = (first..first + count).map(edge).collect();
+            middle.sort_by(|&(a1, b1), &(a2, b2)| {
+                self.edge_length(a1, b1)
+                    .total_cmp(&self.edge_length(a2, b2))
+            });
+            // The shorter middle edge first; a shorter new edge when the
+            // full one would fold a neighbour (a thin wedge beside the fold).
+            if middle.iter().any(|&(i, j)| {
+                [lambda, 1.0, 0.5, 0.25]
+                    .into_iter()
+                    .any(|l| self.flip_edge(i, j, l).is_ok())
+            }) || (middle.len() == 2 && self.double_flip(a, &middle, lambda))
+            {
+                repaired += 1;
+            } else {
+                failed += 1;
             }
         }
         if repaired > 0 || self.stride != stride {
@@ -163,10 +206,73 @@ impl VertexMesh {
         (repaired, failed)
     }
 
+    /// A fold whose two middle edges each need an exchange (a vertex went
+    /// through a non-adjacent edge of its cell, two edges away): both T1s,
+    /// in either order, each rotation sense and a few length factors, with
+    /// the cells around checked only at the end. Accepted when cell `a` is
+    /// repaired and every cell around that was valid still is.
+    fn double_flip(&mut self, a: usize, middle: &[(usize, usize)], lambda: f64) -> bool {
+        let mut around: Vec<u32> = middle
+            .iter()
+            .flat_map(|&(i, j)| [i, j])
+            .flat_map(|v| {
+                self.vertex_neighbours[v]
+                    .into_iter()
+                    .chain([v as u32])
+                    .flat_map(|u| self.vertex_cells[u as usize])
+            })
+            .collect();
+        around.sort_unstable();
+        around.dedup();
+        let mut poly = Vec::new();
+        let valid: Vec<(u32, bool)> = around
+            .iter()
+            .map(|&x| (x, self.check_cell(x as usize, &mut poly).is_ok()))
+            .collect();
+        let tag = self.cell_tags[a];
+        let saved = self.clone();
+        for order in [[0, 1], [1, 0]] {
+            for s1 in [1.0, -1.0] {
+                for s2 in [1.0, -1.0] {
+                    for l in [lambda, 1.0, 0.5] {
+                        let (i1, j1) = middle[order[0]];
+                        let (i2, j2) = middle[order[1]];
+                        let ok = self.flip_edge_as(i1, j1, l, &[s1], false).is_ok()
+                            && self.flip_edge_as(i2, j2, l, &[s2], false).is_ok()
+                            && self.cell_tags[a] == tag
+                            && self.check_cell(a, &mut poly).is_ok()
+                            && valid.iter().all(|&(x, was)| {
+                                !was || self.check_cell(x as usize, &mut poly).is_ok()
+                            });
+                        if ok {
+                            return true;
+                        }
+                        *self = saved.clone();
+                    }
+                }
+            }
+        }
+        false
+    }
+
     /// T1 on the edge `i - j` with length factor `lambda`. On success the
     /// mesh is valid again except for `vertex_slots`, which the caller must
     /// rebuild ([`VertexMesh::t1_pass`] does; so does [`VertexMesh::flip`]).
     pub(crate) fn flip_edge(&mut self, i: usize, j: usize, lambda: f64) -> Result<(), T1Refusal> {
+        self.flip_edge_as(i, j, lambda, &[1.0, -1.0], true)
+    }
+
+    /// [`VertexMesh::flip_edge`] with the rotation senses to try in order
+    /// and whether a sense that folds a valid cell is refused (`veto`);
+    /// without the veto the first sense is taken whatever it does.
+    fn flip_edge_as(
+        &mut self,
+        i: usize,
+        j: usize,
+        lambda: f64,
+        senses: &[f64],
+        veto: bool,
+    ) -> Result<(), T1Refusal> {
         if !self.vertex_neighbours[i].contains(&(j as u32)) {
             return Err(T1Refusal::NotAnEdge);
         }
@@ -240,13 +346,14 @@ impl VertexMesh {
         let d = bx.delta(self.positions[i], self.positions[j]);
         let mid = self.positions[i] + 0.5 * d;
         let half_new = Vec2::new(-d.y, d.x) * (0.5 * lambda);
-        for sense in [1.0, -1.0] {
+        for &sense in senses {
             self.positions[i] = bx.wrap(mid - sense * half_new);
             self.positions[j] = bx.wrap(mid + sense * half_new);
-            if cells
-                .iter()
-                .zip(was_valid)
-                .all(|(&x, valid)| !valid || self.check_cell(x as usize, &mut poly).is_ok())
+            if !veto
+                || cells
+                    .iter()
+                    .zip(was_valid)
+                    .all(|(&x, valid)| !valid || self.check_cell(x as usize, &mut poly).is_ok())
             {
                 return Ok(());
             }
@@ -328,7 +435,7 @@ impl VertexMesh {
         }
     }
 
-    fn insert_after(&mut self, cell: usize, after: u32, v: u32) {
+    pub(super) fn insert_after(&mut self, cell: usize, after: u32, v: u32) {
         if let Some(p) = self.position_in_cell(cell, after) {
             let base = cell * self.stride;
             let len = self.cell_len[cell] as usize;
@@ -340,7 +447,7 @@ impl VertexMesh {
     }
 
     /// Re-packs the cell lists with a larger stride (`need` plus headroom).
-    fn grow_stride(&mut self, need: usize) {
+    pub(super) fn grow_stride(&mut self, need: usize) {
         let stride = need + 2;
         let mut packed = vec![u32::MAX; self.n_cells() * stride];
         for a in 0..self.n_cells() {
@@ -359,7 +466,7 @@ struct LocalState {
     vertices: Vec<(u32, [u32; 3], [u32; 3], Vec2)>,
 }
 
-fn replace(list: &mut [u32; 3], old: u32, new: u32) {
+pub(super) fn replace(list: &mut [u32; 3], old: u32, new: u32) {
     if let Some(x) = list.iter_mut().find(|x| **x == old) {
         *x = new;
     }
