@@ -83,6 +83,10 @@ enum Command {
         /// Include N = 30000 (slow).
         #[arg(long)]
         large: bool,
+        /// Only the cases whose name contains this text (for example
+        /// "tau_delta"); all cases when absent.
+        #[arg(long)]
+        case: Option<String>,
     },
     /// Recompute the dynamics observables of a run from its trajectory.
     Analyze {
@@ -161,12 +165,24 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Stability { out, large } => {
+        Command::Stability { out, large, case } => {
             let out = out.unwrap_or_else(|| default_out("stability"));
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
                 return input_error(e);
             }
-            match tissue::stability::write(&out, large) {
+            let cases = tissue::stability::cases(large, case.as_deref());
+            if cases.is_empty() {
+                return input_error(format!(
+                    "--case {:?} matches no case; the cases are: {}",
+                    case.unwrap_or_default(),
+                    tissue::stability::cases(true, None)
+                        .iter()
+                        .map(|c| c.name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+            }
+            match tissue::stability::write(&out, &cases) {
                 Ok(rows) => {
                     print!("{}", tissue::stability::markdown(&rows));
                     println!("results in {}", out.display());

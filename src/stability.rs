@@ -32,14 +32,20 @@ pub struct Case {
     pub name: &'static str,
     /// `--set` overrides on top of the model's base scene.
     pub overrides: Vec<String>,
+    /// Whether the case has cell cycling (the SPV then needs its
+    /// displacement cap, `run.max_move = 0.01`, which is an Euler scheme).
+    pub cycling: bool,
 }
 
-/// The cases of issue 6 that the program can run today (cell cycling is
-/// not written yet, so apoptosis and tau_delta = 30 are not among them).
-pub fn cases(large: bool) -> Vec<Case> {
+/// The stiff and extreme cases of issue 6 (`large`: with N = 30000) whose
+/// name contains `filter`, when given.
+/// Apoptosis: cycling at `tau_delta = 100` (about 5 collapsing cells in a
+/// trial of 100 cells) and at the stress rate `tau_delta = 30` (about 17).
+pub fn cases(large: bool, filter: Option<&str>) -> Vec<Case> {
     let c = |name, o: &[&str]| Case {
         name,
         overrides: o.iter().map(|s| s.to_string()).collect(),
+        cycling: o.iter().any(|s| s.starts_with("cycling.")),
     };
     let mut v = vec![
         c("reference (N = 100)", &[]),
@@ -49,10 +55,13 @@ pub fn cases(large: bool) -> Vec<Case> {
         c("v0 = 1", &["model.v0=1"]),
         c("T = 0.1", &["model.temperature=0.1"]),
         c("N = 16", &["model.n_cells=16"]),
+        c("apoptosis (tau_delta = 100)", &["cycling.tau_delta=100"]),
+        c("tau_delta = 30", &["cycling.tau_delta=30"]),
     ];
     if large {
         v.push(c("N = 30000", &["model.n_cells=30000"]));
     }
+    v.retain(|case| filter.is_none_or(|f| case.name.contains(f)));
     v
 }
 
@@ -95,6 +104,9 @@ fn trial(model: &str, integrator: &str, case: &Case, dt: f64) -> Option<String> 
     o.push(format!("run.dt={dt}"));
     o.push(format!("t1.interval={}", dt.max(0.05)));
     o.push(format!("run.integrator={integrator}"));
+    if case.cycling && model == "spv" {
+        o.push("run.max_move=0.01".into());
+    }
     let mut scene = match Scene::from_text(crate::scene::DEFAULT_SCENE, "stability", &o) {
         Ok(s) => s,
         Err(e) => return Some(format!("scene: {e}")),
@@ -147,6 +159,11 @@ pub fn bisect(model: &'static str, integrator: &'static str, case: &Case) -> Row
         row.first_failure = Some("not applicable: the TVM has no self-propulsion".into());
         return row;
     }
+    if model == "spv" && case.cycling && integrator == "heun" {
+        row.first_failure =
+            Some("not applicable: SPV cycling needs the displacement cap, an Euler scheme".into());
+        return row;
+    }
     if let Some(f) = trial(model, integrator, case, DT_MIN) {
         row.smallest_unstable_dt = Some(DT_MIN);
         row.first_failure = Some(f);
@@ -173,13 +190,13 @@ pub fn bisect(model: &'static str, integrator: &'static str, case: &Case) -> Row
     row
 }
 
-/// Every model x integrator x case, in parallel.
-pub fn table(large: bool) -> Vec<Row> {
+/// Every model x integrator x case of `cases`, in parallel.
+pub fn table(cases: &[Case]) -> Vec<Row> {
     let mut jobs = Vec::new();
     for model in ["avm", "tvm", "spv"] {
         for integrator in ["euler", "heun"] {
-            for case in cases(large) {
-                jobs.push((model, integrator, case));
+            for case in cases {
+                jobs.push((model, integrator, case.clone()));
             }
         }
     }
@@ -211,10 +228,11 @@ pub fn markdown(rows: &[Row]) -> String {
     t
 }
 
-/// Runs the table and writes `stability.json` and `stability.md` into `out`.
-pub fn write(out: &std::path::Path, large: bool) -> Result<Vec<Row>> {
+/// Runs the table of `cases` and writes `stability.json` and
+/// `stability.md` into `out`.
+pub fn write(out: &std::path::Path, cases: &[Case]) -> Result<Vec<Row>> {
     crate::output::create_run_dir(out)?;
-    let rows = table(large);
+    let rows = table(cases);
     crate::output::write_json(&out.join("stability.json"), &rows)?;
     crate::output::write_atomic(&out.join("stability.md"), markdown(&rows).as_bytes())?;
     Ok(rows)
@@ -228,7 +246,7 @@ mod tests {
     /// stable at the lower end, unstable at the upper, with a named cause.
     #[test]
     fn bisection_brackets_the_limit() {
-        let case = &cases(false)[0];
+        let case = &cases(false, Some("reference"))[0];
         let row = bisect("avm", "euler", case);
         let (lo, hi) = (
             row.largest_stable_dt.unwrap(),

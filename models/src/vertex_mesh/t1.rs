@@ -187,10 +187,13 @@ impl VertexMesh {
                 self.edge_length(a1, b1)
                     .total_cmp(&self.edge_length(a2, b2))
             });
-            // The shorter middle edge first; a shorter new edge when the
-            // full one would fold a neighbour (a thin wedge beside the fold).
+            // The shorter middle edge first, with a new edge as long as the
+            // old one when twice as long would fold a neighbour (a thin
+            // wedge beside the fold). Shorter still was measured to make
+            // things worse: with factors 0.5 and 0.25 among those tried,
+            // relaxation at dt = 0.05 inverted a cell.
             if middle.iter().any(|&(i, j)| {
-                [lambda, 1.0, 0.5, 0.25]
+                [lambda, 1.0]
                     .into_iter()
                     .any(|l| self.flip_edge(i, j, l).is_ok())
             }) || (middle.len() == 2 && self.double_flip(a, &middle, lambda))
@@ -234,7 +237,7 @@ impl VertexMesh {
         for order in [[0, 1], [1, 0]] {
             for s1 in [1.0, -1.0] {
                 for s2 in [1.0, -1.0] {
-                    for l in [lambda, 1.0, 0.5] {
+                    for l in [lambda, 1.0] {
                         let (i1, j1) = middle[order[0]];
                         let (i2, j2) = middle[order[1]];
                         let ok = self.flip_edge_as(i1, j1, l, &[s1], false).is_ok()
