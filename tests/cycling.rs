@@ -200,3 +200,41 @@ fn bad_cycling_tables_are_refused() {
     let e = Scene::from_text(spv, "test", &[]).unwrap_err();
     assert!(e.to_string().contains("run.max_move"), "{e}");
 }
+
+/// With cycling, the trajectory holds a varying number of cells per frame,
+/// and `tissue analyze` follows the same tracers with the same whole-tissue
+/// drift as the run: its MSD and Q(t) equal the run's, byte for byte.
+#[test]
+fn analyze_follows_the_tracers_of_a_cycling_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = scene("avm", 2, 20.0).to_toml();
+    text.push_str(
+        "[observe.dynamics]\nevery = 0.1\norigin_every = 1.0\n\
+         [trajectory]\nevery = 0.1\nchunk_frames = 50\n",
+    );
+    let file = dir.path().join("s.toml");
+    std::fs::write(&file, text).unwrap();
+    let run = dir.path().join("run");
+    let o = tissue(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let analysis = run.join("analysis");
+    let o = tissue(&["analyze", run.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["lag", "msd", "msd_com_removed", "overlap_com_removed"] {
+        let a = std::fs::read(run.join("observables").join(format!("{f}.npy"))).unwrap();
+        let b = std::fs::read(analysis.join("observables").join(format!("{f}.npy"))).unwrap();
+        assert!(a == b, "{f}.npy differs between the run and tissue analyze");
+    }
+    let sizes = tissue::trajectory::chunk_dirs(&run)
+        .unwrap()
+        .iter()
+        .flat_map(|c| tissue::trajectory::read_chunk(c).unwrap())
+        .map(|f| f.tags.len())
+        .collect::<std::collections::BTreeSet<_>>();
+    assert!(sizes.len() > 1, "every frame has {sizes:?} cells");
+}
