@@ -274,7 +274,38 @@ fn segments_cross(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool {
 }
 
 /// First pair of non-adjacent edges (by start index) of a polygon that cross.
+/// A strictly convex polygon (most cells) is answered in O(n); measured with
+/// callgrind on the TVM at N = 3000, the all-pairs test made the fold-repair
+/// pass cost four force evaluations.
 pub(crate) fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
+    if strictly_convex(poly) {
+        return None;
+    }
+    first_crossing(poly)
+}
+
+/// Whether `poly` turns left at every corner and its edge directions go
+/// round exactly once (counted as the times they pass from the lower to the
+/// upper half-plane, which a left turn of less than pi does through +x):
+/// then it is strictly convex and no two of its edges cross.
+fn strictly_convex(poly: &[Vec2]) -> bool {
+    let n = poly.len();
+    let mut turns = 0;
+    for k in 0..n {
+        let d0 = poly[(k + 1) % n] - poly[k];
+        let d1 = poly[(k + 2) % n] - poly[(k + 1) % n];
+        if cross(d0, d1) <= 0.0 {
+            return false;
+        }
+        if d0.y < 0.0 && d1.y >= 0.0 {
+            turns += 1;
+        }
+    }
+    turns == 1
+}
+
+/// [`self_intersection`] by testing every pair of non-adjacent edges.
+fn first_crossing(poly: &[Vec2]) -> Option<(usize, usize)> {
     let n = poly.len();
     for k in 0..n {
         for l in k + 2..n {
@@ -291,7 +322,9 @@ pub(crate) fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
 
 #[cfg(test)]
 mod tests {
+    use super::{first_crossing, self_intersection, strictly_convex};
     use crate::vertex_mesh::test_support::voronoi_mesh;
+    use crate::Vec2;
     use proptest::prelude::*;
 
     #[test]
@@ -359,6 +392,54 @@ mod tests {
             mesh.sanity_check().unwrap();
         }
         assert!(folded >= 10, "only {folded} meshes folded");
+    }
+
+    proptest! {
+        /// The convex shortcut never changes the answer: random polygons
+        /// (random corners in random order, often self-intersecting) and
+        /// perturbed regular ones (convex, or nearly) alike.
+        #[test]
+        fn convex_shortcut_agrees_with_all_pairs(
+            corners in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 3..12),
+            regular in proptest::bool::ANY,
+            noise in 0.0f64..0.3,
+        ) {
+            let n = corners.len();
+            let poly: Vec<Vec2> = corners
+                .iter()
+                .enumerate()
+                .map(|(k, &(x, y))| {
+                    if regular {
+                        let a = std::f64::consts::TAU * k as f64 / n as f64;
+                        Vec2::new(a.cos() + noise * x, a.sin() + noise * y)
+                    } else {
+                        Vec2::new(x, y)
+                    }
+                })
+                .collect();
+            prop_assert_eq!(self_intersection(&poly), first_crossing(&poly));
+        }
+    }
+
+    /// A pentagram turns left at every corner but winds twice: not convex,
+    /// and its edges cross.
+    #[test]
+    fn a_pentagram_is_not_taken_for_convex() {
+        let star: Vec<Vec2> = (0..5)
+            .map(|k| {
+                let a = std::f64::consts::TAU * (2 * k) as f64 / 5.0;
+                Vec2::new(a.cos(), a.sin())
+            })
+            .collect();
+        assert!(!strictly_convex(&star));
+        assert!(self_intersection(&star).is_some());
+        let pentagon: Vec<Vec2> = (0..5)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 5.0;
+                Vec2::new(a.cos(), a.sin())
+            })
+            .collect();
+        assert!(strictly_convex(&pentagon));
     }
 
     proptest! {

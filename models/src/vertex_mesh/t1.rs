@@ -215,15 +215,21 @@ impl VertexMesh {
     /// the cells around checked only at the end. Accepted when cell `a` is
     /// repaired and every cell around that was valid still is.
     fn double_flip(&mut self, a: usize, middle: &[(usize, usize)], lambda: f64) -> bool {
-        let mut around: Vec<u32> = middle
+        // Everything two flips here can change: the ends of both edges and
+        // their neighbours (the only vertices whose lists or positions a
+        // flip edits), and every cell of those (measured: undoing by a copy
+        // of the whole mesh made the repair pass cost four force
+        // evaluations at N = 3000).
+        let mut vertices: Vec<u32> = middle
             .iter()
             .flat_map(|&(i, j)| [i, j])
-            .flat_map(|v| {
-                self.vertex_neighbours[v]
-                    .into_iter()
-                    .chain([v as u32])
-                    .flat_map(|u| self.vertex_cells[u as usize])
-            })
+            .flat_map(|v| self.vertex_neighbours[v].into_iter().chain([v as u32]))
+            .collect();
+        vertices.sort_unstable();
+        vertices.dedup();
+        let mut around: Vec<u32> = vertices
+            .iter()
+            .flat_map(|&v| self.vertex_cells[v as usize])
             .collect();
         around.sort_unstable();
         around.dedup();
@@ -232,17 +238,15 @@ impl VertexMesh {
             .iter()
             .map(|&x| (x, self.check_cell(x as usize, &mut poly).is_ok()))
             .collect();
-        let tag = self.cell_tags[a];
-        let saved = self.clone();
         for order in [[0, 1], [1, 0]] {
             for s1 in [1.0, -1.0] {
                 for s2 in [1.0, -1.0] {
                     for l in [lambda, 1.0] {
+                        let saved = self.save_local(&around, &vertices);
                         let (i1, j1) = middle[order[0]];
                         let (i2, j2) = middle[order[1]];
                         let ok = self.flip_edge_as(i1, j1, l, &[s1], false).is_ok()
                             && self.flip_edge_as(i2, j2, l, &[s2], false).is_ok()
-                            && self.cell_tags[a] == tag
                             && self.check_cell(a, &mut poly).is_ok()
                             && valid.iter().all(|&(x, was)| {
                                 !was || self.check_cell(x as usize, &mut poly).is_ok()
@@ -250,7 +254,7 @@ impl VertexMesh {
                         if ok {
                             return true;
                         }
-                        *self = saved.clone();
+                        self.restore_local(saved);
                     }
                 }
             }
