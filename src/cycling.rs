@@ -297,11 +297,11 @@ impl Cycling {
         let mut changed = false;
         self.young.retain(|&(_, born)| time - born < GROWTH_TIME);
         if !self.dying.is_empty() || !self.young.is_empty() {
-            let fast = |t: &u64| {
-                self.dying.iter().any(|d| d.tag == *t) || self.young.iter().any(|y| y.0 == *t)
-            };
+            let mut fast: Vec<u64> = self.dying.iter().map(|d| d.tag).collect();
+            fast.extend(self.young.iter().map(|y| y.0));
+            fast.sort_unstable();
             let cells: Vec<usize> = (0..model.n_cells())
-                .filter(|&a| fast(&model.cell_tags()[a]))
+                .filter(|&a| fast.binary_search(&model.cell_tags()[a]).is_ok())
                 .collect();
             model.maintain_cells(&cells);
         }
