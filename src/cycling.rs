@@ -191,6 +191,11 @@ pub struct Cycling {
     log: Vec<EventRecord>,
     /// Sum of the target areas at the start.
     target_area_start: f64,
+    /// Scratch for the fast cells of a step (no allocation per step).
+    #[serde(skip)]
+    fast_tags: Vec<u64>,
+    #[serde(skip)]
+    fast_cells: Vec<usize>,
 }
 
 /// The protocol's scalars in `summary.json`.
@@ -243,6 +248,8 @@ impl Cycling {
             counts: CyclingCounts::default(),
             log: Vec::new(),
             target_area_start: target_area(model),
+            fast_tags: Vec::new(),
+            fast_cells: Vec::new(),
         };
         cycling.next_time = waiting_time(seed, rate, 0);
         cycling
@@ -297,13 +304,16 @@ impl Cycling {
         let mut changed = false;
         self.young.retain(|&(_, born)| time - born < GROWTH_TIME);
         if !self.dying.is_empty() || !self.young.is_empty() {
-            let mut fast: Vec<u64> = self.dying.iter().map(|d| d.tag).collect();
+            let fast = &mut self.fast_tags;
+            fast.clear();
+            fast.extend(self.dying.iter().map(|d| d.tag));
             fast.extend(self.young.iter().map(|y| y.0));
             fast.sort_unstable();
-            let cells: Vec<usize> = (0..model.n_cells())
-                .filter(|&a| fast.binary_search(&model.cell_tags()[a]).is_ok())
-                .collect();
-            model.maintain_cells(&cells);
+            self.fast_cells.clear();
+            self.fast_cells.extend(
+                (0..model.n_cells()).filter(|&a| fast.binary_search(&model.cell_tags()[a]).is_ok()),
+            );
+            model.maintain_cells(&self.fast_cells);
         }
         let mut k = 0;
         while k < self.dying.len() {
@@ -383,8 +393,7 @@ impl Cycling {
         } else {
             let a = candidates.swap_remove(stream.random_range(0..candidates.len()));
             let tag = model.cell_tags()[a];
-            let mut centres = Vec::new();
-            model.cell_centres(&mut centres);
+            let c = model.cell_centre(a);
             model.set_targets(a, 0.0, 0.0);
             self.dying.push(Dying {
                 tag,
@@ -392,7 +401,6 @@ impl Cycling {
                 since: event_time,
             });
             self.counts.apoptoses += 1;
-            let c = centres[a];
             self.log.push(record(
                 EventKind::Apoptosis,
                 Some(tag),

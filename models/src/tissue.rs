@@ -140,6 +140,8 @@ pub trait Tissue: Send {
     fn maintain_topology(&mut self);
     /// Cell centres, wrapped into the box, in cell order.
     fn cell_centres(&self, out: &mut Vec<Vec2>);
+    /// The centre of cell `cell` alone, wrapped.
+    fn cell_centre(&self, cell: usize) -> Vec2;
     /// The shape energy `sum_a kA (A_a - A0_a)^2 + kP (P_a - P0_a)^2`.
     fn shape_energy(&self) -> f64;
     /// Mean over cells of `P_a / sqrt(A_a)`.

@@ -151,6 +151,10 @@ impl Tissue for VertexModel {
         self.mesh.centroids(out);
     }
 
+    fn cell_centre(&self, cell: usize) -> Vec2 {
+        self.mesh.centroid(cell)
+    }
+
     fn shape_energy(&self) -> f64 {
         self.mesh.shape_energy(self.shape, &self.targets)
     }
@@ -216,30 +220,17 @@ impl Tissue for VertexModel {
         if pairs.is_empty() {
             return Err(CyclingRefusal::TooFewSides);
         }
-        let mut poly = Vec::new();
-        let origin = self.mesh.cell_polygon(cell, &mut poly);
         let bx = self.mesh.periodic_box();
-        let centre = bx.wrap(origin + polygon::centroid(&poly));
+        let centre = self.mesh.centroid(cell);
         let start = ((choice * pairs.len() as f64) as usize).min(pairs.len() - 1);
-        let parent_area = polygon::area(&poly);
         let mut sliver = false;
         for retries in 0..pairs.len() {
             let (k, l) = pairs[(start + retries) % pairs.len()];
-            let saved = self.mesh.clone();
-            match self.mesh.divide_cell(cell, k, l, new_tag) {
+            match self
+                .mesh
+                .divide_cell(cell, k, l, new_tag, MIN_DAUGHTER_FRACTION)
+            {
                 Ok(split) => {
-                    let smaller = [cell, split.daughter]
-                        .map(|x| {
-                            self.mesh.cell_polygon(x, &mut poly);
-                            polygon::area(&poly)
-                        })
-                        .into_iter()
-                        .fold(f64::INFINITY, f64::min);
-                    if smaller < MIN_DAUGHTER_FRACTION * parent_area {
-                        self.mesh = saved;
-                        sliver = true;
-                        continue;
-                    }
                     self.targets.push_copy_of(cell);
                     let [p, q] = split.midpoints;
                     return Ok(Division {
@@ -249,6 +240,7 @@ impl Tissue for VertexModel {
                     });
                 }
                 Err(CyclingRefusal::WouldFold) => continue,
+                Err(CyclingRefusal::Sliver) => sliver = true,
                 Err(e) => return Err(e),
             }
         }

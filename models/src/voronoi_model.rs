@@ -450,6 +450,10 @@ impl Tissue for VoronoiModel {
         out.extend_from_slice(&self.points);
     }
 
+    fn cell_centre(&self, cell: usize) -> Vec2 {
+        self.points[cell]
+    }
+
     fn shape_energy(&self) -> f64 {
         let mut poly = Vec::new();
         (0..self.points.len())

@@ -62,13 +62,16 @@ impl VertexMesh {
     }
 
     /// Divides cell `a` across its non-adjacent edges `k < l` (see the
-    /// module doc); the new cell gets tag `new_tag`.
+    /// module doc); the new cell gets tag `new_tag`. Refused as a
+    /// [`CyclingRefusal::Sliver`] when a daughter would get less than
+    /// `min_fraction` of the parent's area.
     pub fn divide_cell(
         &mut self,
         a: usize,
         k: usize,
         l: usize,
         new_tag: u64,
+        min_fraction: f64,
     ) -> Result<Split, CyclingRefusal> {
         let n = self.cell_len[a] as usize;
         if n < 4 {
@@ -137,12 +140,19 @@ impl VertexMesh {
         self.cell_tags.push(new_tag);
 
         let mut poly = Vec::new();
-        if [au, d, x, y]
+        let areas: Result<Vec<f64>, _> = [au, d, x, y]
             .iter()
-            .any(|&z| self.check_cell(z as usize, &mut poly).is_err())
-        {
+            .map(|&z| self.check_cell(z as usize, &mut poly))
+            .collect();
+        let refusal = match areas {
+            Err(_) => Some(CyclingRefusal::WouldFold),
+            // The two daughters' areas sum to the parent's.
+            Ok(v) if v[0].min(v[1]) < min_fraction * (v[0] + v[1]) => Some(CyclingRefusal::Sliver),
+            Ok(_) => None,
+        };
+        if let Some(r) = refusal {
             *self = saved;
-            return Err(CyclingRefusal::WouldFold);
+            return Err(r);
         }
         self.rebuild_vertex_slots();
         Ok(Split {
@@ -376,7 +386,7 @@ mod tests {
                         continue;
                     }
                     let (k, l) = pairs[pick2 % pairs.len()];
-                    match mesh.divide_cell(a, k, l, next_tag) {
+                    match mesh.divide_cell(a, k, l, next_tag, 0.0) {
                         Ok(_) => {
                             divisions += 1;
                             next_tag += 1;
@@ -457,7 +467,7 @@ mod tests {
         let (nc, nv) = (mesh.n_cells(), mesh.n_vertices());
         let a = (0..nc).find(|&a| mesh.cell(a).len() >= 5).unwrap();
         let area_before: f64 = mesh.areas_perimeters()[a].0;
-        let split = mesh.divide_cell(a, 0, 2, 1000).unwrap();
+        let split = mesh.divide_cell(a, 0, 2, 1000, 0.0).unwrap();
         assert_eq!((mesh.n_cells(), mesh.n_vertices()), (nc + 1, nv + 2));
         assert_eq!(split.daughter, nc);
         assert_eq!(mesh.cell_tags()[nc], 1000);
@@ -473,7 +483,7 @@ mod tests {
             .find(|&a| mesh.cell(a).len() >= 5)
             .unwrap();
         assert_eq!(
-            mesh.divide_cell(a, 0, 1, 7),
+            mesh.divide_cell(a, 0, 1, 7, 0.0),
             Err(CyclingRefusal::AdjacentEdges)
         );
         assert!(mesh.division_pairs(a).iter().all(|&(k, l)| l - k >= 2));
@@ -500,7 +510,7 @@ mod tests {
         // A triangle has no two non-adjacent edges.
         assert!(mesh.division_pairs(a).is_empty());
         assert_eq!(
-            mesh.divide_cell(a, 0, 2, 7),
+            mesh.divide_cell(a, 0, 2, 7, 0.0),
             Err(CyclingRefusal::TooFewSides)
         );
         let (nc, nv) = (mesh.n_cells(), mesh.n_vertices());

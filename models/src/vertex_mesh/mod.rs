@@ -168,13 +168,23 @@ impl VertexMesh {
             .collect()
     }
 
+    /// Centroid of cell `a`, wrapped into the box (`poly` is scratch).
+    fn centroid_with(&self, a: usize, poly: &mut Vec<Vec2>) -> Vec2 {
+        let origin = self.cell_polygon(a, poly);
+        self.periodic_box.wrap(origin + polygon::centroid(poly))
+    }
+
+    /// Centroid of cell `a`, wrapped into the box.
+    pub fn centroid(&self, a: usize) -> Vec2 {
+        self.centroid_with(a, &mut Vec::new())
+    }
+
     /// Centroid of every cell, wrapped into the box.
     pub fn centroids(&self, out: &mut Vec<Vec2>) {
         let mut poly = Vec::new();
         out.clear();
         for a in 0..self.n_cells() {
-            let origin = self.cell_polygon(a, &mut poly);
-            out.push(self.periodic_box.wrap(origin + polygon::centroid(&poly)));
+            out.push(self.centroid_with(a, &mut poly));
         }
     }
 

@@ -71,42 +71,16 @@ impl VertexMesh {
     /// vertex order; edges sharing a vertex with an edge already flipped in
     /// this pass wait for the next pass.
     pub fn t1_pass(&mut self, threshold: f64, lambda: f64) -> T1Stats {
-        let mut stats = T1Stats::default();
-        let mut touched: Vec<usize> = Vec::new();
-        let mut flipped_any = false;
-        let stride = self.stride;
-        let threshold2 = threshold * threshold;
+        let mut pass = Pass::new(self.stride);
         for i in 0..self.n_vertices() {
             for k in 0..3 {
                 let j = self.vertex_neighbours[i][k] as usize;
-                if j <= i
-                    || self
-                        .periodic_box
-                        .delta(self.positions[i], self.positions[j])
-                        .norm_squared()
-                        >= threshold2
-                {
-                    continue;
-                }
-                if touched.contains(&i) || touched.contains(&j) {
-                    stats.deferred += 1;
-                    continue;
-                }
-                match self.flip_edge(i, j, lambda) {
-                    Ok(()) => {
-                        stats.performed += 1;
-                        touched.extend([i, j]);
-                        flipped_any = true;
-                    }
-                    Err(T1Refusal::WouldFold) => stats.would_fold += 1,
-                    Err(_) => stats.refused += 1,
+                if j > i {
+                    self.pass_edge(i, j, threshold, lambda, &mut pass);
                 }
             }
         }
-        if flipped_any || self.stride != stride {
-            self.rebuild_vertex_slots();
-        }
-        stats
+        self.finish_pass(pass)
     }
 
     /// [`VertexMesh::t1_pass`] restricted to the edges of `cells` (dying
@@ -114,36 +88,49 @@ impl VertexMesh {
     /// by up to 0.05 per step at dt = 0.01 and would pass through zero
     /// length between two passes).
     pub fn t1_pass_cells(&mut self, cells: &[usize], threshold: f64, lambda: f64) -> T1Stats {
-        let mut stats = T1Stats::default();
-        let mut touched: Vec<u32> = Vec::new();
-        let stride = self.stride;
+        let mut pass = Pass::new(self.stride);
         for &a in cells {
             let mut k = 0;
             while k < self.cell_len[a] as usize {
                 let c = self.cell(a);
-                let (i, j) = (c[k], c[(k + 1) % c.len()]);
+                let (i, j) = (c[k] as usize, c[(k + 1) % c.len()] as usize);
                 k += 1;
-                if self.edge_length(i as usize, j as usize) >= threshold {
-                    continue;
-                }
-                if touched.contains(&i) || touched.contains(&j) {
-                    stats.deferred += 1;
-                    continue;
-                }
-                match self.flip_edge(i as usize, j as usize, lambda) {
-                    Ok(()) => {
-                        stats.performed += 1;
-                        touched.extend([i, j]);
-                    }
-                    Err(T1Refusal::WouldFold) => stats.would_fold += 1,
-                    Err(_) => stats.refused += 1,
-                }
+                self.pass_edge(i, j, threshold, lambda, &mut pass);
             }
         }
-        if stats.performed > 0 || self.stride != stride {
+        self.finish_pass(pass)
+    }
+
+    /// One edge of a T1 pass: flipped if shorter than `threshold`, unless
+    /// an edge sharing a vertex was flipped earlier in the pass (deferred).
+    fn pass_edge(&mut self, i: usize, j: usize, threshold: f64, lambda: f64, pass: &mut Pass) {
+        let d = self
+            .periodic_box
+            .delta(self.positions[i], self.positions[j]);
+        if d.norm_squared() >= threshold * threshold {
+            return;
+        }
+        if pass.touched.contains(&i) || pass.touched.contains(&j) {
+            pass.stats.deferred += 1;
+            return;
+        }
+        match self.flip_edge(i, j, lambda) {
+            Ok(()) => {
+                pass.stats.performed += 1;
+                pass.touched.extend([i, j]);
+            }
+            Err(T1Refusal::WouldFold) => pass.stats.would_fold += 1,
+            Err(_) => pass.stats.refused += 1,
+        }
+    }
+
+    /// Rebuilds the gather pattern if the pass changed the topology (or the
+    /// stride grew for a refused flip) and returns its counts.
+    fn finish_pass(&mut self, pass: Pass) -> T1Stats {
+        if pass.stats.performed > 0 || self.stride != pass.stride {
             self.rebuild_vertex_slots();
         }
-        stats
+        pass.stats
     }
 
     /// Repairs the folds a single T1 undoes and returns how many it repaired
@@ -463,6 +450,25 @@ impl VertexMesh {
         }
         self.cell_vertices = packed;
         self.stride = stride;
+    }
+}
+
+/// The bookkeeping of one T1 pass.
+struct Pass {
+    stats: T1Stats,
+    /// Ends of the edges flipped so far.
+    touched: Vec<usize>,
+    /// The stride when the pass began.
+    stride: usize,
+}
+
+impl Pass {
+    fn new(stride: usize) -> Self {
+        Self {
+            stats: T1Stats::default(),
+            touched: Vec::new(),
+            stride,
+        }
     }
 }
 
