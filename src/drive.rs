@@ -13,7 +13,7 @@
 //! this costs a third of evaluating `sin_cos(theta)` each step (measured:
 //! libm's sincos was 13% of a single-threaded AVM step at N = 3000).
 
-use crate::noise::{standard_normal, Purpose, Stream};
+use crate::noise::{standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
 use tissue_models::Vec2;
@@ -86,14 +86,21 @@ impl ActiveDrive {
         }
         let (seed, v0) = (self.seed, self.v0);
         self.polarity
-            .par_iter_mut()
-            .zip(self.propulsion.par_iter_mut())
-            .zip(tags.par_iter())
-            .with_min_len(CHUNK)
-            .for_each(|((n, p), &tag)| {
-                let angle = amplitude * unit_angle_sum(seed, step, k, tag);
-                *n = rotate_unit(*n, angle);
-                *p = *n * v0;
+            .par_chunks_mut(CHUNK)
+            .zip(self.propulsion.par_chunks_mut(CHUNK))
+            .zip(tags.par_chunks(CHUNK))
+            .for_each(|((ns, ps), tags)| {
+                for ((ns, ps), tags) in ns
+                    .chunks_mut(LANES)
+                    .zip(ps.chunks_mut(LANES))
+                    .zip(tags.chunks(LANES))
+                {
+                    let sums = unit_angle_sums(seed, step, k, tags);
+                    for ((n, p), sum) in ns.iter_mut().zip(ps.iter_mut()).zip(sums) {
+                        *n = rotate_unit(*n, amplitude * sum);
+                        *p = *n * v0;
+                    }
+                }
             });
     }
 
@@ -102,8 +109,11 @@ impl ActiveDrive {
     pub fn increments(&self, step: u64, dt: f64, substeps: u64, tags: &[u64]) -> Vec<f64> {
         let k = substeps.max(1);
         let amplitude = (2.0 * self.dr * dt / k as f64).sqrt();
-        tags.iter()
-            .map(|&tag| amplitude * unit_angle_sum(self.seed, step, k, tag))
+        tags.chunks(LANES)
+            .flat_map(|tags| {
+                let sums = unit_angle_sums(self.seed, step, k, tags);
+                sums.into_iter().take(tags.len()).map(|s| amplitude * s)
+            })
             .collect()
     }
 
@@ -134,16 +144,23 @@ fn initial_polarity(seed: u64, tag: u64) -> Vec2 {
     Vec2::new(c, s)
 }
 
-/// The sum of the `k` standard normals of the fine steps of `step` for
-/// cell `tag`.
+/// For each cell of `tags` (at most [`LANES`]), the sum of the `k` standard
+/// normals of the fine steps of `step`; entries past `tags.len()` are
+/// unused. The streams' first blocks are computed together.
 #[inline]
-fn unit_angle_sum(seed: u64, step: u64, k: u64, tag: u64) -> f64 {
-    (1..=k)
-        .map(|j| {
-            let fine = (step - 1) * k + j;
-            standard_normal(&mut Stream::new(seed, fine, tag, Purpose::PolarityNoise))
-        })
-        .sum()
+fn unit_angle_sums(seed: u64, step: u64, k: u64, tags: &[u64]) -> [f64; LANES] {
+    let last = tags.last().copied().unwrap_or(0);
+    let ids = std::array::from_fn(|l| tags.get(l).copied().unwrap_or(last));
+    let mut sums = [0.0; LANES];
+    for j in 1..=k {
+        let fine = (step - 1) * k + j;
+        let mut lanes = Stream::lanes(seed, fine, ids, Purpose::PolarityNoise);
+        for (sum, stream) in sums.iter_mut().zip(&mut lanes).take(tags.len()) {
+            let xi = standard_normal(stream);
+            *sum = if j == 1 { xi } else { *sum + xi };
+        }
+    }
+    sums
 }
 
 /// `n` rotated by `angle`, renormalised by one Newton step towards |n| = 1
@@ -184,14 +201,17 @@ impl ThermalDrive {
             .enumerate()
             .for_each(|(chunk, ds)| {
                 let first = (chunk * 2 * CHUNK) as u64;
-                for (i, d) in ds.iter_mut().enumerate() {
+                for (group, ds) in ds.chunks_mut(LANES).enumerate() {
+                    let id0 = first + (group * LANES) as u64;
+                    let ids = std::array::from_fn(|l| id0 + l as u64);
                     for j in 1..=k {
                         let fine = (step - 1) * k + j;
-                        let mut noise =
-                            Stream::new(seed, fine, first + i as u64, Purpose::ThermalNoise);
-                        let x = standard_normal(&mut noise);
-                        let y = standard_normal(&mut noise);
-                        *d += amplitude * Vec2::new(x, y);
+                        let mut lanes = Stream::lanes(seed, fine, ids, Purpose::ThermalNoise);
+                        for (d, noise) in ds.iter_mut().zip(&mut lanes) {
+                            let x = standard_normal(noise);
+                            let y = standard_normal(noise);
+                            *d += amplitude * Vec2::new(x, y);
+                        }
                     }
                 }
             });

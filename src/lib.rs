@@ -20,7 +20,7 @@
 //! * [`output`]: the run directory (`.npy` arrays, JSON, atomic writes).
 //! * [`replicas`]: independent replicas in parallel and their averages.
 //! * [`run`]: one whole run from scene to run directory (what `tissue run` does).
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 
 pub mod accuracy;
 pub mod analyze;

@@ -36,6 +36,10 @@ pub enum Purpose {
     CycleChoice = 9,
 }
 
+/// The counter increment from one block of a stream to the next: the top
+/// byte of `ctr[1]` counts blocks within the stream.
+const BLOCK_STEP: u32 = 1 << 24;
+
 const M0: u32 = 0xD251_1F53;
 const M1: u32 = 0xCD9E_8D57;
 const W0: u32 = 0x9E37_79B9;
@@ -65,6 +69,95 @@ pub fn philox4x32_10(mut ctr: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     ctr
 }
 
+/// Streams whose first blocks [`Stream::lanes`] computes together.
+pub const LANES: usize = 4;
+
+/// [`philox4x32_10`] of `LANES` counters under one key, stored word-major
+/// (`ctr[w][l]` = word `w` of counter `l`); lane `l` of the result is
+/// exactly `philox4x32_10` of counter `l` (`lanes_are_the_single_streams`).
+/// On x86-64 the four lanes run in SSE2 registers ([`sse2`]); elsewhere one
+/// after the other.
+#[inline(always)]
+#[allow(unsafe_code)]
+fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 4] {
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    {
+        // SAFETY: the only requirement of `sse2::philox` is the SSE2
+        // instruction set, which the cfg above guarantees (SSE2 is part of
+        // the x86-64 baseline). Measured (callgrind, 100 TVM steps at
+        // N = 3000): the thermal-noise pass took 158.7M instructions with one
+        // block at a time and 109.4M with four lanes in SSE2 (182M with four
+        // scalar lanes, which the compiler did not vectorise).
+        unsafe { sse2::philox(ctr, key) }
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    {
+        let blocks: [[u32; 4]; LANES] =
+            std::array::from_fn(|l| philox4x32_10(std::array::from_fn(|w| ctr[w][l]), key));
+        std::array::from_fn(|w| std::array::from_fn(|l| blocks[l][w]))
+    }
+}
+
+/// Philox4x32-10 on four counters at once in SSE2 registers: one register
+/// per counter word, lane `l` = counter `l`. The compiler does not find this
+/// vectorisation by itself (checked in its assembly: scalar `mul` only).
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+mod sse2 {
+    use super::{LANES, M0, M1, W0, W1};
+    use std::arch::x86_64::{
+        __m128i, _mm_cvtsi128_si32, _mm_mul_epu32, _mm_set1_epi32, _mm_set_epi32,
+        _mm_shuffle_epi32, _mm_srli_epi64, _mm_unpackhi_epi32, _mm_unpackhi_epi64,
+        _mm_unpacklo_epi32, _mm_unpacklo_epi64, _mm_xor_si128,
+    };
+
+    /// The Philox rounds; see [`super::philox4x32_10`] for one counter.
+    #[inline]
+    #[target_feature(enable = "sse2")]
+    pub(super) fn philox(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 4] {
+        let load = |w: [u32; 4]| _mm_set_epi32(w[3] as i32, w[2] as i32, w[1] as i32, w[0] as i32);
+        let [mut c0, mut c1, mut c2, mut c3] = ctr.map(load);
+        let (m0, m1) = (_mm_set1_epi32(M0 as i32), _mm_set1_epi32(M1 as i32));
+        let (mut k0, mut k1) = (key[0], key[1]);
+        for round in 0..10 {
+            if round > 0 {
+                k0 = k0.wrapping_add(W0);
+                k1 = k1.wrapping_add(W1);
+            }
+            let (lo0, hi0) = mul_hi_lo(c0, m0);
+            let (lo1, hi1) = mul_hi_lo(c2, m1);
+            c0 = _mm_xor_si128(_mm_xor_si128(hi1, c1), _mm_set1_epi32(k0 as i32));
+            c1 = lo1;
+            c2 = _mm_xor_si128(_mm_xor_si128(hi0, c3), _mm_set1_epi32(k1 as i32));
+            c3 = lo0;
+        }
+        [words(c0), words(c1), words(c2), words(c3)]
+    }
+
+    /// Lane-wise 32 x 32 -> 64-bit products of `c` and `m`, as (low words,
+    /// high words).
+    #[inline]
+    #[target_feature(enable = "sse2")]
+    fn mul_hi_lo(c: __m128i, m: __m128i) -> (__m128i, __m128i) {
+        let even = _mm_mul_epu32(c, m); // lo0 hi0 lo2 hi2
+        let odd = _mm_mul_epu32(_mm_srli_epi64::<32>(c), m); // lo1 hi1 lo3 hi3
+        let a = _mm_unpacklo_epi32(even, odd); // lo0 lo1 hi0 hi1
+        let b = _mm_unpackhi_epi32(even, odd); // lo2 lo3 hi2 hi3
+        (_mm_unpacklo_epi64(a, b), _mm_unpackhi_epi64(a, b))
+    }
+
+    /// The four lanes of `v`.
+    #[inline]
+    #[target_feature(enable = "sse2")]
+    fn words(v: __m128i) -> [u32; 4] {
+        [
+            _mm_cvtsi128_si32(v) as u32,
+            _mm_cvtsi128_si32(_mm_shuffle_epi32::<1>(v)) as u32,
+            _mm_cvtsi128_si32(_mm_shuffle_epi32::<2>(v)) as u32,
+            _mm_cvtsi128_si32(_mm_shuffle_epi32::<3>(v)) as u32,
+        ]
+    }
+}
+
 /// A short stream of random numbers for one (seed, step, id, purpose),
 /// usable with any `rand` distribution. It yields 256 blocks of 128 bits
 /// (enough for hundreds of normal deviates); a stream is meant for a handful
@@ -89,6 +182,27 @@ impl Stream {
         }
     }
 
+    /// The streams `(seed, step, ids[l], purpose)`, `l < LANES`, each
+    /// exactly as [`Stream::new`] makes it, with their first blocks computed
+    /// together (in SIMD lanes on x86-64).
+    #[inline(always)]
+    pub fn lanes(seed: u64, step: u64, ids: [u64; LANES], purpose: Purpose) -> [Self; LANES] {
+        let key = Self::key(seed);
+        let ctrs: [[u32; 4]; LANES] = std::array::from_fn(|l| Self::counter(step, ids[l], purpose));
+        let words = std::array::from_fn(|w| std::array::from_fn(|l| ctrs[l][w]));
+        let blocks = philox4x32_10_lanes(words, key);
+        std::array::from_fn(|l| {
+            let mut ctr = ctrs[l];
+            ctr[1] = ctr[1].wrapping_add(BLOCK_STEP);
+            Self {
+                key,
+                ctr,
+                block: std::array::from_fn(|w| blocks[w][l]),
+                used: 0,
+            }
+        })
+    }
+
     /// The Philox key of `seed`.
     #[inline]
     fn key(seed: u64) -> [u32; 2] {
@@ -109,8 +223,7 @@ impl Stream {
     #[inline(always)]
     fn refill(&mut self) {
         self.block = philox4x32_10(self.ctr, self.key);
-        // The top byte of ctr[1] counts blocks within the stream.
-        self.ctr[1] = self.ctr[1].wrapping_add(1 << 24);
+        self.ctr[1] = self.ctr[1].wrapping_add(BLOCK_STEP);
         self.used = 0;
     }
 }
@@ -183,6 +296,20 @@ mod tests {
         assert_ne!(base, first(1, 2, 4, Purpose::PolarityNoise));
         assert_ne!(base, first(1, 2, 3, Purpose::InitialPolarity));
         assert_eq!(base, first(1, 2, 3, Purpose::PolarityNoise));
+    }
+
+    /// Every lane of `Stream::lanes` is the stream `Stream::new` makes, past
+    /// its first block too.
+    #[test]
+    fn lanes_are_the_single_streams() {
+        let ids = [3, 1 << 40, 17, 3];
+        let mut lanes = Stream::lanes(11, 5, ids, Purpose::ThermalNoise);
+        for (l, &id) in ids.iter().enumerate() {
+            let mut single = Stream::new(11, 5, id, Purpose::ThermalNoise);
+            for _ in 0..20 {
+                assert_eq!(lanes[l].next_u32(), single.next_u32(), "lane {l}");
+            }
+        }
     }
 
     /// Mean and variance of 200k normals from distinct streams: the standard

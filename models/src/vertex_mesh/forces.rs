@@ -12,7 +12,7 @@
 //! results do not depend on the number of threads.
 
 use super::VertexMesh;
-use crate::polygon::{area_gradient, centroid_pull, cross, perimeter_gradient};
+use crate::polygon::{area_gradient, centroid_pull, cross};
 use crate::Vec2;
 use rayon::prelude::*;
 
@@ -84,6 +84,26 @@ pub struct ForceWorkspace {
     cell_geometry: Vec<(f64, f64)>,
 }
 
+/// One cell's corners in its own frame and its edges' unit vectors, laid
+/// out for windowed loops (see [`VertexMesh::cell_forces`]): scratch, one
+/// per parallel task, grown to the largest cell met.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct CellScratch {
+    rel: Vec<Vec2>,
+    unit: Vec<Vec2>,
+}
+
+impl CellScratch {
+    /// Room for a cell of `n` corners.
+    #[inline]
+    fn fit(&mut self, n: usize) {
+        if self.rel.len() < n + 2 {
+            self.rel.resize(n + 2, Vec2::zeros());
+            self.unit.resize(n + 1, Vec2::zeros());
+        }
+    }
+}
+
 impl ForceWorkspace {
     /// Area and perimeter of every cell as of the last force evaluation.
     pub fn areas_perimeters(&self) -> &[(f64, f64)] {
@@ -112,6 +132,7 @@ impl VertexMesh {
             .zip(ws.cell_geometry.par_chunks_mut(CELL_CHUNK))
             .enumerate()
             .for_each(|(chunk, (slots, geometry))| {
+                let mut scratch = CellScratch::default();
                 for (local, g) in geometry.iter_mut().enumerate() {
                     let a = chunk * CELL_CHUNK + local;
                     let prop = propulsion.map(|(p, rule)| (p[a], rule));
@@ -120,6 +141,7 @@ impl VertexMesh {
                         shape,
                         targets,
                         prop,
+                        &mut scratch,
                         &mut slots[local * stride..(local + 1) * stride],
                     );
                 }
@@ -137,6 +159,12 @@ impl VertexMesh {
 
     /// Writes the force of cell `a` on each of its vertices into `out[k]`
     /// (`k` = position in the cell) and returns the cell's (area, perimeter).
+    ///
+    /// The corners' minimum-image positions and the edges' unit vectors are
+    /// computed once into `scratch`; the perimeter gradient at corner `k` is
+    /// then `u_{k-1} - u_k`, bit-for-bit what
+    /// [`crate::polygon::perimeter_gradient`] computes from the three corners
+    /// (`cur - next` is exactly `-(next - cur)`), at no extra square root.
     #[inline]
     pub(crate) fn cell_forces(
         &self,
@@ -144,6 +172,7 @@ impl VertexMesh {
         shape: ShapeParams,
         targets: &Targets,
         propulsion: Option<(Vec2, Motility)>,
+        scratch: &mut CellScratch,
         out: &mut [Vec2],
     ) -> (f64, f64) {
         let idx = self.cell(a);
@@ -151,45 +180,60 @@ impl VertexMesh {
         let bx = self.periodic_box;
         let pos = &self.positions;
         let origin = pos[idx[0] as usize];
-        let rel = |k: usize| {
-            if k == 0 || k == n {
-                Vec2::zeros()
-            } else {
-                bx.min_image(pos[idx[k] as usize] - origin)
-            }
-        };
+        // rel: corner n-1, corner 0 (the origin), corners 1..n-1, corner 0
+        // again; windows of three are (prev, cur, next) of corners 0..n-1.
+        scratch.fit(n);
+        let rel = &mut scratch.rel[..n + 2];
+        rel[1] = Vec2::zeros();
+        for (r, &v) in rel[2..=n].iter_mut().zip(&idx[1..]) {
+            *r = bx.min_image(pos[v as usize] - origin);
+        }
+        rel[n + 1] = Vec2::zeros();
+        rel[0] = rel[n];
+        let rel = &*rel;
 
+        // unit[1 + k]: edge from corner k to k + 1; unit[0] = unit[n] (edge
+        // n-1), so windows of two are (u_{k-1}, u_k).
+        let unit = &mut scratch.unit[..n + 1];
         let (mut twice_area, mut perimeter, mut s) = (0.0, 0.0, Vec2::zeros());
-        let mut cur = Vec2::zeros();
-        for k in 0..n {
-            let next = rel(k + 1);
+        for (w, u) in rel[1..].windows(2).zip(&mut unit[1..]) {
+            let (cur, next) = (w[0], w[1]);
             let c = cross(cur, next);
             twice_area += c;
-            perimeter += (next - cur).norm();
+            let edge = next - cur;
+            let length = edge.norm();
+            perimeter += length;
+            *u = edge / length;
             s += (cur + next) * c;
-            cur = next;
         }
+        unit[0] = unit[n];
+        let unit = &*unit;
         let area = 0.5 * twice_area;
-        let centroid = s / (3.0 * twice_area);
         let pressure_term = 2.0 * shape.ka * (area - targets.a0[a]);
         let tension = 2.0 * shape.kp * (perimeter - targets.p0[a]);
-
-        let mut prev = rel(n - 1);
-        let mut cur = Vec2::zeros();
-        for (k, f) in out[..n].iter_mut().enumerate() {
-            let next = rel(k + 1);
-            let mut force = -(area_gradient(prev, next) * pressure_term
-                + perimeter_gradient(prev, cur, next) * tension);
-            match propulsion {
-                Some((p, Motility::Centroid)) => {
-                    force += centroid_pull(prev, cur, next, area, centroid, p)
+        let corners = rel.windows(3).zip(unit.windows(2)).zip(&mut out[..n]);
+        let shape_force = |r: &[Vec2], u: &[Vec2]| {
+            -(area_gradient(r[0], r[2]) * pressure_term + (u[0] - u[1]) * tension)
+        };
+        // The motility rule is chosen once per cell, not per corner.
+        match propulsion {
+            None => {
+                for ((r, u), f) in corners {
+                    *f = shape_force(r, u);
                 }
-                Some((p, Motility::VertexMean)) => force += p / 3.0,
-                None => {}
             }
-            *f = force;
-            prev = cur;
-            cur = next;
+            Some((p, Motility::VertexMean)) => {
+                let share = p / 3.0;
+                for ((r, u), f) in corners {
+                    *f = shape_force(r, u) + share;
+                }
+            }
+            Some((p, Motility::Centroid)) => {
+                let centroid = s / (3.0 * twice_area);
+                for ((r, u), f) in corners {
+                    *f = shape_force(r, u) + centroid_pull(r[0], r[1], r[2], area, centroid, p);
+                }
+            }
         }
         (area, perimeter)
     }
@@ -280,10 +324,11 @@ mod tests {
         let shape = ShapeParams { ka: 0.0, kp: 0.0 };
         let t = targets(mesh.n_cells(), 0.0);
         let mut out = vec![Vec2::zeros(); 64];
+        let mut scratch = CellScratch::default();
         for rule in [Motility::Centroid, Motility::VertexMean] {
             for a in 0..mesh.n_cells() {
                 let p = Vec2::new(0.03 * a as f64, -0.05);
-                mesh.cell_forces(a, shape, &t, Some((p, rule)), &mut out);
+                mesh.cell_forces(a, shape, &t, Some((p, rule)), &mut scratch, &mut out);
                 let sum: Vec2 = out[..mesh.cell(a).len()].iter().sum();
                 let expected = match rule {
                     Motility::Centroid => p,
