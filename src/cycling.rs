@@ -22,6 +22,10 @@
 //!   tag, the same in every model) never cycle; the dynamics observables are
 //!   measured on them.
 //!
+//! * **Single events** ([`Cycling::single`], for `tissue events`): one
+//!   apoptosis or one division at a given time, on any cell, and nothing
+//!   else; removal and the fast-cell topology upkeep are the same as above.
+//!
 //! Nothing is dropped silently: a cell that cannot divide (a vertex-model
 //! triangle, a division that would fold a cell) is replaced by another
 //! eligible cell (`division_redraws`), a division with no dividable cell
@@ -137,6 +141,26 @@ pub struct EventRecord {
     pub axis: Option<[f64; 2]>,
 }
 
+/// The one kind of event of a single-event protocol.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SingleKind {
+    /// One cell divides.
+    Mitosis,
+    /// One cell dies.
+    Apoptosis,
+}
+
+impl SingleKind {
+    /// The name used in output paths and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            SingleKind::Mitosis => "mitosis",
+            SingleKind::Apoptosis => "apoptosis",
+        }
+    }
+}
+
 /// A dying cell: its tag, its apoptosis event and when it started.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Dying {
@@ -191,6 +215,10 @@ pub struct Cycling {
     log: Vec<EventRecord>,
     /// Sum of the target areas at the start.
     target_area_start: f64,
+    /// Only this half of an event, for a single-event protocol (then the
+    /// rate is 0: one event, no other).
+    #[serde(default)]
+    only: Option<SingleKind>,
     /// Scratch for the fast cells of a step (no allocation per step).
     #[serde(skip)]
     fast_tags: Vec<u64>,
@@ -248,10 +276,31 @@ impl Cycling {
             counts: CyclingCounts::default(),
             log: Vec::new(),
             target_area_start: target_area(model),
+            only: None,
             fast_tags: Vec::new(),
             fast_cells: Vec::new(),
         };
         cycling.next_time = waiting_time(seed, rate, 0);
+        cycling
+    }
+
+    /// One `kind` event at `time` on a random cell (any cell: no tracers),
+    /// with the removal threshold and division distance of `config`; no
+    /// other event follows (the rate is 0).
+    pub fn single(
+        config: &CyclingSection,
+        seed: u64,
+        model: &dyn Tissue,
+        a0: f64,
+        kind: SingleKind,
+        time: f64,
+    ) -> Self {
+        let mut config = config.clone();
+        config.tracer_fraction = 0.0;
+        let mut cycling = Self::new(&config, seed, model, a0);
+        cycling.rate = 0.0;
+        cycling.next_time = time;
+        cycling.only = Some(kind);
         cycling
     }
 
@@ -288,7 +337,12 @@ impl Cycling {
         while self.next_time <= time {
             self.event(step, time, model, drive.as_deref_mut());
             self.next_event += 1;
-            self.next_time += waiting_time(self.seed, self.rate, self.next_event);
+            if self.only.is_some() {
+                // A single event: none follows.
+                self.next_time = f64::MAX;
+            } else {
+                self.next_time += waiting_time(self.seed, self.rate, self.next_event);
+            }
             changed = true;
         }
         changed
@@ -386,7 +440,9 @@ impl Cycling {
             axis,
         };
         self.counts.events += 1;
-        if candidates.is_empty() {
+        if self.only == Some(SingleKind::Mitosis) {
+            // No apoptosis in this protocol.
+        } else if candidates.is_empty() {
             self.counts.apoptoses_skipped += 1;
             self.log
                 .push(record(EventKind::ApoptosisSkipped, None, None, None, None));
@@ -408,6 +464,9 @@ impl Cycling {
                 Some([c.x, c.y]),
                 None,
             ));
+        }
+        if self.only == Some(SingleKind::Apoptosis) {
+            return;
         }
         while !candidates.is_empty() {
             let a = candidates.swap_remove(stream.random_range(0..candidates.len()));

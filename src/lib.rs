@@ -15,6 +15,8 @@
 //!   stress, multiple-tau correlator), built only when a scene asks.
 //! * [`simulation`]: initial state and the step loop.
 //! * [`plot`]: PNG and SVG plots with an embedded font.
+//! * [`single_event`]: one division or death at a time, its displacement
+//!   field and the cycling diffusion it predicts (`tissue events`).
 //! * [`stability`]: largest stable dt per model, integrator and extreme case.
 //! * [`trajectory`]: chunked trajectory files and their reader.
 //! * [`output`]: the run directory (`.npy` arrays, JSON, atomic writes).
@@ -37,5 +39,6 @@ pub mod replicas;
 pub mod run;
 pub mod scene;
 pub mod simulation;
+pub mod single_event;
 pub mod stability;
 pub mod trajectory;

@@ -88,6 +88,46 @@ enum Command {
         #[arg(long)]
         case: Option<String>,
     },
+    /// Single-event experiments: equilibrate the scene's bare model, make one
+    /// random cell divide or die, follow the others, and bin their
+    /// displacements around the event (mean field, fluctuations, and the
+    /// cycling diffusion they predict), over many realisations.
+    Events {
+        /// Scene file (TOML); the embedded default scene when none is given.
+        /// Its [cycling] table, if any, gives a_min, division_distance and the
+        /// tau_delta of the predicted D_delta; its random schedule is not run.
+        scene: Option<PathBuf>,
+        /// Output directory (must not exist or be empty); default runs/events-<UTC time>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene field (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Which events: mitosis, apoptosis or both.
+        #[arg(long, default_value = "both", value_parser = ["mitosis", "apoptosis", "both"])]
+        kind: String,
+        /// Realisations per kind (the paper: 1000).
+        #[arg(long, default_value_t = 100)]
+        realisations: u32,
+        /// Dynamics after the scene's relaxation before the event (time units).
+        #[arg(long, default_value_t = 10.0)]
+        equilibrate: f64,
+        /// Time the other cells are followed after the event (time units).
+        #[arg(long, default_value_t = 10.0)]
+        window: f64,
+        /// Radial bin width (length units).
+        #[arg(long, default_value_t = 0.5)]
+        bin_width: f64,
+        /// Angular sectors (relative to the division line for mitosis).
+        #[arg(long, default_value_t = 12)]
+        angle_bins: usize,
+        /// Interval of the centre samples that unwrap trajectories (time units).
+        #[arg(long, default_value_t = 0.1)]
+        sample_every: f64,
+        /// Start of the far field, as a fraction of the shorter box side.
+        #[arg(long, default_value_t = 0.35)]
+        far_field: f64,
+    },
     /// Recompute the dynamics observables of a run from its trajectory.
     Analyze {
         /// Run directory with a `trajectory/`.
@@ -122,6 +162,26 @@ fn default_out(prefix: &str) -> PathBuf {
     PathBuf::from("runs").join(format!("{prefix}-{stamp}"))
 }
 
+/// Prints the table of a finished command and where its results are, or
+/// its error (exit status 1).
+fn report_table<T>(
+    out: &Path,
+    result: anyhow::Result<T>,
+    table: impl Fn(&T) -> String,
+) -> ExitCode {
+    match result {
+        Ok(r) => {
+            print!("{}", table(&r));
+            println!("results in {}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
 fn input_error(e: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
@@ -153,17 +213,60 @@ fn main() -> ExitCode {
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
                 return input_error(e);
             }
-            match tissue::accuracy::accuracy(&scene, horizon, replicas as usize, &out) {
-                Ok(r) => {
-                    print!("{}", tissue::accuracy::markdown(&r));
-                    println!("results in {}", out.display());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e:#}");
-                    ExitCode::from(1)
-                }
+            report_table(
+                &out,
+                tissue::accuracy::accuracy(&scene, horizon, replicas as usize, &out),
+                tissue::accuracy::markdown,
+            )
+        }
+        Command::Events {
+            scene,
+            out,
+            set,
+            kind,
+            realisations,
+            equilibrate,
+            window,
+            bin_width,
+            angle_bins,
+            sample_every,
+            far_field,
+        } => {
+            let (scene, _) = match load(scene.as_deref(), &set) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            use tissue::cycling::SingleKind;
+            let kinds = match kind.as_str() {
+                "mitosis" => vec![SingleKind::Mitosis],
+                "apoptosis" => vec![SingleKind::Apoptosis],
+                _ => vec![SingleKind::Mitosis, SingleKind::Apoptosis],
+            };
+            let options = tissue::single_event::EventsOptions {
+                kinds,
+                realisations,
+                equilibrate,
+                window,
+                bin_width,
+                angle_bins,
+                sample_every,
+                far_field,
+            };
+            if let Err(e) = options.validate(&scene) {
+                return input_error(e);
             }
+            if let Err(e) = tissue::single_event::event_scene(&scene, &options) {
+                return input_error(e);
+            }
+            let out = out.unwrap_or_else(|| default_out("events"));
+            if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
+                return input_error(e);
+            }
+            report_table(
+                &out,
+                tissue::single_event::run_events(&scene, &options, &out),
+                tissue::single_event::markdown,
+            )
         }
         Command::Stability { out, large, case } => {
             let out = out.unwrap_or_else(|| default_out("stability"));
@@ -182,17 +285,9 @@ fn main() -> ExitCode {
                         .join(", ")
                 ));
             }
-            match tissue::stability::write(&out, &cases) {
-                Ok(rows) => {
-                    print!("{}", tissue::stability::markdown(&rows));
-                    println!("results in {}", out.display());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e:#}");
-                    ExitCode::from(1)
-                }
-            }
+            report_table(&out, tissue::stability::write(&out, &cases), |rows| {
+                tissue::stability::markdown(rows)
+            })
         }
         Command::Compare { scenes, out, set } => {
             let out = out.unwrap_or_else(|| default_out("compare"));

@@ -157,6 +157,18 @@ pub struct CyclingSection {
     pub division_distance: f64,
 }
 
+impl CyclingSection {
+    /// The table with `tau_delta` and every other field at its default.
+    pub fn with_tau_delta(tau_delta: f64) -> Self {
+        Self {
+            tau_delta,
+            tracer_fraction: defaults::tracer_fraction(),
+            a_min: defaults::a_min(),
+            division_distance: defaults::division_distance(),
+        }
+    }
+}
+
 /// `[trajectory]`: frames written in chunks (see `tissue::trajectory`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

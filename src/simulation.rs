@@ -19,12 +19,12 @@
 //! topology (see [`Tissue::after_step`]); a run ends on a settled topology.
 
 use crate::bridge::{split, MAX_SUBSTEPS};
-use crate::cycling::Cycling;
+use crate::cycling::{Cycling, SingleKind};
 use crate::drive::{ActiveDrive, ThermalDrive};
 use crate::integrator::{euler_displacement, heun_correction, Integrator};
 use crate::noise::{Purpose, Stream};
 use crate::observe::{Observables, Observers};
-use crate::scene::{ModelKind, MotilityRule, Scene, SceneError};
+use crate::scene::{CyclingSection, ModelKind, MotilityRule, Scene, SceneError};
 use crate::trajectory::TrajectoryWriter;
 use rand::Rng;
 use std::path::Path;
@@ -643,6 +643,20 @@ impl Simulation {
     /// The cell-cycling protocol, when the scene has one.
     pub fn cycling(&self) -> Option<&Cycling> {
         self.cycling.as_ref()
+    }
+
+    /// Replaces the cell-cycling protocol (if any) by a single `kind` event
+    /// at `time` of the run proper, with the removal threshold and division
+    /// distance of `config` (`tissue events`).
+    pub fn schedule_single_event(&mut self, config: &CyclingSection, kind: SingleKind, time: f64) {
+        self.cycling = Some(Cycling::single(
+            config,
+            self.scene.seed,
+            self.model.as_ref(),
+            self.scene.model.a0,
+            kind,
+            time,
+        ));
     }
 
     /// Steps split by the displacement cap, and the sub-steps they took.
