@@ -75,6 +75,11 @@ pub struct Summary {
     pub capped_steps: u64,
     /// Sub-steps of the capped steps.
     pub substeps: u64,
+    /// Folds the vertex models' repair left that lasted past a pass
+    /// (`run.fold_grace`), and the longest one (time units).
+    pub fold_episodes: u64,
+    /// See `fold_episodes`.
+    pub longest_fold: f64,
     /// T1s per cell per unit time of the run proper.
     pub t1_rate: f64,
     /// Shape energy per cell at the end.
@@ -423,6 +428,8 @@ fn summarise(
         relaxation,
         capped_steps: sim.split_steps().0,
         substeps: sim.split_steps().1,
+        fold_episodes: sim.fold_episodes().episodes,
+        longest_fold: sim.fold_episodes().longest_steps as f64 * scene.run.dt,
         t1_rate: per_step(t1 as f64 / (n as f64 * scene.run.dt)),
         energy_per_cell: model.shape_energy() / n as f64,
         mean_shape_index: model.mean_shape_index(),

@@ -326,6 +326,13 @@ pub struct RunSection {
     /// path; `tissue accuracy` sets it.
     #[serde(default = "defaults::noise_substeps")]
     pub noise_substeps: u64,
+    /// How long a fold the vertex models' repair has not undone may last
+    /// (time units, >= 0, default 0.5): a fold that lasts longer fails the
+    /// run at once, and sanity checks due while one lasts wait for it (see
+    /// `tissue::simulation`). 0 fails the run at the first repair pass that
+    /// leaves a fold.
+    #[serde(default = "defaults::fold_grace")]
+    pub fold_grace: f64,
     /// Steps between checkpoints (0 = none by count, default 0).
     #[serde(default)]
     pub checkpoint_every: u64,
@@ -385,6 +392,9 @@ mod defaults {
     }
     pub fn integrator() -> crate::integrator::Integrator {
         crate::integrator::Integrator::Euler
+    }
+    pub fn fold_grace() -> f64 {
+        0.5
     }
     pub fn noise_substeps() -> u64 {
         1
@@ -572,6 +582,7 @@ impl Scene {
         non_negative("run.relax", self.run.relax)?;
         non_negative("run.checkpoint_seconds", self.run.checkpoint_seconds)?;
         non_negative("run.max_move", self.run.max_move)?;
+        non_negative("run.fold_grace", self.run.fold_grace)?;
         if self.run.max_move > 0.0 && self.run.integrator != crate::integrator::Integrator::Euler {
             return Err(invalid(
                 "run.max_move",

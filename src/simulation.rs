@@ -110,6 +110,40 @@ pub struct Checkpoint {
     observers: Observers,
     trajectory: Option<TrajectoryWriter>,
     cycling: Option<Cycling>,
+    #[serde(default)]
+    folds: FoldEpisodes,
+}
+
+/// Folds the vertex models' repair left, followed across steps
+/// (`run.fold_grace`): most are undone by the motion within a few T1
+/// passes (measured at tau_delta = 30: 13-27 per 1000 time units, the
+/// longest 0.4 time units).
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct FoldEpisodes {
+    /// First step of the fold now open, if one is.
+    since: Option<u64>,
+    /// Episodes begun (a repair pass left a fold after one without).
+    pub episodes: u64,
+    /// Length of the longest episode so far (steps).
+    pub longest_steps: u64,
+}
+
+impl FoldEpisodes {
+    /// Takes the state after the topology maintenance of `step` and returns
+    /// the age of the open episode (steps), if one is open.
+    fn update(&mut self, step: u64, folded: bool) -> Option<u64> {
+        match (folded, self.since) {
+            (true, None) => {
+                self.since = Some(step);
+                self.episodes += 1;
+            }
+            (false, Some(_)) => self.since = None,
+            _ => {}
+        }
+        let age = self.since.map(|s| step - s);
+        self.longest_steps = self.longest_steps.max(age.unwrap_or(0));
+        age
+    }
 }
 
 /// A model being stepped, with its drive and scratch arrays.
@@ -144,6 +178,8 @@ pub struct Simulation {
     substeps: u64,
     /// The cell-cycling protocol, when the scene has `[cycling]`.
     cycling: Option<Cycling>,
+    /// Folds the repair left.
+    folds: FoldEpisodes,
 }
 
 /// Scales every displacement longer than `cap` down to length `cap`.
@@ -280,6 +316,7 @@ impl Simulation {
             capped_steps: 0,
             substeps: 0,
             cycling,
+            folds: FoldEpisodes::default(),
         })
     }
 
@@ -441,6 +478,7 @@ impl Simulation {
             observers: self.observers.clone(),
             trajectory: self.trajectory.clone(),
             cycling: self.cycling.clone(),
+            folds: self.folds,
         }
     }
 
@@ -468,6 +506,7 @@ impl Simulation {
             capped_steps: checkpoint.split_steps.0,
             substeps: checkpoint.split_steps.1,
             cycling: checkpoint.cycling,
+            folds: checkpoint.folds,
         }
     }
 
@@ -547,7 +586,21 @@ impl Simulation {
         }
         let every = self.scene.run.sanity_every;
         self.check_pending |= every > 0 && step % every == 0;
-        if settled && self.check_pending {
+        if settled {
+            let folded = self.model.unresolved_folds() > 0;
+            let grace = (self.scene.run.fold_grace / self.scene.run.dt).round() as u64;
+            if self
+                .folds
+                .update(step, folded)
+                .is_some_and(|age| age >= grace)
+            {
+                // Older than the grace: the full check names the fold.
+                self.model.sanity_check()?;
+            }
+        }
+        // A check due while a fold is open waits for it to close (or to
+        // outlast the grace, above).
+        if settled && self.check_pending && self.folds.since.is_none() {
             self.model.sanity_check()?;
             self.check_pending = false;
             self.last_valid = Some(self.valid_state(step));
@@ -659,6 +712,11 @@ impl Simulation {
         ));
     }
 
+    /// Folds the repair left, so far.
+    pub fn fold_episodes(&self) -> FoldEpisodes {
+        self.folds
+    }
+
     /// Steps split by the displacement cap, and the sub-steps they took.
     pub fn split_steps(&self) -> (u64, u64) {
         (self.capped_steps, self.substeps)
@@ -683,5 +741,26 @@ impl Simulation {
     /// The current state as arrays.
     pub fn snapshot(&self) -> Snapshot {
         self.model.snapshot()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FoldEpisodes;
+
+    /// An episode opens at the first pass that leaves a fold, ages with
+    /// the steps, closes at the first pass without one, and the longest
+    /// age is kept.
+    #[test]
+    fn fold_episodes_open_age_and_close() {
+        let mut f = FoldEpisodes::default();
+        assert_eq!(f.update(5, false), None);
+        assert_eq!(f.update(10, true), Some(0));
+        assert_eq!(f.update(15, true), Some(5));
+        assert_eq!(f.update(20, true), Some(10));
+        assert_eq!(f.update(25, false), None);
+        assert_eq!(f.update(30, true), Some(0));
+        assert_eq!(f.update(35, false), None);
+        assert_eq!((f.episodes, f.longest_steps), (2, 10));
     }
 }

@@ -93,6 +93,8 @@ fn base(model: &str) -> Vec<String> {
         format!("run.duration={DURATION}"),
         "run.relax=2".into(),
         "run.sanity_every=1".into(),
+        // Valid at every step: a fold the repair leaves counts at once.
+        "run.fold_grace=0".into(),
     ];
     if model == "tvm" {
         o.extend(["model.v0=0".into(), "model.temperature=4.5e-4".into()]);

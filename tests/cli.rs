@@ -100,6 +100,11 @@ fn bad_input_gets_one_line_exit_2_and_no_output() {
             vec!["--set".into(), "model.nope=1".into()],
             vec!["model.nope"],
         ),
+        (
+            "".into(),
+            vec!["--set".into(), "run.fold_grace=-0.5".into()],
+            vec!["run.fold_grace", "-0.5"],
+        ),
     ];
     for (i, (text, extra, needles)) in cases.iter().enumerate() {
         let scene = write(dir.path(), &format!("s{i}.toml"), text);

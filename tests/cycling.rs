@@ -238,3 +238,37 @@ fn analyze_follows_the_tracers_of_a_cycling_run() {
         .collect::<std::collections::BTreeSet<_>>();
     assert!(sizes.len() > 1, "every frame has {sizes:?} cells");
 }
+
+/// `run.fold_grace`: the grace only decides when a fold the repair has not
+/// undone fails the run, never the dynamics. With grace 0 the AVM at
+/// tau_delta = 30 (seed 2) fails at the first pass that leaves a fold,
+/// naming it; with the default 0.5 time units the same trajectory goes on
+/// past that step (those folds were undone by the motion within the grace).
+#[test]
+fn fold_grace_decides_when_a_lasting_fold_fails_the_run() {
+    let outcome = |grace: &str| {
+        let mut scene = scene("avm", 2, 100.0);
+        scene = Scene::from_text(
+            &scene.to_toml(),
+            "test",
+            &[
+                format!("run.fold_grace={grace}"),
+                "run.sanity_every=100".into(),
+            ],
+        )
+        .unwrap();
+        let mut sim = Simulation::new(&scene).unwrap();
+        sim.relax(&mut |_| {}).unwrap();
+        let result = sim.run(&mut |_| tissue::simulation::Control::Continue);
+        (result.err(), sim.steps_done(), sim.fold_episodes())
+    };
+    let (strict, strict_steps, _) = outcome("0");
+    let strict = strict.expect("this scene meets a fold the repair leaves within 100 time units");
+    assert!(strict.to_string().contains("not simple"), "{strict}");
+    let (_, lenient_steps, folds) = outcome("0.5");
+    assert!(
+        lenient_steps > strict_steps,
+        "grace 0.5 stopped at step {lenient_steps}, grace 0 at {strict_steps}"
+    );
+    assert!(folds.episodes >= 1 && folds.longest_steps < 50, "{folds:?}");
+}

@@ -153,6 +153,12 @@ pub trait Tissue: Send {
     fn stress(&self) -> Option<[f64; 3]>;
     /// Validates every invariant of the state.
     fn sanity_check(&self) -> Result<(), ModelError>;
+    /// Cells left self-intersecting by the last topology maintenance (the
+    /// vertex models' fold repair could not undo them yet; most are undone
+    /// by the motion within a few passes). 0 for models without folds.
+    fn unresolved_folds(&self) -> u64 {
+        0
+    }
     /// The state as arrays, for output.
     fn snapshot(&self) -> Snapshot;
     /// The whole state, for a checkpoint ([`ModelState::into_tissue`]

@@ -44,6 +44,9 @@ pub struct VertexModel {
     repairs: u64,
     /// Folds the repair could not undo.
     repair_failed: u64,
+    /// Folds left by the last repair pass (see [`Tissue::unresolved_folds`]).
+    #[serde(default)]
+    unresolved: u64,
     /// T1s that made dying cells triangles for their removal (or gave
     /// their triangular neighbours a fourth side).
     apoptosis_t1s: u64,
@@ -80,6 +83,7 @@ impl VertexModel {
             t1_stats,
             repairs: 0,
             repair_failed: 0,
+            unresolved: 0,
             apoptosis_t1s: 0,
             workspace: ForceWorkspace::default(),
         }
@@ -140,11 +144,16 @@ impl Tissue for VertexModel {
         for _ in 0..4 {
             let (repaired, failed) = self.mesh.fold_repair_pass(self.t1.lambda);
             self.repairs += repaired;
+            self.unresolved = failed;
             if repaired == 0 {
                 self.repair_failed += failed;
                 break;
             }
         }
+    }
+
+    fn unresolved_folds(&self) -> u64 {
+        self.unresolved
     }
 
     fn cell_centres(&self, out: &mut Vec<Vec2>) {
