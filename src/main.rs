@@ -121,6 +121,10 @@ enum Command {
         /// Angular sectors (relative to the division line for mitosis).
         #[arg(long, default_value_t = 12)]
         angle_bins: usize,
+        /// Spacing of the Cartesian map of the mean field (the paper's Fig. 5
+        /// uses 1.5).
+        #[arg(long, default_value_t = 1.5)]
+        map_spacing: f64,
         /// Interval of the centre samples that unwrap trajectories (time units).
         #[arg(long, default_value_t = 0.1)]
         sample_every: f64,
@@ -229,6 +233,7 @@ fn main() -> ExitCode {
             window,
             bin_width,
             angle_bins,
+            map_spacing,
             sample_every,
             far_field,
         } => {
@@ -249,6 +254,7 @@ fn main() -> ExitCode {
                 window,
                 bin_width,
                 angle_bins,
+                map_spacing,
                 sample_every,
                 far_field,
             };

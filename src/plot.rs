@@ -45,8 +45,48 @@ fn register_font() {
     });
 }
 
+/// An arrow map: title, axis labels, arrows `(x, y, dx, dy)` centred at
+/// `(x, y)` in plot coordinates (drawn as given: the caller scales them),
+/// and the square region shown, `[-half, half]^2`.
+pub struct ArrowPlot {
+    /// Title.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// Arrows.
+    pub arrows: Vec<[f64; 4]>,
+    /// Half the side of the square shown.
+    pub half: f64,
+}
+
+/// What one figure file shows.
+enum Figure<'a> {
+    Lines(&'a Plot),
+    Arrows(&'a ArrowPlot),
+}
+
+impl Figure<'_> {
+    fn title(&self) -> &str {
+        match self {
+            Figure::Lines(p) => &p.title,
+            Figure::Arrows(p) => &p.title,
+        }
+    }
+}
+
 /// Writes `stem.png` and `stem.svg`.
 pub fn write_plot(stem: &Path, plot: &Plot) -> Result<()> {
+    write_figure(stem, &Figure::Lines(plot))
+}
+
+/// Writes the arrow map as `stem.png` and `stem.svg`.
+pub fn write_arrows(stem: &Path, plot: &ArrowPlot) -> Result<()> {
+    write_figure(stem, &Figure::Arrows(plot))
+}
+
+fn write_figure(stem: &Path, figure: &Figure) -> Result<()> {
     register_font();
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
@@ -56,12 +96,12 @@ pub fn write_plot(stem: &Path, plot: &Plot) -> Result<()> {
     let svg_partial = stem.with_extension("partial.svg");
     {
         let root = BitMapBackend::new(&png_partial, (800, 560)).into_drawing_area();
-        draw(&root, plot)?;
+        draw(&root, figure)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     {
         let root = SVGBackend::new(&svg_partial, (800, 560)).into_drawing_area();
-        draw(&root, plot)?;
+        draw(&root, figure)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     std::fs::rename(&png_partial, &png)?;
@@ -82,12 +122,16 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plot: &Plot) -> Result<()>
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figure) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot {}: {e}", plot.title);
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot {}: {e}", figure.title());
     root.fill(&WHITE).map_err(err)?;
+    let plot = match figure {
+        Figure::Lines(plot) => plot,
+        Figure::Arrows(map) => return draw_arrows(root, map),
+    };
     let data = plot
         .series
         .iter()
@@ -134,5 +178,59 @@ where
         .label_font(("sans-serif", 15))
         .draw()
         .map_err(err)?;
+    Ok(())
+}
+
+/// Arrows coloured from blue (shortest) to red (longest), each with a head
+/// of a quarter of its length.
+fn draw_arrows<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, map: &ArrowPlot) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot {}: {e}", map.title);
+    let h = map.half;
+    let mut chart = ChartBuilder::on(root)
+        .caption(&map.title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-h..h, -h..h)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(&map.x_label)
+        .y_desc(&map.y_label)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(err)?;
+    let length = |a: &[f64; 4]| a[2].hypot(a[3]);
+    let longest = map.arrows.iter().map(length).fold(0.0, f64::max);
+    for a in &map.arrows {
+        let f = if longest > 0.0 {
+            length(a) / longest
+        } else {
+            0.0
+        };
+        let colour = RGBColor((255.0 * f) as u8, 0, (255.0 * (1.0 - f)) as u8);
+        let style = ShapeStyle::from(&colour).stroke_width(2);
+        let (tail, tip) = (
+            (a[0] - 0.5 * a[2], a[1] - 0.5 * a[3]),
+            (a[0] + 0.5 * a[2], a[1] + 0.5 * a[3]),
+        );
+        // Head: the shaft turned by +-150 degrees, a quarter as long.
+        let (c, s) = (0.25 * (-0.866), 0.25 * 0.5);
+        let barb = |sign: f64| {
+            (
+                tip.0 + c * a[2] - sign * s * a[3],
+                tip.1 + sign * s * a[2] + c * a[3],
+            )
+        };
+        chart
+            .draw_series([
+                PathElement::new(vec![tail, tip], style),
+                PathElement::new(vec![barb(1.0), tip, barb(-1.0)], style),
+            ])
+            .map_err(err)?;
+    }
     Ok(())
 }

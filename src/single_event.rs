@@ -35,7 +35,7 @@
 use crate::cycling::SingleKind;
 use crate::observe::unwrap::Unwrapper;
 use crate::output::{create_run_dir, write_json, write_npy};
-use crate::plot::{write_plot, Plot, Series};
+use crate::plot::{write_arrows, write_plot, ArrowPlot, Plot, Series};
 use crate::replicas::replica_seed;
 use crate::scene::{CyclingSection, Scene, SceneError};
 use crate::simulation::Simulation;
@@ -60,6 +60,8 @@ pub struct EventsOptions {
     pub bin_width: f64,
     /// Angular sectors (1 to 360).
     pub angle_bins: usize,
+    /// Spacing of the Cartesian map of the mean field (length units, > 0).
+    pub map_spacing: f64,
     /// Interval of the centre samples that unwrap the trajectories (time units, > 0).
     pub sample_every: f64,
     /// Where the far field starts, as a fraction of the shorter box side
@@ -98,6 +100,13 @@ impl EventsOptions {
             return bad(
                 "bin-width",
                 self.bin_width.to_string(),
+                &format!("must be > 0 and < half the shorter box side ({half:.3})"),
+            );
+        }
+        if !(self.map_spacing.is_finite() && self.map_spacing > 0.0 && self.map_spacing < half) {
+            return bad(
+                "map-spacing",
+                self.map_spacing.to_string(),
                 &format!("must be > 0 and < half the shorter box side ({half:.3})"),
             );
         }
@@ -261,14 +270,26 @@ pub struct Field {
     /// Per radial bin: count and sum of `u_i . r_hat`.
     radial_count: Vec<u64>,
     radial_sum: Vec<f64>,
+    /// The Cartesian map: spacing, cells per side, count and sum per cell
+    /// (row-major from the lowest y).
+    map_spacing: f64,
+    map_side: usize,
+    map_count: Vec<u64>,
+    map_sum: Vec<Vec2>,
 }
 
 impl Field {
-    /// Empty bins out to `r_max`.
-    pub fn new(r_max: f64, bin_width: f64, angle_bins: usize) -> Self {
+    /// Empty bins out to `r_max`, and an empty map of spacing `map_spacing`
+    /// over the square of half side `r_max`.
+    pub fn new(r_max: f64, bin_width: f64, angle_bins: usize, map_spacing: f64) -> Self {
         let radial_bins = ((r_max / bin_width).floor() as usize).max(1);
         let n = radial_bins * angle_bins;
+        let map_side = ((2.0 * r_max / map_spacing).floor() as usize).max(1);
         Self {
+            map_spacing,
+            map_side,
+            map_count: vec![0; map_side * map_side],
+            map_sum: vec![Vec2::zeros(); map_side * map_side],
             bin_width,
             angle_bins,
             radial_bins,
@@ -283,6 +304,15 @@ impl Field {
     /// Adds one cell at `rel` (event frame) that moved `disp`; cells beyond
     /// the last bin are not counted.
     pub fn add(&mut self, rel: Vec2, disp: Vec2) {
+        let extent = 0.5 * self.map_side as f64 * self.map_spacing;
+        let cell = |x: f64| ((x + extent) / self.map_spacing).floor();
+        let (ix, iy) = (cell(rel.x), cell(rel.y));
+        let side = self.map_side as f64;
+        if (0.0..side).contains(&ix) && (0.0..side).contains(&iy) {
+            let m = iy as usize * self.map_side + ix as usize;
+            self.map_count[m] += 1;
+            self.map_sum[m] += disp;
+        }
         let r = rel.norm();
         let i = (r / self.bin_width) as usize;
         if i >= self.radial_bins {
@@ -389,7 +419,26 @@ impl Field {
         }
         d2_mean /= box_area;
         d2_fluc /= box_area;
+        let side = self.map_side;
+        let extent = 0.5 * side as f64 * self.map_spacing;
+        let map_mean = self
+            .map_sum
+            .iter()
+            .zip(&self.map_count)
+            .map(|(s, &n)| {
+                if n > 0 {
+                    [s.x / n as f64, s.y / n as f64]
+                } else {
+                    [f64::NAN; 2]
+                }
+            })
+            .collect();
         FieldReport {
+            map_x: (0..side)
+                .map(|i| -extent + (i as f64 + 0.5) * self.map_spacing)
+                .collect(),
+            map_count: self.map_count.clone(),
+            map_mean,
             r: (0..nr).map(centre).collect(),
             radial_bins: nr,
             angle_bins: nt,
@@ -412,6 +461,12 @@ impl Field {
 /// The binned field of one event kind and what follows from it.
 #[derive(Clone, Debug)]
 pub struct FieldReport {
+    /// Centres of the map's cells along x (and y).
+    pub map_x: Vec<f64>,
+    /// Cells per map cell (row-major from the lowest y).
+    pub map_count: Vec<u64>,
+    /// Mean displacement per map cell (NaN when empty).
+    pub map_mean: Vec<[f64; 2]>,
     /// Radial bin centres.
     pub r: Vec<f64>,
     /// Number of radial bins.
@@ -516,7 +571,12 @@ pub fn run_events(scene: &Scene, options: &EventsOptions, out: &Path) -> Result<
             .into_par_iter()
             .map(|r| realise(&bare, &config, kind, r, options))
             .collect();
-        let mut field = Field::new(half, options.bin_width, options.angle_bins);
+        let mut field = Field::new(
+            half,
+            options.bin_width,
+            options.angle_bins,
+            options.map_spacing,
+        );
         let mut failed = Vec::new();
         let mut done = 0;
         for (r, res) in results.into_iter().enumerate() {
@@ -594,6 +654,57 @@ fn write_field(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
     write_npy(&dir.join("u_radial.npy"), &[nr], &f.u_radial)?;
     write_npy(&dir.join("w2_r.npy"), &[nr], &f.w2_r)?;
     write_npy(&dir.join("du2.npy"), &[nr], &f.du2)?;
+    let side = f.map_x.len();
+    let map_flat: Vec<f64> = f.map_mean.iter().flat_map(|m| m.iter().copied()).collect();
+    write_npy(&dir.join("map_x.npy"), &[side], &f.map_x)?;
+    write_npy(&dir.join("map_count.npy"), &[side, side], &f.map_count)?;
+    write_npy(&dir.join("map_u.npy"), &[side, side, 2], &map_flat)?;
+    let spacing = if side > 1 {
+        f.map_x[1] - f.map_x[0]
+    } else {
+        2.0 * f.map_x[0].abs()
+    };
+    let longest = f
+        .map_mean
+        .iter()
+        .map(|m| m[0].hypot(m[1]))
+        .filter(|l| l.is_finite())
+        .fold(0.0, f64::max);
+    let scale = if longest > 0.0 {
+        0.9 * spacing / longest
+    } else {
+        0.0
+    };
+    let arrows = (0..side * side)
+        .filter(|&m| f.map_mean[m][0].is_finite())
+        .map(|m| {
+            let u = f.map_mean[m];
+            [
+                f.map_x[m % side],
+                f.map_x[m / side],
+                scale * u[0],
+                scale * u[1],
+            ]
+        })
+        .collect();
+    let frame = match kind {
+        SingleKind::Mitosis => "division line along x",
+        SingleKind::Apoptosis => "lab frame",
+    };
+    write_arrows(
+        &dir.join("map_u"),
+        &ArrowPlot {
+            title: format!(
+                "{}: mean displacement ({frame}); longest arrow {longest:.3}",
+                kind.name()
+            ),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            arrows,
+            half: 0.5 * side as f64 * spacing,
+        },
+    )
+    .context("plot map_u")?;
     let log_points = |ys: &[f64]| -> Vec<(f64, f64)> {
         f.r.iter()
             .zip(ys)
@@ -687,7 +798,7 @@ mod tests {
     #[test]
     fn radial_one_over_r_field() {
         let (a, h, r_max) = (0.3, 0.25, 5.0);
-        let mut f = Field::new(r_max, h, 8);
+        let mut f = Field::new(r_max, h, 8, 1.0);
         // A polar grid: 360 radii, 16 angles per sector.
         for k in 0..360 {
             let r = 0.5 + (k as f64 + 0.5) * 4.5 / 360.0;
@@ -716,6 +827,19 @@ mod tests {
                 );
             }
         }
+        // Every map cell's mean points away from the event (the map cells
+        // are small against r, so within 0.35 rad of the radial direction).
+        for (m, u) in rep.map_mean.iter().enumerate() {
+            if u[0].is_finite() {
+                let side = rep.map_x.len();
+                let at = Vec2::new(rep.map_x[m % side], rep.map_x[m / side]);
+                let u = Vec2::new(u[0], u[1]);
+                assert!(
+                    u.dot(&at) > 0.94 * u.norm() * at.norm(),
+                    "map cell at {at:?}: {u:?}"
+                );
+            }
+        }
         // The binned mean field loses the same factor squared.
         let x = std::f64::consts::PI / 8.0;
         let analytic = 2.0 * std::f64::consts::PI * a * a * 10f64.ln() / 100.0;
@@ -735,7 +859,7 @@ mod tests {
     fn pure_noise_has_flat_w2_and_no_mean_field() {
         use crate::noise::{standard_normal, Purpose, Stream};
         let s = 0.1;
-        let mut f = Field::new(6.0, 0.5, 6);
+        let mut f = Field::new(6.0, 0.5, 6, 1.5);
         let n = 40_000;
         for i in 0..n {
             let mut st = Stream::new(5, i, 0, Purpose::Bridge);

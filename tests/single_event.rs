@@ -17,6 +17,7 @@ fn options(kinds: Vec<SingleKind>, realisations: u32) -> EventsOptions {
         window: 5.0,
         bin_width: 0.5,
         angle_bins: 4,
+        map_spacing: 1.5,
         sample_every: 0.1,
         far_field: 0.35,
     }
@@ -46,7 +47,7 @@ fn mean_field_points_out_for_mitosis_and_in_for_apoptosis() {
         let opts = options(vec![SingleKind::Mitosis, SingleKind::Apoptosis], 6);
         let (bare, config) = event_scene(&s, &opts).unwrap();
         for kind in [SingleKind::Mitosis, SingleKind::Apoptosis] {
-            let mut field = Field::new(0.5 * lx.min(ly), 0.5, 4);
+            let mut field = Field::new(0.5 * lx.min(ly), 0.5, 4, 1.5);
             for r in 0..6 {
                 let real = realise(&bare, &config, kind, r, &opts)
                     .unwrap_or_else(|e| panic!("{model} {kind:?} realisation {r}: {e}"));
@@ -120,10 +121,11 @@ fn bad_options_are_refused_before_anything_is_written() {
     let dir = std::env::temp_dir().join(format!("tissue-events-bad-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let out = dir.to_str().unwrap();
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 5] = [
         (&["--realisations", "0"], "--realisations"),
         (&["--bin-width", "100"], "--bin-width"),
         (&["--window", "0"], "--window"),
+        (&["--map-spacing", "0"], "--map-spacing"),
         // The SPV's events need the displacement cap, as its cycling does.
         (&["--set", "model.kind=spv"], "run.max_move"),
     ];
