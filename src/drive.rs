@@ -157,6 +157,8 @@ fn unit_angle_sums(seed: u64, step: u64, k: u64, tags: &[u64]) -> [f64; LANES] {
         let mut lanes = Stream::lanes(seed, fine, ids, Purpose::PolarityNoise);
         for (sum, stream) in sums.iter_mut().zip(&mut lanes).take(tags.len()) {
             let xi = standard_normal(stream);
+            // Summed from the first normal on, as `Iterator::sum` (from
+            // -0.0) did: bit for bit the same angles.
             *sum = if j == 1 { xi } else { *sum + xi };
         }
     }
