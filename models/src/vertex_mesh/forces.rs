@@ -82,6 +82,8 @@ impl Targets {
 pub struct ForceWorkspace {
     slot_force: Vec<Vec2>,
     cell_geometry: Vec<(f64, f64)>,
+    /// One corner scratch per parallel task of the per-cell pass.
+    scratch: Vec<CellScratch>,
 }
 
 /// One cell's corners in its own frame and its edges' unit vectors, laid
@@ -127,12 +129,14 @@ impl VertexMesh {
         let stride = self.stride;
         ws.slot_force.resize(self.n_cells() * stride, Vec2::zeros());
         ws.cell_geometry.resize(self.n_cells(), (0.0, 0.0));
+        ws.scratch
+            .resize_with(self.n_cells().div_ceil(CELL_CHUNK), CellScratch::default);
         ws.slot_force
             .par_chunks_mut(stride * CELL_CHUNK)
             .zip(ws.cell_geometry.par_chunks_mut(CELL_CHUNK))
+            .zip(ws.scratch.par_iter_mut())
             .enumerate()
-            .for_each(|(chunk, (slots, geometry))| {
-                let mut scratch = CellScratch::default();
+            .for_each(|(chunk, ((slots, geometry), scratch))| {
                 for (local, g) in geometry.iter_mut().enumerate() {
                     let a = chunk * CELL_CHUNK + local;
                     let prop = propulsion.map(|(p, rule)| (p[a], rule));
@@ -141,7 +145,7 @@ impl VertexMesh {
                         shape,
                         targets,
                         prop,
-                        &mut scratch,
+                        scratch,
                         &mut slots[local * stride..(local + 1) * stride],
                     );
                 }
