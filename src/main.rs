@@ -262,7 +262,9 @@ fn main() -> ExitCode {
                 return input_error(e);
             }
             if let Err(e) = tissue::single_event::event_scene(&scene, &options) {
-                return input_error(e);
+                return input_error(format!(
+                    "{e} (the events of `tissue events` are cell-cycling events)"
+                ));
             }
             let out = out.unwrap_or_else(|| default_out("events"));
             if let Err(e) = tissue::output::check_fresh_run_dir(&out) {
