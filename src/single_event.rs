@@ -238,6 +238,10 @@ pub fn realise(
             unwrapper.update(sim.model().cell_tags(), &centres)?;
         }
     }
+    // A realisation that ends invalid is reported, not binned.
+    sim.model()
+        .sanity_check()
+        .map_err(|e| format!("at the end (step {step}): {e}"))?;
     let mut end_tags = sim.model().cell_tags().to_vec();
     end_tags.sort_unstable();
     let mut out = Realisation::default();
@@ -520,9 +524,9 @@ pub struct KindSummary {
     pub d_tau_mean: f64,
     /// See [`FieldReport`].
     pub d_tau_fluc: Option<f64>,
-    /// `|u|` in the innermost bin with cells, and `|u| r` there and at the
-    /// middle radius (equal for a 1/r field).
-    pub u_r_product: Vec<(f64, f64)>,
+    /// `(r, |u| r)` at the innermost radial bin with cells and at the
+    /// middle one (equal for a 1/r field).
+    pub u_abs_times_r: Vec<(f64, f64)>,
 }
 
 /// `summary.json` of `tissue events`.
@@ -612,7 +616,7 @@ pub fn run_events(scene: &Scene, options: &EventsOptions, out: &Path) -> Result<
             d2_fluc: report.d2_fluc,
             d_tau_mean: report.d_tau_mean,
             d_tau_fluc: report.d_tau_fluc,
-            u_r_product: products,
+            u_abs_times_r: products,
         });
     }
     let d_delta_tau = kinds
