@@ -440,13 +440,17 @@ impl Cycling {
             axis,
         };
         self.counts.events += 1;
-        if self.only == Some(SingleKind::Mitosis) {
-            // No apoptosis in this protocol.
-        } else if candidates.is_empty() {
+        // A single-event protocol does only its own half of an event.
+        let (apoptosis, division) = match self.only {
+            None => (true, true),
+            Some(SingleKind::Mitosis) => (false, true),
+            Some(SingleKind::Apoptosis) => (true, false),
+        };
+        if apoptosis && candidates.is_empty() {
             self.counts.apoptoses_skipped += 1;
             self.log
                 .push(record(EventKind::ApoptosisSkipped, None, None, None, None));
-        } else {
+        } else if apoptosis {
             let a = candidates.swap_remove(stream.random_range(0..candidates.len()));
             let tag = model.cell_tags()[a];
             let c = model.cell_centre(a);
@@ -465,7 +469,7 @@ impl Cycling {
                 None,
             ));
         }
-        if self.only == Some(SingleKind::Apoptosis) {
+        if !division {
             return;
         }
         while !candidates.is_empty() {

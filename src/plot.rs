@@ -5,6 +5,7 @@
 //! simple coordinate system for every plot.
 
 use anyhow::{anyhow, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -139,20 +140,13 @@ where
         .flat_map(|s| s.points.iter());
     let (x0, x1) = range(data.clone().map(|p| p.0));
     let (y0, y1) = range(data.map(|p| p.1));
-    let mut chart = ChartBuilder::on(root)
-        .caption(&plot.title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(64)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc(&plot.x_label)
-        .y_desc(&plot.y_label)
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(err)?;
+    let mut chart = axes(
+        root,
+        plot.title.as_str(),
+        [&plot.x_label, &plot.y_label],
+        x0..x1,
+        y0..y1,
+    )?;
     let colours = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
     for (k, s) in plot.series.iter().enumerate() {
         let style = if s.guide {
@@ -181,6 +175,35 @@ where
     Ok(())
 }
 
+/// The titled, labelled axes every figure draws on.
+fn axes<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    [x_label, y_label]: [&String; 2],
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot {title}: {e}");
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x, y)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
+}
+
 /// Arrows coloured from blue (shortest) to red (longest), each with a head
 /// of a quarter of its length.
 fn draw_arrows<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, map: &ArrowPlot) -> Result<()>
@@ -189,20 +212,13 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot {}: {e}", map.title);
     let h = map.half;
-    let mut chart = ChartBuilder::on(root)
-        .caption(&map.title, ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(64)
-        .build_cartesian_2d(-h..h, -h..h)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc(&map.x_label)
-        .y_desc(&map.y_label)
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(err)?;
+    let mut chart = axes(
+        root,
+        map.title.as_str(),
+        [&map.x_label, &map.y_label],
+        -h..h,
+        -h..h,
+    )?;
     let length = |a: &[f64; 4]| a[2].hypot(a[3]);
     let longest = map.arrows.iter().map(length).fold(0.0, f64::max);
     for a in &map.arrows {

@@ -438,6 +438,7 @@ impl Field {
             })
             .collect();
         FieldReport {
+            map_spacing: self.map_spacing,
             map_x: (0..side)
                 .map(|i| -extent + (i as f64 + 0.5) * self.map_spacing)
                 .collect(),
@@ -465,6 +466,8 @@ impl Field {
 /// The binned field of one event kind and what follows from it.
 #[derive(Clone, Debug)]
 pub struct FieldReport {
+    /// Side of a map cell.
+    pub map_spacing: f64,
     /// Centres of the map's cells along x (and y).
     pub map_x: Vec<f64>,
     /// Cells per map cell (row-major from the lowest y).
@@ -663,11 +666,7 @@ fn write_field(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
     write_npy(&dir.join("map_x.npy"), &[side], &f.map_x)?;
     write_npy(&dir.join("map_count.npy"), &[side, side], &f.map_count)?;
     write_npy(&dir.join("map_u.npy"), &[side, side, 2], &map_flat)?;
-    let spacing = if side > 1 {
-        f.map_x[1] - f.map_x[0]
-    } else {
-        2.0 * f.map_x[0].abs()
-    };
+    let spacing = f.map_spacing;
     let longest = f
         .map_mean
         .iter()

@@ -199,6 +199,8 @@ impl VertexMesh {
         // unit[1 + k]: edge from corner k to k + 1; unit[0] = unit[n] (edge
         // n-1), so windows of two are (u_{k-1}, u_k).
         let unit = &mut scratch.unit[..n + 1];
+        // The centroid sum S only for the centroid rule.
+        let centroid_rule = matches!(propulsion, Some((_, Motility::Centroid)));
         let (mut twice_area, mut perimeter, mut s) = (0.0, 0.0, Vec2::zeros());
         for (w, u) in rel[1..].windows(2).zip(&mut unit[1..]) {
             let (cur, next) = (w[0], w[1]);
@@ -208,7 +210,9 @@ impl VertexMesh {
             let length = edge.norm();
             perimeter += length;
             *u = edge / length;
-            s += (cur + next) * c;
+            if centroid_rule {
+                s += (cur + next) * c;
+            }
         }
         unit[0] = unit[n];
         let unit = &*unit;
