@@ -9,10 +9,10 @@
 //! Run: `cargo bench --bench observers`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use tissue::drive::ActiveDrive;
-use tissue::integrator::euler_displacement;
+use tissue::dynamics::drive::ActiveDrive;
+use tissue::dynamics::integrator::euler_displacement;
+use tissue::dynamics::Simulation;
 use tissue::scene::{DynamicsSection, Scene, StressSection};
-use tissue::simulation::Simulation;
 use tissue_models::Vec2;
 
 fn scene(dynamics: bool, stress: bool) -> Scene {

@@ -1,8 +1,8 @@
 //! Physics and invariants of the vertex models (AVM, TVM) through the shared layer (run with
 //! `cargo test --release`).
 
+use tissue::dynamics::Simulation;
 use tissue::scene::{Scene, DEFAULT_SCENE};
-use tissue::simulation::Simulation;
 
 fn scene(overrides: &[&str]) -> Scene {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();

@@ -361,7 +361,7 @@ fn too_large_a_time_step_is_caught_and_nothing_invalid_is_written() {
     assert_eq!(s["status"], "failed");
     let last = s["last_valid_step"].as_u64().unwrap();
     assert!(!out.join("final").exists());
-    let (_, step) = tissue::output::read_npy::<u64>(&out.join("last_valid/step.npy")).unwrap();
+    let (_, step) = tissue::io::run_dir::read_npy::<u64>(&out.join("last_valid/step.npy")).unwrap();
     assert_eq!(step, vec![last]);
     let mut stack = vec![out.clone()];
     let mut checked = 0;
@@ -370,7 +370,7 @@ fn too_large_a_time_step_is_caught_and_nothing_invalid_is_written() {
             let p = e.unwrap().path();
             if p.is_dir() {
                 stack.push(p);
-            } else if let Ok((_, x)) = tissue::output::read_npy::<f64>(&p) {
+            } else if let Ok((_, x)) = tissue::io::run_dir::read_npy::<f64>(&p) {
                 assert!(
                     x.iter().all(|v| v.is_finite()),
                     "{} holds a non-finite value",

@@ -7,8 +7,8 @@ mod common;
 
 use common::tissue;
 use tissue::cycling::{event_times, tracer_tags};
+use tissue::dynamics::Simulation;
 use tissue::scene::Scene;
-use tissue::simulation::Simulation;
 
 /// A cycling scene of 300 cells: the vertex models at the stress
 /// rate, `tau_delta = 30` (100 times the paper's fastest, 10 events per
@@ -230,10 +230,10 @@ fn analyze_follows_the_tracers_of_a_cycling_run() {
         let b = std::fs::read(analysis.join("observables").join(format!("{f}.npy"))).unwrap();
         assert!(a == b, "{f}.npy differs between the run and tissue analyze");
     }
-    let sizes = tissue::trajectory::chunk_dirs(&run)
+    let sizes = tissue::io::trajectory::chunk_dirs(&run)
         .unwrap()
         .iter()
-        .flat_map(|c| tissue::trajectory::read_chunk(c).unwrap())
+        .flat_map(|c| tissue::io::trajectory::read_chunk(c).unwrap())
         .map(|f| f.tags.len())
         .collect::<std::collections::BTreeSet<_>>();
     assert!(sizes.len() > 1, "every frame has {sizes:?} cells");
@@ -259,7 +259,7 @@ fn fold_grace_decides_when_a_lasting_fold_fails_the_run() {
         .unwrap();
         let mut sim = Simulation::new(&scene).unwrap();
         sim.relax(&mut |_| {}).unwrap();
-        let result = sim.run(&mut |_| tissue::simulation::Control::Continue);
+        let result = sim.run(&mut |_| tissue::dynamics::Control::Continue);
         (result.err(), sim.steps_done(), sim.fold_episodes())
     };
     let (strict, strict_steps, _) = outcome("0");

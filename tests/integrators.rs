@@ -3,8 +3,8 @@
 //! disabled (threshold 0), so nothing but the ODE is integrated. Theory:
 //! Euler's global error is O(dt), Heun's O(dt^2).
 
+use tissue::dynamics::Simulation;
 use tissue::scene::{Scene, DEFAULT_SCENE};
-use tissue::simulation::Simulation;
 use tissue_models::Vec2;
 
 fn scene(integrator: &str, dt: f64, horizon: f64) -> Scene {
@@ -111,7 +111,8 @@ fn strong_order_one_with_noise_on_a_shared_path() {
     .into();
     let scene = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let report = tissue::accuracy::accuracy(&scene, 0.5, 4, &dir.path().join("acc")).unwrap();
+    let report =
+        tissue::commands::accuracy::accuracy(&scene, 0.5, 4, &dir.path().join("acc")).unwrap();
     for (integrator, order) in &report.orders {
         assert!(
             (order - 1.0).abs() < 0.25,
@@ -144,7 +145,7 @@ fn displacement_cap_survives_a_stiff_case() {
         scene.observe = Default::default();
         let mut sim = Simulation::new(&scene).unwrap();
         sim.relax(&mut |_| {}).unwrap();
-        let r = sim.run(&mut |_| tissue::simulation::Control::Continue);
+        let r = sim.run(&mut |_| tissue::dynamics::Control::Continue);
         (r.is_ok(), sim.split_steps(), scene.steps())
     };
     let (plain_ok, _, _) = run("0");

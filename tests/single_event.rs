@@ -5,9 +5,9 @@
 mod common;
 
 use common::tissue;
+use tissue::commands::events::{event_scene, realise, run_events, EventsOptions, Field};
 use tissue::cycling::SingleKind;
 use tissue::scene::Scene;
-use tissue::single_event::{event_scene, realise, run_events, EventsOptions, Field};
 
 fn options(kinds: Vec<SingleKind>, realisations: u32) -> EventsOptions {
     EventsOptions {

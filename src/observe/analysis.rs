@@ -1,6 +1,7 @@
 //! Scalars from the dynamics curves: tau_alpha, the local and long-time MSD
 //! exponent, and the diffusion constant (`MODEL_SPEC.md`, "Observables").
 
+use crate::stats::linear_fit;
 use serde::Serialize;
 
 /// The Brownian value of `tau_alpha D` for cage size `b`:
@@ -37,23 +38,6 @@ pub fn local_exponent(lag: &[f64], msd: &[f64]) -> (Vec<f64>, Vec<f64>) {
             )
         })
         .unzip()
-}
-
-/// Least-squares slope and intercept of `y` against `x` (`None` for fewer
-/// than two points or all `x` equal).
-pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
-    let n = x.len() as f64;
-    if x.len() < 2 {
-        return None;
-    }
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let sxx: f64 = x.iter().map(|v| (v - mx).powi(2)).sum();
-    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
-    if sxx <= 0.0 {
-        return None;
-    }
-    let slope = sxy / sxx;
-    Some((slope, my - slope * mx))
 }
 
 /// The long-time behaviour of the MSD, fitted on its last decade of lags.

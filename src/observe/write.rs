@@ -7,8 +7,8 @@
 //! `c_sigma`. Only the arrays of the observers a scene asked for exist.
 
 use super::Observables;
-use crate::output::write_npy;
-use crate::plot::{write_plot, Plot, Series};
+use crate::io::plot::{write_plot, Plot, Series};
+use crate::io::run_dir::write_npy;
 use anyhow::Result;
 use std::path::Path;
 

@@ -9,32 +9,22 @@
 //! `*_se.npy`), which is how the paper averages its 10 systems per state
 //! point.
 
-use crate::noise::{Purpose, Stream};
+use crate::dynamics::Simulation;
+use crate::io::meta::write_meta;
+use crate::io::plot::{write_plot, Plot, Series};
+use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy};
 use crate::observe::analysis::{diffusion, tau_alpha, Diffusion};
 use crate::observe::dynamics::DynamicsCurves;
 use crate::observe::write::log10_points;
 use crate::observe::{Observables, ObservablesSummary};
-use crate::output::{create_run_dir, write_atomic, write_json, write_npy};
-use crate::plot::{write_plot, Plot, Series};
-use crate::run::{run_scene_with, write_meta, RunOptions, Summary};
+use crate::runner::{run_scene_with, RunOptions, Status, Summary};
 use crate::scene::{Scene, SceneError};
-use crate::simulation::Simulation;
+use crate::stats::{mean_se, replica_seed, MeanSe};
 use anyhow::Result;
-use rand::RngCore;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
-
-/// The seed of replica `r` (63 bits, so that TOML, whose integers are
-/// signed 64-bit, can hold it in the replica's `scene.toml`).
-pub fn replica_seed(seed: u64, r: u32) -> u64 {
-    if r == 0 {
-        seed
-    } else {
-        Stream::new(seed, 0, u64::from(r), Purpose::ReplicaSeed).next_u64() >> 1
-    }
-}
 
 /// The scenes of every replica: the scene with its replica seed, one replica.
 pub fn replica_scenes(scene: &Scene) -> Vec<Scene> {
@@ -48,36 +38,10 @@ pub fn replica_scenes(scene: &Scene) -> Vec<Scene> {
         .collect()
 }
 
-/// Mean and standard error of the mean (0 for a single value).
-#[derive(Clone, Debug, Serialize)]
-pub struct MeanSe {
-    /// Mean.
-    pub mean: f64,
-    /// Standard error of the mean.
-    pub se: f64,
-    /// Number of replicas that had the value.
-    pub n: usize,
-}
-
-/// Mean and standard error of `values` (`None` when empty).
-pub fn mean_se(values: &[f64]) -> Option<MeanSe> {
-    let n = values.len();
-    if n == 0 {
-        return None;
-    }
-    let mean = values.iter().sum::<f64>() / n as f64;
-    let se = if n > 1 {
-        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64 / n as f64).sqrt()
-    } else {
-        0.0
-    };
-    Some(MeanSe { mean, se, n })
-}
-
 /// `summary.json` of a replicated run.
 #[derive(Serialize)]
 struct ReplicasSummary {
-    status: &'static str,
+    status: Status,
     replicas: usize,
     failed: usize,
     wall_seconds: f64,
@@ -99,7 +63,7 @@ struct ReplicasSummary {
 struct ReplicaEntry {
     seed: u64,
     dir: String,
-    status: &'static str,
+    status: Status,
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
     #[serde(flatten)]
@@ -151,10 +115,7 @@ pub fn run_replicas(
     // Replicas stopped by a signal are resumable one by one
     // (`tissue run --resume OUT/replicas/rNNN`); the averages then need a
     // new replicated run: they are not redone from the resumed replicas.
-    let stopped = results
-        .iter()
-        .filter(|r| matches!(r.2.status, "interrupted" | "incomplete"))
-        .count();
+    let stopped = results.iter().filter(|r| r.2.status.resumable()).count();
     let per = |f: &dyn Fn(&Summary) -> Option<f64>| {
         mean_se(&results.iter().filter_map(|r| f(&r.2)).collect::<Vec<_>>())
     };
@@ -178,9 +139,9 @@ pub fn run_replicas(
     }
     let summary = ReplicasSummary {
         status: match (failed, stopped) {
-            (0, 0) => "complete",
-            (0, _) => "interrupted",
-            _ => "failed",
+            (0, 0) => Status::Complete,
+            (0, _) => Status::Interrupted,
+            _ => Status::Failed,
         },
         replicas: results.len(),
         failed,

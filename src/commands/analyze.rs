@@ -5,14 +5,17 @@
 //! Frames are read one chunk at a time, so memory stays at one chunk plus
 //! the accumulator.
 
+use super::input_error;
+use crate::io::run_dir::{check_fresh_run_dir, create_run_dir, write_json};
+use crate::io::trajectory::{chunk_dirs, read_chunk};
 use crate::observe::write::write_observables;
 use crate::observe::{accumulator_for, summarise_dynamics, tracked_cells, Observables};
-use crate::output::{check_fresh_run_dir, create_run_dir, write_json};
 use crate::scene::Scene;
-use crate::trajectory::{chunk_dirs, read_chunk};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::path::Path;
+use std::path::PathBuf;
+use std::process::ExitCode;
 use tissue_models::PeriodicBox;
 
 #[derive(Serialize)]
@@ -86,4 +89,39 @@ pub fn analyze(run_dir: &Path, out: &Path) -> Result<Observables> {
         },
     )?;
     Ok(obs)
+}
+
+/// Arguments of `tissue analyze`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Run directory with a `trajectory/`.
+    run_dir: PathBuf,
+    /// Output directory (must not exist or be empty); default RUN_DIR/analysis.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Runs `tissue analyze`.
+pub fn main(args: Args) -> ExitCode {
+    let out = args.out.unwrap_or_else(|| args.run_dir.join("analysis"));
+    if let Err(e) = check_fresh_run_dir(&out) {
+        return input_error(e);
+    }
+    match analyze(&args.run_dir, &out) {
+        Ok(obs) => {
+            let s = &obs.summary;
+            println!(
+                "tau_alpha {}, D {}; results in {}",
+                s.tau_alpha
+                    .flatten()
+                    .map_or("not reached".into(), |t| format!("{t:.4e}")),
+                s.diffusion_fit
+                    .as_ref()
+                    .map_or("not fitted".into(), |f| format!("{:.4e}", f.diffusion)),
+                out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => input_error(format!("{e:#}")),
+    }
 }

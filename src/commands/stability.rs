@@ -8,11 +8,14 @@
 //! The bisection is geometric between `DT_MIN` and `DT_MAX`, `ITERATIONS`
 //! times (a final bracket ratio of (DT_MAX / DT_MIN)^(1/2^ITERATIONS) = 1.05).
 
+use super::{fresh_out, input_error, report_table};
+use crate::dynamics::Simulation;
 use crate::scene::Scene;
-use crate::simulation::Simulation;
 use anyhow::Result;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::path::PathBuf;
+use std::process::ExitCode;
 
 /// Run length of one trial (time units).
 pub const DURATION: f64 = 5.0;
@@ -125,7 +128,7 @@ fn trial(model: &str, integrator: &str, case: &Case, dt: f64) -> Option<String> 
         return Some(classify(&e.to_string()));
     }
     let n = sim.model().n_cells() as f64;
-    if let Err(e) = sim.run(&mut |_| crate::simulation::Control::Continue) {
+    if let Err(e) = sim.run(&mut |_| crate::dynamics::Control::Continue) {
         return Some(classify(&e.to_string()));
     }
     let e = sim.model().shape_energy() / n;
@@ -236,11 +239,47 @@ pub fn markdown(rows: &[Row]) -> String {
 /// Runs the table of `cases` and writes `stability.json` and
 /// `stability.md` into `out`.
 pub fn write(out: &std::path::Path, cases: &[Case]) -> Result<Vec<Row>> {
-    crate::output::create_run_dir(out)?;
+    crate::io::run_dir::create_run_dir(out)?;
     let rows = table(cases);
-    crate::output::write_json(&out.join("stability.json"), &rows)?;
-    crate::output::write_atomic(&out.join("stability.md"), markdown(&rows).as_bytes())?;
+    crate::io::run_dir::write_json(&out.join("stability.json"), &rows)?;
+    crate::io::run_dir::write_atomic(&out.join("stability.md"), markdown(&rows).as_bytes())?;
     Ok(rows)
+}
+
+/// Arguments of `tissue stability`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output directory (must not exist or be empty); default runs/stability-<UTC time>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Include N = 30000 (slow).
+    #[arg(long)]
+    large: bool,
+    /// Only the cases whose name contains this text (for example
+    /// "tau_delta"); all cases when absent.
+    #[arg(long)]
+    case: Option<String>,
+}
+
+/// Runs `tissue stability`.
+pub fn main(args: Args) -> ExitCode {
+    let out = match fresh_out(args.out, "stability") {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
+    let selected = cases(args.large, args.case.as_deref());
+    if selected.is_empty() {
+        return input_error(format!(
+            "--case {:?} matches no case; the cases are: {}",
+            args.case.unwrap_or_default(),
+            cases(true, None)
+                .iter()
+                .map(|c| c.name)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    report_table(&out, write(&out, &selected), |rows| markdown(rows))
 }
 
 #[cfg(test)]

@@ -16,16 +16,19 @@
 //! independent replicas, as paired differences with the reference on each
 //! replica's own path, with their standard errors.
 
-use crate::observe::analysis::linear_fit;
+use super::{fresh_out, input_error, load, report_table};
+use crate::dynamics::{Checkpoint, Simulation};
+use crate::io::plot::{write_plot, Plot, Series};
+use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::observe::write::log10_points;
-use crate::output::{create_run_dir, write_atomic, write_json};
-use crate::plot::{write_plot, Plot, Series};
-use crate::replicas::mean_se;
 use crate::scene::Scene;
-use crate::simulation::{Checkpoint, Simulation};
+use crate::stats::linear_fit;
+use crate::stats::mean_se;
 use anyhow::{bail, Result};
 use serde::Serialize;
 use std::path::Path;
+use std::path::PathBuf;
+use std::process::ExitCode;
 use std::time::Instant;
 use tissue_models::Vec2;
 
@@ -77,8 +80,8 @@ pub struct Report {
 fn with(scene: &Scene, integrator: &str, dt: f64, substeps: u64, horizon: f64) -> Result<Scene> {
     let mut s = scene.clone();
     s.run.integrator = match integrator {
-        "heun" => crate::integrator::Integrator::Heun,
-        _ => crate::integrator::Integrator::Euler,
+        "heun" => crate::dynamics::integrator::Integrator::Heun,
+        _ => crate::dynamics::integrator::Integrator::Euler,
     };
     s.run.dt = dt;
     s.run.noise_substeps = substeps;
@@ -181,21 +184,22 @@ fn order(points: &[(f64, f64)]) -> f64 {
 /// the reference's first topology change), written into `out`.
 pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Result<Report> {
     let replicas = replicas.max(1);
-    let starts: Vec<(String, tissue_models::PeriodicBox)> = crate::replicas::replica_scenes(&{
-        let mut s = scene.clone();
-        s.run.replicas = replicas as u32;
-        s
-    })
-    .iter()
-    .map(|s| -> Result<_> {
-        let mut sim = Simulation::new(s)?;
-        sim.relax(&mut |_| {})?;
-        Ok((
-            serde_json::to_string(&sim.checkpoint())?,
-            sim.model().periodic_box(),
-        ))
-    })
-    .collect::<Result<_>>()?;
+    let starts: Vec<(String, tissue_models::PeriodicBox)> =
+        crate::runner::replicas::replica_scenes(&{
+            let mut s = scene.clone();
+            s.run.replicas = replicas as u32;
+            s
+        })
+        .iter()
+        .map(|s| -> Result<_> {
+            let mut sim = Simulation::new(s)?;
+            sim.relax(&mut |_| {})?;
+            Ok((
+                serde_json::to_string(&sim.checkpoint())?,
+                sim.model().periodic_box(),
+            ))
+        })
+        .collect::<Result<_>>()?;
     let (start, bx) = (&starts[0].0, starts[0].1);
     let dt_ref = scene.run.dt / REFINE as f64;
     let coarsest = dt_ref * LADDER[LADDER.len() - 1] as f64;
@@ -325,4 +329,47 @@ pub fn markdown(r: &Report) -> String {
     }
     t.push('\n');
     t
+}
+
+/// Arguments of `tissue accuracy`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (TOML); the embedded default scene when none is given.
+    scene: Option<PathBuf>,
+    /// Output directory (must not exist or be empty); default runs/accuracy-<UTC time>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override a scene field (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Horizon after relaxation (time units), shortened to end before
+    /// the first topology change.
+    #[arg(long, default_value_t = 1.0)]
+    horizon: f64,
+    /// Independent replicas for the weak errors (1 to 1000).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    replicas: u64,
+}
+
+/// Runs `tissue accuracy`.
+pub fn main(args: Args) -> ExitCode {
+    let (scene, _) = match load(args.scene.as_deref(), &args.set) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    let horizon = args.horizon;
+    if !(horizon.is_finite() && horizon > 0.0) {
+        return input_error(format!(
+            "--horizon {horizon} is not allowed: must be a finite number > 0"
+        ));
+    }
+    let out = match fresh_out(args.out, "accuracy") {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
+    report_table(
+        &out,
+        accuracy(&scene, horizon, args.replicas as usize, &out),
+        markdown,
+    )
 }

@@ -32,17 +32,20 @@
 //! `[cycling]` table (its `tau_delta`; its `a_min` and `division_distance`
 //! are used for the events in any case).
 
+use super::{fresh_out, input_error, report_table};
 use crate::cycling::SingleKind;
+use crate::dynamics::Simulation;
+use crate::io::plot::{write_arrows, write_plot, ArrowPlot, Plot, Series};
+use crate::io::run_dir::{create_run_dir, write_json, write_npy};
 use crate::observe::unwrap::Unwrapper;
-use crate::output::{create_run_dir, write_json, write_npy};
-use crate::plot::{write_arrows, write_plot, ArrowPlot, Plot, Series};
-use crate::replicas::replica_seed;
 use crate::scene::{CyclingSection, Scene, SceneError};
-use crate::simulation::Simulation;
+use crate::stats::replica_seed;
 use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
+use std::path::PathBuf;
+use std::process::ExitCode;
 use tissue_models::Vec2;
 
 /// What `tissue events` runs.
@@ -789,6 +792,97 @@ pub fn markdown(s: &EventsSummary) -> String {
     t
 }
 
+/// Which events `tissue events` makes.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum KindChoice {
+    /// Divisions only.
+    Mitosis,
+    /// Deaths only.
+    Apoptosis,
+    /// Both, one realisation set each.
+    Both,
+}
+
+/// Arguments of `tissue events`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (TOML); the embedded default scene when none is given.
+    /// Its [cycling] table, if any, gives a_min, division_distance and the
+    /// tau_delta of the predicted D_delta; its random schedule is not run.
+    scene: Option<PathBuf>,
+    /// Output directory (must not exist or be empty); default runs/events-<UTC time>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override a scene field (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Which events.
+    #[arg(long, value_enum, default_value = "both")]
+    kind: KindChoice,
+    /// Realisations per kind (the paper: 1000).
+    #[arg(long, default_value_t = 100)]
+    realisations: u32,
+    /// Dynamics after the scene's relaxation before the event (time units).
+    #[arg(long, default_value_t = 10.0)]
+    equilibrate: f64,
+    /// Time the other cells are followed after the event (time units).
+    #[arg(long, default_value_t = 10.0)]
+    window: f64,
+    /// Radial bin width (length units).
+    #[arg(long, default_value_t = 0.5)]
+    bin_width: f64,
+    /// Angular sectors (relative to the division line for mitosis).
+    #[arg(long, default_value_t = 12)]
+    angle_bins: usize,
+    /// Spacing of the Cartesian map of the mean field (the paper's Fig. 5
+    /// uses 1.5).
+    #[arg(long, default_value_t = 1.5)]
+    map_spacing: f64,
+    /// Interval of the centre samples that unwrap trajectories (time units).
+    #[arg(long, default_value_t = 0.1)]
+    sample_every: f64,
+    /// Start of the far field, as a fraction of the shorter box side.
+    #[arg(long, default_value_t = 0.35)]
+    far_field: f64,
+}
+
+/// Runs `tissue events`.
+pub fn main(args: Args) -> ExitCode {
+    let (scene, _) = match super::load(args.scene.as_deref(), &args.set) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    let kinds = match args.kind {
+        KindChoice::Mitosis => vec![SingleKind::Mitosis],
+        KindChoice::Apoptosis => vec![SingleKind::Apoptosis],
+        KindChoice::Both => vec![SingleKind::Mitosis, SingleKind::Apoptosis],
+    };
+    let options = EventsOptions {
+        kinds,
+        realisations: args.realisations,
+        equilibrate: args.equilibrate,
+        window: args.window,
+        bin_width: args.bin_width,
+        angle_bins: args.angle_bins,
+        map_spacing: args.map_spacing,
+        sample_every: args.sample_every,
+        far_field: args.far_field,
+    };
+    if let Err(e) = options.validate(&scene) {
+        return input_error(e);
+    }
+    if let Err(e) = event_scene(&scene, &options) {
+        return input_error(format!(
+            "{e} (the events of `tissue events` are cell-cycling events)"
+        ));
+    }
+    let out = match fresh_out(args.out, "events") {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
+    report_table(&out, run_events(&scene, &options, &out), markdown)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -860,7 +954,7 @@ mod tests {
     /// component) over ~40000 cells; the tolerances are 5 standard errors.
     #[test]
     fn pure_noise_has_flat_w2_and_no_mean_field() {
-        use crate::noise::{standard_normal, Purpose, Stream};
+        use crate::dynamics::noise::{standard_normal, Purpose, Stream};
         let s = 0.1;
         let mut f = Field::new(6.0, 0.5, 6, 1.5);
         let n = 40_000;

@@ -5,145 +5,27 @@
 //! * `scene.toml`: the resolved scene (every default filled in, overrides applied);
 //! * `meta.json`: program version, git revision, seed, date, command line;
 //! * `summary.json`: status, sizes, timings and end-of-run observables;
-//! * `final/`: the final state as `.npy` arrays (see [`crate::output::write_state`]).
+//! * `final/`: the final state as `.npy` arrays (see [`crate::io::run_dir::write_state`]).
 
+pub mod replicas;
+mod summary;
+
+use summary::summarise;
+pub use summary::{Status, Summary};
+
+use crate::dynamics::{Checkpoint, Control, Outcome, Simulation};
+use crate::io::meta::write_meta;
+use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy, write_state};
+use crate::io::trajectory::TrajectoryWriter;
 use crate::observe::write::write_observables;
-use crate::observe::{Observables, ObservablesSummary};
-use crate::output::{create_run_dir, utc_now, write_atomic, write_json, write_npy, write_state};
+use crate::observe::Observables;
 use crate::scene::Scene;
-use crate::simulation::{Checkpoint, Control, Outcome, RunError, Simulation};
-use crate::trajectory::TrajectoryWriter;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde::Serialize;
-use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-
-/// What `summary.json` holds.
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    /// `"complete"`; `"failed"` with `error` set; `"incomplete"` (stopped at
-    /// `--stop-after`) or `"interrupted"` (SIGINT / SIGTERM), both
-    /// checkpointed in `checkpoint.json` for `tissue run --resume`.
-    pub status: &'static str,
-    /// Why the run failed (step, cell or edge, cause), when it did.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
-    /// When the run failed: the step of the state in `last_valid/`, the
-    /// last one that passed a full check.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub last_valid_step: Option<u64>,
-    /// Model name (`avm`).
-    pub model: &'static str,
-    /// Number of cells.
-    pub n_cells: usize,
-    /// Number of degrees of freedom (vertices for vertex models).
-    pub n_dof: usize,
-    /// Time step.
-    pub dt: f64,
-    /// Steps of the run proper completed (relaxation excluded); fewer than
-    /// the scene asked for when the run failed.
-    pub steps: u64,
-    /// Simulated time of the completed steps of the run proper.
-    pub duration: f64,
-    /// Relaxation steps at v0 = 0 before the run.
-    pub relax_steps: u64,
-    /// Whole command, setup and output included (s).
-    pub wall_seconds: f64,
-    /// Relaxation loop (s).
-    pub relax_seconds: f64,
-    /// Time-stepping loop of the run proper only (s).
-    pub loop_seconds: f64,
-    /// `steps / loop_seconds`.
-    pub steps_per_second: f64,
-    /// `loop_seconds / (steps * n_cells)` in microseconds.
-    pub microseconds_per_cell_step: f64,
-    /// Rayon worker threads.
-    pub threads: usize,
-    /// Model event counters of the run proper (`t1_count`, `t1_refused`,
-    /// `t1_deferred`, `t1_would_fold`, `t1_repairs`, `t1_repair_failed`).
-    #[serde(flatten)]
-    pub counters: BTreeMap<String, u64>,
-    /// The same counters for the preparation (initial T1 pass and
-    /// relaxation), where a random start makes them large.
-    pub relaxation: BTreeMap<String, u64>,
-    /// Steps split by the displacement cap (`run.max_move`), and the
-    /// sub-steps they took.
-    pub capped_steps: u64,
-    /// Sub-steps of the capped steps.
-    pub substeps: u64,
-    /// Folds the vertex models' repair left that lasted past a pass
-    /// (`run.fold_grace`), and the longest one (time units).
-    pub fold_episodes: u64,
-    /// See `fold_episodes`.
-    pub longest_fold: f64,
-    /// T1s per cell per unit time of the run proper.
-    pub t1_rate: f64,
-    /// Shape energy per cell at the end.
-    pub energy_per_cell: f64,
-    /// Mean of P / sqrt(A) over cells at the end.
-    pub mean_shape_index: f64,
-    /// Scalars of the observers the scene asked for.
-    #[serde(flatten)]
-    pub observables: ObservablesSummary,
-    /// The cell-cycling protocol's counts, when the scene has `[cycling]`
-    /// (the events themselves are in `events.csv`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub cycling: Option<crate::cycling::CyclingSummary>,
-}
-
-#[derive(Serialize)]
-struct Meta<'a> {
-    program: &'static str,
-    version: &'static str,
-    git_revision: Option<&'static str>,
-    /// Locked versions of the crates whose updates change the numbers.
-    crates: BTreeMap<&'static str, &'static str>,
-    seed: u64,
-    /// FNV-1a 64 hash of the resolved scene (`scene.toml`), in hex.
-    scene_hash: String,
-    date_utc: String,
-    scene_source: &'a str,
-    command_line: Vec<String>,
-}
-
-/// FNV-1a, 64 bits: a stable fingerprint of a scene's text (not a
-/// cryptographic hash).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
-}
-
-/// Writes `meta.json`: program, version, git revision, locked crate
-/// versions, seed, scene hash, date, source, command line.
-pub(crate) fn write_meta(out: &Path, scene: &Scene, scene_source: &str) -> Result<()> {
-    let rev = option_env!("TISSUE_GIT_REVISION").filter(|r| !r.is_empty());
-    write_json(
-        &out.join("meta.json"),
-        &Meta {
-            program: "tissue",
-            version: env!("CARGO_PKG_VERSION"),
-            git_revision: rev,
-            crates: [
-                ("rand", env!("TISSUE_LOCKED_RAND")),
-                ("rand_distr", env!("TISSUE_LOCKED_RAND_DISTR")),
-                ("spade", env!("TISSUE_LOCKED_SPADE")),
-            ]
-            .into_iter()
-            .filter(|(_, v)| !v.is_empty())
-            .collect(),
-            seed: scene.seed,
-            scene_hash: format!("{:016x}", fnv1a(scene.to_toml().as_bytes())),
-            date_utc: utc_now(),
-            scene_source,
-            command_line: std::env::args().collect(),
-        },
-    )
-}
 
 /// Set by SIGINT or SIGTERM (the CLI installs the handler): the running
 /// loop checkpoints at the next step and stops, marking the run
@@ -208,9 +90,9 @@ pub fn resume_run(run_dir: &Path, options: RunOptions) -> Result<(Summary, Obser
     let status = std::fs::read_to_string(run_dir.join("summary.json"))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v["status"].as_str().map(str::to_string));
-    match status.as_deref() {
-        Some("incomplete" | "interrupted") => {}
+        .and_then(|v| serde_json::from_value::<Status>(v["status"].clone()).ok());
+    match status {
+        Some(s) if s.resumable() => {}
         Some(other) => bail!(
             "{}: the run is {other}, there is nothing to resume",
             run_dir.display()
@@ -316,10 +198,10 @@ fn drive(
     }
     let stopped = matches!(result, Ok(Outcome::Stopped));
     let status = match (&result, stopped, interrupted) {
-        (Err(_), _, _) => "failed",
-        (_, true, true) => "interrupted",
-        (_, true, false) => "incomplete",
-        _ => "complete",
+        (Err(_), _, _) => Status::Failed,
+        (_, true, true) => Status::Interrupted,
+        (_, true, false) => Status::Incomplete,
+        _ => Status::Complete,
     };
     let model = sim.model();
     let box_sides = [model.periodic_box().lx(), model.periodic_box().ly()];
@@ -362,80 +244,15 @@ fn drive(
         wall,
     );
     summary.status = status;
-    if status == "failed" {
+    if status == Status::Failed {
         summary.last_valid_step = sim.last_valid().map(|v| v.step);
     }
     write_json(&out.join("summary.json"), &summary)?;
-    if status == "complete" {
+    if status == Status::Complete {
         // The checkpoint of a finished run is stale; the summary is written.
         let _ = std::fs::remove_file(out.join("checkpoint.json"));
     }
     Ok((summary, observables))
-}
-
-fn summarise(
-    scene: &Scene,
-    sim: &Simulation,
-    observables: ObservablesSummary,
-    error: Option<RunError>,
-    [relax_seconds, loop_seconds]: [f64; 2],
-    threads: usize,
-    wall: Instant,
-) -> Summary {
-    let model = sim.model();
-    let steps = sim.steps_done();
-    let n = model.n_cells();
-    let relaxation: BTreeMap<String, u64> = sim
-        .relax_counters()
-        .iter()
-        .map(|(k, v)| (k.clone(), *v))
-        .collect();
-    let counters: BTreeMap<String, u64> = model
-        .counters()
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v - relaxation.get(k).copied().unwrap_or(0)))
-        .collect();
-    let t1 = counters.get("t1_count").copied().unwrap_or(0);
-    let duration = steps as f64 * scene.run.dt;
-    // Rates over zero steps are reported as 0, not NaN.
-    let per_step = |x: f64| if steps > 0 { x / steps as f64 } else { 0.0 };
-    Summary {
-        status: if error.is_some() {
-            "failed"
-        } else {
-            "complete"
-        },
-        error: error.map(|e| e.to_string()),
-        last_valid_step: None,
-        model: scene.model.kind.name(),
-        n_cells: n,
-        n_dof: model.n_dof(),
-        dt: scene.run.dt,
-        steps,
-        duration,
-        relax_steps: scene.relax_steps(),
-        wall_seconds: wall.elapsed().as_secs_f64(),
-        relax_seconds,
-        loop_seconds,
-        steps_per_second: if loop_seconds > 0.0 {
-            steps as f64 / loop_seconds
-        } else {
-            0.0
-        },
-        microseconds_per_cell_step: per_step(1e6 * loop_seconds / n as f64),
-        threads,
-        counters,
-        relaxation,
-        capped_steps: sim.split_steps().0,
-        substeps: sim.split_steps().1,
-        fold_episodes: sim.fold_episodes().episodes,
-        longest_fold: sim.fold_episodes().longest_steps as f64 * scene.run.dt,
-        t1_rate: per_step(t1 as f64 / (n as f64 * scene.run.dt)),
-        energy_per_cell: model.shape_energy() / n as f64,
-        mean_shape_index: model.mean_shape_index(),
-        observables,
-        cycling: sim.cycling().map(|c| c.summary(duration, model)),
-    }
 }
 
 /// A progress bar on stderr that appears only after two seconds and only on

@@ -35,8 +35,8 @@
 //! every step (`refusals`). A dying cell never ready stays dying; the
 //! summary says how many are dying at the end and the oldest one's age.
 
-use crate::drive::ActiveDrive;
-use crate::noise::{Purpose, Stream};
+use crate::dynamics::drive::ActiveDrive;
+use crate::dynamics::noise::{Purpose, Stream};
 use crate::scene::CyclingSection;
 use rand::Rng;
 use serde::{Deserialize, Serialize};

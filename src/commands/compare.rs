@@ -5,15 +5,18 @@
 //! plots. A scene without `[observe.dynamics]` gets the default one: the
 //! table is about those observables.
 
+use super::{failure, fresh_out, input_error};
+use crate::dynamics::Simulation;
+use crate::io::plot::{write_plot, Plot, Series};
+use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::observe::write::log10_points;
-use crate::output::{create_run_dir, write_atomic, write_json};
-use crate::plot::{write_plot, Plot, Series};
-use crate::run::{run_scene_with, RunOptions};
+use crate::runner::{run_scene_with, RunOptions, Status};
 use crate::scene::{DynamicsSection, Scene};
-use crate::simulation::Simulation;
 use anyhow::Result;
 use serde::Serialize;
 use std::path::Path;
+use std::path::PathBuf;
+use std::process::ExitCode;
 
 /// One row of the comparison table.
 #[derive(Clone, Debug, Serialize)]
@@ -25,7 +28,7 @@ pub struct Row {
     /// Model.
     pub model: &'static str,
     /// `complete` or `failed`.
-    pub status: &'static str,
+    pub status: Status,
     /// tau_alpha (drift removed), when reached.
     pub tau_alpha: Option<f64>,
     /// D (drift removed), when fitted.
@@ -136,4 +139,53 @@ pub fn table(rows: &[Row]) -> String {
         ));
     }
     t
+}
+
+/// Arguments of `tissue compare`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene files (TOML), at least one.
+    #[arg(required = true)]
+    scenes: Vec<PathBuf>,
+    /// Output directory (must not exist or be empty); default runs/compare-<UTC time>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override a field in every scene (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+/// Runs `tissue compare`.
+pub fn main(args: Args) -> ExitCode {
+    let out = match fresh_out(args.out, "compare") {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
+    let mut runs = Vec::new();
+    for path in &args.scenes {
+        let scene = match Scene::from_file(path, &args.set) {
+            Ok(s) => with_dynamics(s),
+            Err(e) => return input_error(e),
+        };
+        let sim = match Simulation::new(&scene) {
+            Ok(sim) => sim,
+            Err(e) => return input_error(format!("{}: {e}", path.display())),
+        };
+        let name = path
+            .file_stem()
+            .map_or("scene".into(), |s| s.to_string_lossy().to_string());
+        runs.push((name, scene, sim));
+    }
+    match compare(runs, &out) {
+        Ok(rows) => {
+            print!("{}", table(&rows));
+            println!("results in {}", out.display());
+            if rows.iter().any(|r| r.status != Status::Complete) {
+                eprintln!("error: a run failed (see its summary.json)");
+                return ExitCode::from(1);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => failure(e),
+    }
 }

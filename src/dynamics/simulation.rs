@@ -18,14 +18,14 @@
 //! every `run.sanity_every` steps, deferred to the next step with settled
 //! topology (see [`Tissue::after_step`]); a run ends on a settled topology.
 
-use crate::bridge::{split, MAX_SUBSTEPS};
 use crate::cycling::{Cycling, SingleKind};
-use crate::drive::{ActiveDrive, ThermalDrive};
-use crate::integrator::{euler_displacement, heun_correction, Integrator};
-use crate::noise::{Purpose, Stream};
+use crate::dynamics::bridge::{split, MAX_SUBSTEPS};
+use crate::dynamics::drive::{ActiveDrive, ThermalDrive};
+use crate::dynamics::integrator::{euler_displacement, heun_correction, Integrator};
+use crate::dynamics::noise::{Purpose, Stream};
+use crate::io::trajectory::TrajectoryWriter;
 use crate::observe::{Observables, Observers};
 use crate::scene::{CyclingSection, ModelKind, MotilityRule, Scene, SceneError};
-use crate::trajectory::TrajectoryWriter;
 use rand::Rng;
 use std::path::Path;
 use thiserror::Error;
@@ -612,7 +612,7 @@ impl Simulation {
 
     /// Step `step` as `m` sub-steps of `dt / m` (the displacement cap): the
     /// step's thermal and polarity increments are split by a Brownian
-    /// bridge ([`crate::bridge`]), so their sums, and the noise statistics,
+    /// bridge ([`crate::dynamics::bridge`]), so their sums, and the noise statistics,
     /// are those of the unsplit step. Within a sub-step the move is cut
     /// further where the velocities grow (at most [`MAX_SUBSTEPS`] moves
     /// per sub-step), the sub-step's noise shared in proportion to time: a

@@ -20,7 +20,7 @@
 //! so a killed run leaves only whole chunks (the frames of the chunk in
 //! progress are lost). The box is in `final/box.npy` and `scene.toml`.
 
-use crate::output::{read_npy, write_npy};
+use crate::io::run_dir::{read_npy, write_npy};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 use tissue_models::{Tissue, Vec2};

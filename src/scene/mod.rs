@@ -11,7 +11,7 @@ use thiserror::Error;
 
 /// The default scene (`configs/avm.toml`), embedded so that `tissue run`
 /// needs no file.
-pub const DEFAULT_SCENE: &str = include_str!("../configs/avm.toml");
+pub const DEFAULT_SCENE: &str = include_str!("../../configs/avm.toml");
 
 /// Smallest tissue accepted. Random Voronoi cells at unit density reach a
 /// diameter of about 2, and a cell must stay within half a box of its first
@@ -169,7 +169,7 @@ impl CyclingSection {
     }
 }
 
-/// `[trajectory]`: frames written in chunks (see `tissue::trajectory`).
+/// `[trajectory]`: frames written in chunks (see `tissue::io::trajectory`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrajectorySection {
@@ -312,9 +312,9 @@ pub struct RunSection {
     #[serde(default = "defaults::sanity_every")]
     pub sanity_every: u64,
     /// `"euler"` (Euler-Maruyama, default) or `"heun"` (stochastic Heun);
-    /// see `tissue::integrator`.
+    /// see `tissue::dynamics::integrator`.
     #[serde(default = "defaults::integrator")]
-    pub integrator: crate::integrator::Integrator,
+    pub integrator: crate::dynamics::integrator::Integrator,
     /// Largest move of a degree of freedom in one step (>= 0, default 0 =
     /// no cap): a step whose moves exceed it is split into equal Euler
     /// sub-steps, its noise increments by a Brownian bridge (for stiff
@@ -329,7 +329,7 @@ pub struct RunSection {
     /// How long a fold the vertex models' repair has not undone may last
     /// (time units, >= 0, default 0.5): a fold that lasts longer fails the
     /// run at once, and sanity checks due while one lasts wait for it (see
-    /// `tissue::simulation`). 0 fails the run at the first repair pass that
+    /// `tissue::dynamics`). 0 fails the run at the first repair pass that
     /// leaves a fold.
     #[serde(default = "defaults::fold_grace")]
     pub fold_grace: f64,
@@ -390,8 +390,8 @@ mod defaults {
     pub fn sanity_every() -> u64 {
         1000
     }
-    pub fn integrator() -> crate::integrator::Integrator {
-        crate::integrator::Integrator::Euler
+    pub fn integrator() -> crate::dynamics::integrator::Integrator {
+        crate::dynamics::integrator::Integrator::Euler
     }
     pub fn fold_grace() -> f64 {
         0.5
@@ -583,7 +583,9 @@ impl Scene {
         non_negative("run.checkpoint_seconds", self.run.checkpoint_seconds)?;
         non_negative("run.max_move", self.run.max_move)?;
         non_negative("run.fold_grace", self.run.fold_grace)?;
-        if self.run.max_move > 0.0 && self.run.integrator != crate::integrator::Integrator::Euler {
+        if self.run.max_move > 0.0
+            && self.run.integrator != crate::dynamics::integrator::Integrator::Euler
+        {
             return Err(invalid(
                 "run.max_move",
                 self.run.max_move,

@@ -1,0 +1,144 @@
+//! `tissue run [SCENE]`: one scene (or its replicas) into a run directory,
+//! or a stopped run continued from its checkpoint (`--resume`).
+
+use super::{failure, fresh_out, input_error, load};
+use crate::dynamics::Simulation;
+use crate::runner::replicas;
+use crate::runner::{resume_run, run_scene, RunOptions, Status, Summary, INTERRUPTED};
+use crate::scene::Scene;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Arguments of `tissue run`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (TOML).
+    scene: Option<PathBuf>,
+    /// Output directory (must not exist or be empty); default runs/<model>-<UTC time>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override a scene field, for example --set model.s0=3.9 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Continue the stopped or interrupted run in this directory from its
+    /// checkpoint (no scene, --out or --set with it).
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scene", "out", "set"])]
+    resume: Option<PathBuf>,
+    /// Stop after this step of the run proper, with a checkpoint, to be
+    /// continued with --resume (runs in pieces; status `incomplete`).
+    #[arg(long, value_name = "STEP")]
+    stop_after: Option<u64>,
+}
+
+/// Runs `tissue run`.
+pub fn main(args: Args) -> ExitCode {
+    let options = RunOptions {
+        threads: None,
+        stop_after: args.stop_after,
+    };
+    if let Some(run_dir) = args.resume {
+        return match resume_run(&run_dir, options) {
+            Ok((s, _)) => report(&s, &run_dir),
+            Err(e) => input_error(format!("{e:#}")),
+        };
+    }
+    let (scene, source) = match load(args.scene.as_deref(), &args.set) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    let out = match fresh_out(args.out, scene.model.kind.name()) {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
+    if scene.run.replicas > 1 {
+        return run_replicas(&scene, &out, &source);
+    }
+    let sim = match Simulation::new(&scene) {
+        Ok(sim) => sim,
+        Err(e) => return input_error(e),
+    };
+    match run_scene(&scene, sim, &out, &source, options) {
+        Ok(s) => report(&s, &out),
+        Err(e) => failure(e),
+    }
+}
+
+/// The short human summary of a run, and its exit status: 0 complete or
+/// stopped as asked, 1 failed, 130 interrupted.
+fn report(s: &Summary, out: &Path) -> ExitCode {
+    println!(
+        "{}: {} cells, {} steps of dt = {} in {:.2} s ({:.0} steps/s, {:.3} us per cell-step), {} T1s",
+        s.model,
+        s.n_cells,
+        s.steps,
+        s.dt,
+        s.loop_seconds,
+        s.steps_per_second,
+        s.microseconds_per_cell_step,
+        s.counters.get("t1_count").copied().unwrap_or(0)
+    );
+    println!(
+        "end: energy per cell {:.5}, mean shape index {:.4}",
+        s.energy_per_cell, s.mean_shape_index
+    );
+    println!("results in {}", out.display());
+    match s.status {
+        Status::Failed => {
+            eprintln!(
+                "error: the run failed: {}",
+                s.error.as_deref().unwrap_or("?")
+            );
+            ExitCode::from(1)
+        }
+        Status::Interrupted => {
+            eprintln!(
+                "interrupted after step {}; continue with: tissue run --resume {}",
+                s.steps,
+                out.display()
+            );
+            ExitCode::from(130)
+        }
+        Status::Incomplete => {
+            println!(
+                "stopped after step {} as asked; continue with: tissue run --resume {}",
+                s.steps,
+                out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Status::Complete => ExitCode::SUCCESS,
+    }
+}
+
+/// `tissue run` of a scene with `run.replicas > 1`.
+fn run_replicas(scene: &Scene, out: &Path, source: &str) -> ExitCode {
+    let sims = match replicas::build(scene) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    match replicas::run_replicas(scene, sims, out, source) {
+        Ok(failed) => {
+            println!(
+                "{}: {} replicas of {} cells, {} failed; results in {}",
+                scene.model.kind.name(),
+                scene.run.replicas,
+                scene.model.n_cells,
+                failed,
+                out.display()
+            );
+            if failed > 0 {
+                eprintln!("error: {failed} replicas failed (see their summary.json)");
+                return ExitCode::from(1);
+            }
+            if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                eprintln!(
+                    "interrupted: each replica is checkpointed; continue one with tissue run --resume {}/replicas/rNNN",
+                    out.display()
+                );
+                return ExitCode::from(130);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => failure(e),
+    }
+}

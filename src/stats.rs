@@ -1,0 +1,59 @@
+//! What several commands share: mean and standard error, the least-squares
+//! line, and the seeds of replicas.
+
+use crate::dynamics::noise::{Purpose, Stream};
+use rand::RngCore;
+use serde::Serialize;
+
+/// The seed of replica `r` (63 bits, so that TOML, whose integers are
+/// signed 64-bit, can hold it in the replica's `scene.toml`).
+pub fn replica_seed(seed: u64, r: u32) -> u64 {
+    if r == 0 {
+        seed
+    } else {
+        Stream::new(seed, 0, u64::from(r), Purpose::ReplicaSeed).next_u64() >> 1
+    }
+}
+
+/// Mean and standard error of the mean (0 for a single value).
+#[derive(Clone, Debug, Serialize)]
+pub struct MeanSe {
+    /// Mean.
+    pub mean: f64,
+    /// Standard error of the mean.
+    pub se: f64,
+    /// Number of replicas that had the value.
+    pub n: usize,
+}
+
+/// Mean and standard error of `values` (`None` when empty).
+pub fn mean_se(values: &[f64]) -> Option<MeanSe> {
+    let n = values.len();
+    if n == 0 {
+        return None;
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let se = if n > 1 {
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64 / n as f64).sqrt()
+    } else {
+        0.0
+    };
+    Some(MeanSe { mean, se, n })
+}
+
+/// Least-squares slope and intercept of `y` against `x` (`None` for fewer
+/// than two points or all `x` equal).
+pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
+    let n = x.len() as f64;
+    if x.len() < 2 {
+        return None;
+    }
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxx: f64 = x.iter().map(|v| (v - mx).powi(2)).sum();
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let slope = sxy / sxx;
+    Some((slope, my - slope * mx))
+}
