@@ -13,6 +13,8 @@ use tissue::dynamics::drive::ActiveDrive;
 use tissue::dynamics::integrator::euler_displacement;
 use tissue::dynamics::Simulation;
 use tissue::scene::{DynamicsSection, Scene, StressSection};
+use tissue::trigger::Trigger;
+use tissue_models::Tissue;
 use tissue_models::Vec2;
 
 fn scene(dynamics: bool, stress: bool) -> Scene {
@@ -56,6 +58,7 @@ fn observers(c: &mut Criterion) {
     let mut drive = ActiveDrive::new(sc.model.v0, sc.model.dr, sc.seed, model.cell_tags());
     let n = model.n_dof();
     let (mut v, mut d) = (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
+    let topology = Trigger::every_time(sc.t1.interval, sc.run.dt);
     let mut step = 0u64;
     group.bench_function("bare model and drive", |b| {
         pool.install(|| {
@@ -65,7 +68,7 @@ fn observers(c: &mut Criterion) {
                 euler_displacement(&v, sc.run.dt, &mut d);
                 model.displace(&d).expect("finite");
                 drive.advance(step, sc.run.dt, 1, model.cell_tags());
-                model.after_step(step);
+                model.after_step(topology.fires(step));
             })
         })
     });

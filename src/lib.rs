@@ -11,3 +11,4 @@ pub mod observe;
 pub mod runner;
 pub mod scene;
 pub mod stats;
+pub mod trigger;

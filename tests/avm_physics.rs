@@ -3,6 +3,7 @@
 
 use tissue::dynamics::Simulation;
 use tissue::scene::{Scene, DEFAULT_SCENE};
+use tissue_models::Tissue;
 
 fn scene(overrides: &[&str]) -> Scene {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();

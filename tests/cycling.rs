@@ -8,7 +8,9 @@ mod common;
 use common::tissue;
 use tissue::cycling::{event_times, tracer_tags};
 use tissue::dynamics::Simulation;
+use tissue::io::run_dir::read_npy;
 use tissue::scene::Scene;
+use tissue_models::Tissue;
 
 /// A cycling scene of 300 cells: the vertex models at the stress
 /// rate, `tau_delta = 30` (100 times the paper's fastest, 10 events per
@@ -65,7 +67,7 @@ fn invariants_hold_after_every_step_of_fast_cycling() {
                     let a = a.unwrap_or_else(|| panic!("{kind}: tracer {t} gone at step {step}"));
                     assert_eq!(m.targets(a), (a0, p0), "{kind}: tracer {t} cycled");
                 }
-                if step % scene.t1_interval_steps() == 0 {
+                if step % scene.interval_steps(scene.t1.interval) == 0 {
                     m.sanity_check()
                         .unwrap_or_else(|e| panic!("{kind} seed {seed} step {step}: {e}"));
                 }
@@ -169,7 +171,28 @@ fn every_model_sees_the_same_schedule() {
         assert_eq!(c["target_area_end"].as_f64(), Some(300.0));
         let expected = event_times(4, 300.0 / 300.0, 20.0);
         assert_eq!(apoptosis_times, expected, "{kind}");
-        assert!(summary["tau_alpha"].is_number() || summary["tau_alpha_note"].is_string());
+        // tau_alpha of the tracers agrees with their Q(t): where it is
+        // reported, Q crosses 1/e there; where it is not, Q stays above.
+        let (_, lag) = read_npy::<f64>(&out.join("observables/lag.npy")).unwrap();
+        let (_, q) = read_npy::<f64>(&out.join("observables/overlap_com_removed.npy")).unwrap();
+        let e = (-1.0f64).exp();
+        match summary["tau_alpha"].as_f64() {
+            Some(tau) => {
+                assert!(
+                    lag.iter().zip(&q).all(|(l, q)| *l >= tau || *q > e),
+                    "{kind}"
+                );
+                assert!(
+                    lag.iter().zip(&q).any(|(l, q)| *l >= tau && *q < e),
+                    "{kind}"
+                );
+            }
+            None => {
+                assert!(q.iter().all(|q| *q > e), "{kind}: {q:?}");
+                let note = summary["tau_alpha_note"].as_str().unwrap();
+                assert!(note.starts_with("not reached"), "{kind}: {note}");
+            }
+        }
         schedules.push(apoptosis_times);
     }
     assert_eq!(schedules[0], schedules[1]);
@@ -237,38 +260,4 @@ fn analyze_follows_the_tracers_of_a_cycling_run() {
         .map(|f| f.tags.len())
         .collect::<std::collections::BTreeSet<_>>();
     assert!(sizes.len() > 1, "every frame has {sizes:?} cells");
-}
-
-/// `run.fold_grace`: the grace only decides when a fold the repair has not
-/// undone fails the run, never the dynamics. With grace 0 the AVM at
-/// tau_delta = 30 (seed 2) fails at the first pass that leaves a fold,
-/// naming it; with the default 0.5 time units the same trajectory goes on
-/// past that step (those folds were undone by the motion within the grace).
-#[test]
-fn fold_grace_decides_when_a_lasting_fold_fails_the_run() {
-    let outcome = |grace: &str| {
-        let mut scene = scene("avm", 2, 100.0);
-        scene = Scene::from_text(
-            &scene.to_toml(),
-            "test",
-            &[
-                format!("run.fold_grace={grace}"),
-                "run.sanity_every=100".into(),
-            ],
-        )
-        .unwrap();
-        let mut sim = Simulation::new(&scene).unwrap();
-        sim.relax(&mut |_| {}).unwrap();
-        let result = sim.run(&mut |_| tissue::dynamics::Control::Continue);
-        (result.err(), sim.steps_done(), sim.fold_episodes())
-    };
-    let (strict, strict_steps, _) = outcome("0");
-    let strict = strict.expect("this scene meets a fold the repair leaves within 100 time units");
-    assert!(strict.to_string().contains("not simple"), "{strict}");
-    let (_, lenient_steps, folds) = outcome("0.5");
-    assert!(
-        lenient_steps > strict_steps,
-        "grace 0.5 stopped at step {lenient_steps}, grace 0 at {strict_steps}"
-    );
-    assert!(folds.episodes >= 1 && folds.longest_steps < 50, "{folds:?}");
 }

@@ -3,9 +3,9 @@
 //! disabled (threshold 0), so nothing but the ODE is integrated. Theory:
 //! Euler's global error is O(dt), Heun's O(dt^2).
 
-use tissue::dynamics::Simulation;
+use tissue::dynamics::{Simulation, State};
 use tissue::scene::{Scene, DEFAULT_SCENE};
-use tissue_models::Vec2;
+use tissue_models::{Tissue, Vec2};
 
 fn scene(integrator: &str, dt: f64, horizon: f64) -> Scene {
     let o: Vec<String> = [
@@ -31,14 +31,10 @@ fn scene(integrator: &str, dt: f64, horizon: f64) -> Scene {
 
 /// Vertex positions after `horizon` with step `dt` and `integrator`, all
 /// from one state: a Voronoi start (10 Lloyd steps) relaxed for 0.5 time
-/// units, so that no edge is near zero length, handed over as a checkpoint.
-fn positions(start: &str, integrator: &str, dt: f64, horizon: f64) -> Vec<Vec2> {
+/// units, so that no edge is near zero length, its state cloned.
+fn positions(start: &State, integrator: &str, dt: f64, horizon: f64) -> Vec<Vec2> {
     let sc = scene(integrator, dt, horizon);
-    let mut sim = Simulation::resume(
-        &sc,
-        serde_json::from_str(start).unwrap(),
-        std::path::Path::new("."),
-    );
+    let mut sim = Simulation::resume(&sc, start.clone(), None);
     for step in 1..=sc.steps() {
         sim.step(step).unwrap();
     }
@@ -76,7 +72,7 @@ fn euler_is_first_order_and_heun_second_order() {
     let l = 6.0;
     let mut sim = Simulation::new(&scene("euler", 0.01, horizon)).unwrap();
     sim.relax(&mut |_| {}).unwrap();
-    let start = serde_json::to_string(&sim.checkpoint()).unwrap();
+    let start = sim.checkpoint().clone();
     let positions = |integrator: &str, dt: f64| positions(&start, integrator, dt, horizon);
     let reference = positions("heun", 0.02 / 64.0);
     for (integrator, expected) in [("euler", 1.0), ("heun", 2.0)] {
@@ -153,7 +149,8 @@ fn displacement_cap_survives_a_stiff_case() {
         !plain_ok,
         "plain Euler survived: the case is not stiff enough to test the cap"
     );
-    let (capped_ok, (capped, substeps), steps) = run("0.002");
+    let (capped_ok, split, steps) = run("0.002");
+    let (capped, substeps) = (split.capped_steps, split.substeps);
     assert!(capped_ok, "the capped run failed");
     assert!(
         capped > 0 && substeps > capped,

@@ -1,21 +1,45 @@
 //! Physics of one tissue state, independent of how it is driven or observed.
 //!
-//! * [`periodic_box`]: the periodic simulation box and minimum-image vectors.
-//! * [`polygon`]: area, perimeter and centroid of a polygon with their analytic
-//!   gradients (the formulas of `MODEL_SPEC.md`).
-//! * [`delaunay`]: the periodic Delaunay triangulation of cell centres (spade with
-//!   ghost images) and its dual Voronoi tessellation.
-//! * [`vertex_mesh`]: the vertex-model mesh: topology with stable cell tags,
-//!   shape forces, centroid motility, T1 transitions and a `sanity_check`.
-//! * [`tissue`]: the trait through which the shared layer drives a model.
+//! Layers, bottom up (a module imports only those above it in this list;
+//! none imports back, and this crate never depends on the shared layer, the
+//! `tissue` crate):
 //!
-//! This crate never depends on the shared layer (the `tissue` crate).
+//! * [`periodic_box`]: the periodic simulation box and minimum-image vectors.
+//! * [`polygon`]: area, perimeter and centroid of a polygon with their
+//!   analytic gradients.
+//! * [`shape`]: the shape-energy moduli and per-cell targets every model
+//!   shares.
+//! * [`error`]: what can go wrong, as matchable types (broken invariants,
+//!   non-finite moves, refused cycling edits).
+//! * [`delaunay`]: the periodic Delaunay triangulation of cell centres
+//!   (spade with ghost images), its dual Voronoi adjacency, and its upkeep
+//!   under motion (in-circle test, flips).
+//! * [`vertex_mesh`]: the vertex-model mesh: topology with stable cell tags,
+//!   cell-list editing primitives, shape forces, centroid motility, T1
+//!   transitions and fold repair, division and removal, stress, and a
+//!   `sanity_check` of every invariant.
+//! * [`tissue`]: the trait of the operations every model has.
+//! * [`vertex_model`], [`voronoi_model`]: the two geometries as [`Tissue`]s.
+//! * [`model`]: the closed set of models, [`Model`], which the shared layer
+//!   holds, clones and checkpoints.
+//!
+//! Design notes. Topology is stored without geometry (as spade does): `u32`
+//! handles into structure-of-arrays storage, positions beside them; the
+//! only topology edits of the vertex mesh are T1 flips, divisions and
+//! removals, each of which either keeps every invariant of `sanity_check`
+//! or is refused with the mesh unchanged. The force pass computes per-cell
+//! geometry first and gathers the three cells' contributions per vertex
+//! (race-free, as cellGPU does), in parallel chunks whose results do not
+//! depend on the thread count.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod delaunay;
+pub mod error;
+pub mod model;
 pub mod periodic_box;
 pub mod polygon;
+pub mod shape;
 pub mod tissue;
 pub mod vertex_mesh;
 pub mod vertex_model;
@@ -24,5 +48,7 @@ pub mod voronoi_model;
 /// A 2D vector of `f64` (positions, displacements, forces).
 pub type Vec2 = nalgebra::Vector2<f64>;
 
+pub use error::{CyclingRefusal, MeshError, ModelError};
+pub use model::Model;
 pub use periodic_box::PeriodicBox;
-pub use tissue::{CyclingRefusal, Division, ModelError, Tissue};
+pub use tissue::{Division, Snapshot, Tissue};

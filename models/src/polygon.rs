@@ -1,4 +1,4 @@
-//! Polygon geometry and its analytic gradients (`MODEL_SPEC.md`, "Shape energy").
+//! Polygon geometry and its analytic gradients.
 //!
 //! All functions take vertex positions in one common frame (for a cell of a
 //! periodic tissue: minimum-image vectors relative to one of its own vertices),
@@ -92,8 +92,8 @@ pub fn centroid_pull(
     ds_n / (6.0 * area) - area_gradient(prev, next) * (n.dot(&centroid) / area)
 }
 
-/// `A sigma` of one cell for the tissue stress (`MODEL_SPEC.md`, "Tissue
-/// stress"): `-Pi A I + T sum_e l_e (x) l_e / |l_e|` as `[xx, xy, yy]`, with
+/// `A sigma` of one cell for the tissue stress:
+/// `-Pi A I + T sum_e l_e (x) l_e / |l_e|` as `[xx, xy, yy]`, with
 /// tension `T` and pressure `Pi` of the cell and `v` its polygon.
 pub fn area_weighted_stress(v: &[Vec2], tension: f64, pressure: f64) -> [f64; 3] {
     let n = v.len();

@@ -5,84 +5,8 @@
 //! self-propulsion vectors per cell, asks for deterministic velocities of the
 //! degrees of freedom, moves them, and lets the model repair its topology.
 
+use crate::error::{CyclingRefusal, ModelError};
 use crate::{PeriodicBox, Vec2};
-use thiserror::Error;
-
-/// A model's state became invalid; the message names the cell, edge or
-/// vertex and the cause.
-#[derive(Debug, Error, Clone, PartialEq)]
-pub enum ModelError {
-    /// An invariant of the mesh or triangulation broke.
-    #[error(transparent)]
-    Mesh(#[from] crate::vertex_mesh::MeshError),
-    /// A degree of freedom was moved to a non-finite position.
-    #[error("degree of freedom {index} moved to a non-finite position ({x}, {y})")]
-    NonFinite {
-        /// Index of the degree of freedom.
-        index: usize,
-        /// x after the move.
-        x: f64,
-        /// y after the move.
-        y: f64,
-    },
-}
-
-/// The error for the first degree of freedom whose move in `displacement`
-/// is not finite (from `positions`), if any: every model's `displace` checks
-/// this before it moves anything.
-pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<(), ModelError> {
-    match displacement
-        .iter()
-        .enumerate()
-        .find(|(_, d)| !(d.x.is_finite() && d.y.is_finite()))
-    {
-        Some((index, d)) => {
-            let r = positions[index] + d;
-            Err(ModelError::NonFinite {
-                index,
-                x: r.x,
-                y: r.y,
-            })
-        }
-        None => Ok(()),
-    }
-}
-
-/// Why a cell-cycling operation was not performed; the state is unchanged.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
-pub enum CyclingRefusal {
-    /// A vertex-model triangle has no two non-adjacent edges to divide across.
-    #[error("the cell is a triangle: it has no two non-adjacent edges")]
-    TooFewSides,
-    /// The two edges chosen for a division share a vertex.
-    #[error("the two division edges are adjacent")]
-    AdjacentEdges,
-    /// The cells around the edit are not distinct (a tiny periodic box).
-    #[error("the cells around the cell are not distinct")]
-    DegenerateCells,
-    /// The edit would fold (invert or make non-simple) a cell.
-    #[error("the edit would fold a cell")]
-    WouldFold,
-    /// Every edge pair would give a daughter less than
-    /// `MIN_DAUGHTER_FRACTION` of the parent's area.
-    #[error("every division would cut off a sliver")]
-    Sliver,
-    /// Only triangles are removed from a vertex mesh.
-    #[error("the cell is not a triangle")]
-    NotATriangle,
-    /// A neighbour of the removed triangle is itself a triangle and would be
-    /// left with two sides.
-    #[error("a neighbour is a triangle")]
-    NeighbourTooSmall,
-    /// No edge of a dying vertex-model cell could be flipped to make it a
-    /// triangle (each T1 would fold a cell or leave a neighbour with two
-    /// sides).
-    #[error("no edge of the cell can be flipped to make it a triangle")]
-    NoT1,
-    /// The triangulation of the new centres could not be built.
-    #[error("the new centres could not be triangulated")]
-    Triangulation,
-}
 
 /// What one division did.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -127,14 +51,15 @@ pub trait Tissue: Send {
     fn velocities(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]);
     /// Moves every degree of freedom; fails if a position is not finite.
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError>;
-    /// Called after every step (`step` counts from 1); keeps the topology
-    /// valid (T1s when due, triangulation repair). Returns whether the
-    /// topology is settled now: a vertex model maintains it every `t_T1`
-    /// only, and between two passes an edge may be shorter than the
-    /// threshold or have passed through zero length (a neighbour exchange
-    /// not yet performed), so its full checks are meaningful only on the
-    /// steps where this returns `true`.
-    fn after_step(&mut self, step: u64) -> bool;
+    /// Called after every step; `pass_due` says whether the scheduled
+    /// topology pass (the vertex models' T1 pass every `t_T1`, a trigger of
+    /// the shared layer) falls on this step. Returns whether the topology
+    /// is settled now: between two passes of a vertex model an edge may be
+    /// shorter than the threshold or have passed through zero length (a
+    /// neighbour exchange not yet performed), so its full checks are
+    /// meaningful only on the steps where this returns `true`. A Voronoi
+    /// model repairs its triangulation at every move and is always settled.
+    fn after_step(&mut self, pass_due: bool) -> bool;
     /// Topology maintenance now, whatever the schedule (relaxation runs it
     /// every step).
     fn maintain_topology(&mut self);
@@ -161,11 +86,8 @@ pub trait Tissue: Send {
     }
     /// The state as arrays, for output.
     fn snapshot(&self) -> Snapshot;
-    /// The whole state, for a checkpoint ([`ModelState::into_tissue`]
-    /// gives the model back, bit for bit).
-    fn state(&self) -> ModelState;
 
-    // Cell cycling (`MODEL_SPEC.md`, "Cell cycling"): the protocol lives in
+    // Cell cycling: the protocol lives in
     // the shared layer, these are the geometry's operations. Cell indices
     // change: a division appends the daughter as the last cell; a removal
     // moves the last cell into the removed one's index (`Vec::swap_remove`),
@@ -180,12 +102,11 @@ pub trait Tissue: Send {
     /// targets. `choice` in `[0, 1)` is the random choice: the edge pair
     /// (vertex models; the next pairs in order are tried when one would
     /// fold a cell) or the axis angle `2 pi choice` (Voronoi models, whose
-    /// centres move `separation / 2` either way along it).
+    /// centres move half their division distance either way along it).
     fn divide(
         &mut self,
         cell: usize,
         choice: f64,
-        separation: f64,
         new_tag: u64,
     ) -> Result<Division, CyclingRefusal>;
     /// Topology maintenance of the cells `cells` alone, called every step
@@ -200,23 +121,4 @@ pub trait Tissue: Send {
     /// index `cell`. A vertex model first makes the cell a triangle by T1s
     /// on its shortest edges, then merges its three vertices.
     fn remove(&mut self, cell: usize) -> Result<Vec2, CyclingRefusal>;
-}
-
-/// The whole state of a model, serialisable, for checkpoints.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-pub enum ModelState {
-    /// A vertex model (AVM, TVM).
-    Vertex(crate::vertex_model::VertexModel),
-    /// A Voronoi model (SPV).
-    Voronoi(crate::voronoi_model::VoronoiModel),
-}
-
-impl ModelState {
-    /// The model again.
-    pub fn into_tissue(self) -> Box<dyn Tissue> {
-        match self {
-            ModelState::Vertex(m) => Box::new(m),
-            ModelState::Voronoi(m) => Box::new(m),
-        }
-    }
 }

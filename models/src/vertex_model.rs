@@ -2,25 +2,24 @@
 //! motility rule and T1 protocol. Both the active (AVM) and the thermal (TVM)
 //! vertex models are this type; they differ only in the drive.
 
+use crate::error::{check_finite, CyclingRefusal, ModelError};
 use crate::polygon;
-use crate::tissue::{
-    check_finite, CyclingRefusal, Division, ModelError, ModelState, Snapshot, Tissue,
-};
-use crate::vertex_mesh::forces::{ForceWorkspace, Targets};
+use crate::shape::{ShapeParams, Targets};
+use crate::tissue::{Division, Snapshot, Tissue};
+use crate::vertex_mesh::forces::ForceWorkspace;
 use crate::vertex_mesh::t1::T1Stats;
-use crate::vertex_mesh::{Motility, ShapeParams, VertexMesh};
+use crate::vertex_mesh::{Motility, VertexMesh};
 use crate::{PeriodicBox, Vec2};
 
-/// The T1 protocol: every `interval_steps` steps, every edge shorter than
-/// `threshold` is flipped and its new length is `lambda` times the old.
+/// The T1 protocol: at every topology pass (every `t_T1`, scheduled by the
+/// shared layer), every edge shorter than `threshold` is flipped and its
+/// new length is `lambda` times the old.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct T1Protocol {
     /// Edge length below which an edge is flipped (`l_c`, default 0.04).
     pub threshold: f64,
     /// Length factor of the flipped edge (`lambda_T1`, default 2).
     pub lambda: f64,
-    /// Steps between T1 passes (`t_T1 / dt`, at least 1).
-    pub interval_steps: u64,
 }
 
 /// The smallest share of its parent's area a daughter of a vertex-model
@@ -129,12 +128,11 @@ impl Tissue for VertexModel {
         Ok(())
     }
 
-    fn after_step(&mut self, step: u64) -> bool {
-        let due = step % self.t1.interval_steps == 0;
-        if due {
+    fn after_step(&mut self, pass_due: bool) -> bool {
+        if pass_due {
             self.maintain_topology();
         }
-        due
+        pass_due
     }
 
     fn maintain_topology(&mut self) {
@@ -193,10 +191,6 @@ impl Tissue for VertexModel {
         Ok(self.mesh.sanity_check()?)
     }
 
-    fn state(&self) -> ModelState {
-        ModelState::Vertex(self.clone())
-    }
-
     fn snapshot(&self) -> Snapshot {
         let (cell_offsets, cell_vertices) = self.mesh.compressed_cells();
         let mut centres = Vec::new();
@@ -222,7 +216,6 @@ impl Tissue for VertexModel {
         &mut self,
         cell: usize,
         choice: f64,
-        _separation: f64,
         new_tag: u64,
     ) -> Result<Division, CyclingRefusal> {
         let pairs = self.mesh.division_pairs(cell);

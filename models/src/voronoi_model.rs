@@ -1,6 +1,5 @@
 //! The self-propelled Voronoi (SPV) geometry: cell centres are the degrees
-//! of freedom, cells are their periodic Voronoi polygons (`MODEL_SPEC.md`,
-//! "Self-Propelled Voronoi").
+//! of freedom, cells are their periodic Voronoi polygons.
 //!
 //! Forces go through the Voronoi vertices: each is the circumcentre `h` of a
 //! Delaunay triangle `(i, j, k)`; `dE/dh` sums the polygon gradients of the
@@ -15,13 +14,11 @@
 //! rebuilt through spade with ghost images instead (`delaunay_rebuilds`, the
 //! rescue). Either way it is exactly Delaunay after every step.
 
-use crate::delaunay::{circumcentre, PeriodicDelaunay};
+use crate::delaunay::PeriodicDelaunay;
+use crate::error::{check_finite, CyclingRefusal, MeshError, ModelError};
 use crate::polygon::{self, area_gradient, perimeter_gradient};
-use crate::tissue::{
-    check_finite, CyclingRefusal, Division, ModelError, ModelState, Snapshot, Tissue,
-};
-use crate::vertex_mesh::forces::Targets;
-use crate::vertex_mesh::{MeshError, ShapeParams};
+use crate::shape::{ShapeParams, Targets};
+use crate::tissue::{Division, Snapshot, Tissue};
 use crate::{PeriodicBox, Vec2};
 
 /// `dh/db` and `dh/dc` (row-major 2 x 2: `m[r][c] = d h_r / d x_c`) of the
@@ -68,6 +65,9 @@ pub struct VoronoiModel {
     rings: Vec<Vec<(u32, u8)>>,
     rebuilds: u64,
     flips: u64,
+    /// Distance between the two daughter centres of a division (the
+    /// scene's `cycling.division_distance` times `sqrt(A0)`).
+    division_distance: f64,
     /// Per triangle: `dE/dh`, and the Jacobians of `h` for its 3 corners.
     #[serde(skip)]
     de_dh: Vec<Vec2>,
@@ -79,13 +79,14 @@ pub struct VoronoiModel {
 }
 
 impl VoronoiModel {
-    /// The Voronoi model of `points` with uniform targets `a0`, `p0`.
+    /// The Voronoi model of `points` with uniform targets `a0`, `p0`, whose
+    /// divisions put the daughter centres `division_distance` apart.
     pub fn new(
         periodic_box: PeriodicBox,
         points: &[Vec2],
         shape: ShapeParams,
-        a0: f64,
-        p0: f64,
+        [a0, p0]: [f64; 2],
+        division_distance: f64,
     ) -> Result<Self, MeshError> {
         let n = points.len();
         let mut model = Self {
@@ -98,10 +99,11 @@ impl VoronoiModel {
                 p0: vec![p0; n],
             },
             delaunay: PeriodicDelaunay::new(periodic_box, points)
-                .map_err(|e| MeshError::Topology(e.to_string()))?,
+                .map_err(|e| MeshError::Triangulation(e.to_string()))?,
             rings: Vec::new(),
             rebuilds: 0,
             flips: 0,
+            division_distance,
             de_dh: Vec::new(),
             jacobians: Vec::new(),
             poly: Vec::new(),
@@ -109,7 +111,7 @@ impl VoronoiModel {
         model.rings = model
             .delaunay
             .corners_around_points()
-            .map_err(|e| MeshError::Topology(e.to_string()))?;
+            .map_err(|e| MeshError::Triangulation(e.to_string()))?;
         Ok(model)
     }
 
@@ -125,12 +127,27 @@ impl VoronoiModel {
     /// triangulation is kept.
     fn triangulate(&mut self) -> Result<(), MeshError> {
         let delaunay = PeriodicDelaunay::new(self.periodic_box, &self.points)
-            .map_err(|e| MeshError::Topology(e.to_string()))?;
+            .map_err(|e| MeshError::Triangulation(e.to_string()))?;
         self.rings = delaunay
             .corners_around_points()
-            .map_err(|e| MeshError::Topology(e.to_string()))?;
+            .map_err(|e| MeshError::Triangulation(e.to_string()))?;
         self.delaunay = delaunay;
         Ok(())
+    }
+
+    /// Lawson's flips until every edge is locally Delaunay (counted as
+    /// `delaunay_flips`), and the cells' rings read again. `false` (and a
+    /// triangulation that must be rebuilt) when the flips cannot repair it.
+    fn repair_by_flips(&mut self) -> bool {
+        let Some(flips) = self.delaunay.repair_by_flips(&self.points) else {
+            return false;
+        };
+        self.flips += flips;
+        match self.delaunay.corners_around_points() {
+            Ok(rings) => self.rings = rings,
+            Err(_) => return false,
+        }
+        self.delaunay.first_non_delaunay(&self.points).is_none()
     }
 
     /// Area of cell `a`'s Voronoi polygon.
@@ -138,183 +155,6 @@ impl VoronoiModel {
         let mut poly = Vec::new();
         self.polygon(a, &mut poly);
         polygon::area(&poly)
-    }
-
-    /// Corner positions of triangle `t` as one consistent periodic copy:
-    /// corners 1 and 2 as minimum images relative to corner 0 (triangles are
-    /// far smaller than half the box).
-    fn corners(&self, t: usize) -> [Vec2; 3] {
-        let c = self.delaunay.triangles[t]
-            .corners
-            .map(|i| self.points[i as usize]);
-        let bx = self.periodic_box;
-        [
-            c[0],
-            c[0] + bx.delta(c[0], c[1]),
-            c[0] + bx.delta(c[0], c[2]),
-        ]
-    }
-
-    /// Triangle `t`'s circumcentre from the current centres, wrapped.
-    fn circumcentre_of(&self, t: usize) -> Vec2 {
-        let [p0, p1, p2] = self.corners(t);
-        self.periodic_box.wrap(p0 + circumcentre(p1 - p0, p2 - p0))
-    }
-
-    /// Recomputes every circumcentre from the current centres.
-    fn update_circumcentres(&mut self) {
-        for t in 0..self.delaunay.triangles.len() {
-            self.delaunay.triangles[t].circumcentre = self.circumcentre_of(t);
-        }
-    }
-
-    /// The first edge whose neighbouring corner lies inside the triangle's
-    /// circumcircle, as `(triangle, corner)`.
-    fn first_non_delaunay(&self) -> Option<(usize, usize)> {
-        for (t, tri) in self.delaunay.triangles.iter().enumerate() {
-            let h = tri.circumcentre;
-            let r2 = self
-                .periodic_box
-                .delta(h, self.points[tri.corners[0] as usize])
-                .norm_squared();
-            for &(nt, ne) in &tri.neighbours {
-                let other = &self.delaunay.triangles[nt as usize];
-                let opposite = other.corners[(ne as usize + 2) % 3] as usize;
-                let d2 = self
-                    .periodic_box
-                    .delta(h, self.points[opposite])
-                    .norm_squared();
-                if d2 < r2 * (1.0 - 2e-9) {
-                    return Some((t, opposite));
-                }
-            }
-        }
-        None
-    }
-
-    /// Twice the signed area of triangle `t` (positive: counter-clockwise).
-    fn orientation(&self, t: usize) -> f64 {
-        let [p0, p1, p2] = self.corners(t);
-        polygon::cross(p1 - p0, p2 - p0)
-    }
-
-    /// Whether the corner opposite edge `k` of triangle `t`, in the
-    /// neighbouring triangle, lies inside `t`'s circumcircle.
-    fn edge_fails(&self, t: usize, k: usize) -> bool {
-        let tri = &self.delaunay.triangles[t];
-        let (nt, ne) = tri.neighbours[k];
-        let opposite = self.delaunay.triangles[nt as usize].corners[(ne as usize + 2) % 3];
-        let h = tri.circumcentre;
-        let r2 = self
-            .periodic_box
-            .delta(h, self.points[tri.corners[0] as usize])
-            .norm_squared();
-        self.periodic_box
-            .delta(h, self.points[opposite as usize])
-            .norm_squared()
-            < r2 * (1.0 - 2e-9)
-    }
-
-    /// Lawson's flips until every edge is locally Delaunay. Returns `false`
-    /// (and leaves a triangulation that the caller must rebuild) when a
-    /// triangle is inverted, a flip would invert one, a flip would touch a
-    /// triangle twice (tiny periodic systems), or it does not converge.
-    fn repair_by_flips(&mut self) -> bool {
-        let nt = self.delaunay.triangles.len();
-        if (0..nt).any(|t| self.orientation(t) <= 0.0) {
-            return false;
-        }
-        let mut queue: Vec<(u32, u8)> = Vec::new();
-        for t in 0..nt {
-            for k in 0..3 {
-                if self.edge_fails(t, k) {
-                    queue.push((t as u32, k as u8));
-                }
-            }
-        }
-        let mut flips = 0;
-        while let Some((t, k)) = queue.pop() {
-            let (t, k) = (t as usize, k as usize);
-            if !self.edge_fails(t, k) {
-                continue;
-            }
-            if flips > 10 * nt || !self.flip(t, k) {
-                return false;
-            }
-            flips += 1;
-            let u = self.delaunay.triangles[t].neighbours[2].0 as usize;
-            for x in [t, u] {
-                for e in 0..3 {
-                    queue.push((x as u32, e as u8));
-                }
-            }
-        }
-        self.flips += flips as u64;
-        match self.delaunay.corners_around_points() {
-            Ok(rings) => self.rings = rings,
-            Err(_) => return false,
-        }
-        self.first_non_delaunay().is_none()
-    }
-
-    /// Flips edge `k` of triangle `t`: `t = (a, b, c)` and its neighbour
-    /// `u = (b, a, d)` become `t = (c, a, d)` and `u = (d, b, c)`, their
-    /// shared edge `c - d` being edge 2 of both. Refused (nothing changed)
-    /// when a new triangle would not be counter-clockwise or the outer
-    /// neighbours include `t` or `u`.
-    fn flip(&mut self, t: usize, k: usize) -> bool {
-        let tri = self.delaunay.triangles[t].clone();
-        let (u, m) = tri.neighbours[k];
-        let (u, m) = (u as usize, m as usize);
-        if u == t {
-            return false;
-        }
-        let other = self.delaunay.triangles[u].clone();
-        let (a, b, c) = (
-            tri.corners[k],
-            tri.corners[(k + 1) % 3],
-            tri.corners[(k + 2) % 3],
-        );
-        let d = other.corners[(m + 2) % 3];
-        let n_bc = tri.neighbours[(k + 1) % 3];
-        let n_ca = tri.neighbours[(k + 2) % 3];
-        let n_ad = other.neighbours[(m + 1) % 3];
-        let n_db = other.neighbours[(m + 2) % 3];
-        if [n_bc, n_ca, n_ad, n_db]
-            .iter()
-            .any(|&(x, _)| x as usize == t || x as usize == u)
-        {
-            return false;
-        }
-        let bx = self.periodic_box;
-        let (pa, pb, pc, pd) = (
-            self.points[a as usize],
-            self.points[b as usize],
-            self.points[c as usize],
-            self.points[d as usize],
-        );
-        // Orientation of the new triangles from minimum images around c.
-        let (ra, rb, rd) = (bx.delta(pc, pa), bx.delta(pc, pb), bx.delta(pc, pd));
-        if polygon::cross(ra, rd) <= 0.0 || polygon::cross(rb - rd, -rd) <= 0.0 {
-            return false;
-        }
-        {
-            let t_new = &mut self.delaunay.triangles[t];
-            t_new.corners = [c, a, d];
-            t_new.neighbours = [n_ca, n_ad, (u as u32, 2)];
-        }
-        {
-            let u_new = &mut self.delaunay.triangles[u];
-            u_new.corners = [d, b, c];
-            u_new.neighbours = [n_db, n_bc, (t as u32, 2)];
-        }
-        for (owner, edge, (x, e)) in [(t, 0u8, n_ca), (t, 1, n_ad), (u, 0, n_db), (u, 1, n_bc)] {
-            self.delaunay.triangles[x as usize].neighbours[e as usize] = (owner as u32, edge);
-        }
-        for x in [t, u] {
-            self.delaunay.triangles[x].circumcentre = self.circumcentre_of(x);
-        }
-        true
     }
 
     /// Cell `a`'s Voronoi polygon relative to its centre.
@@ -337,20 +177,14 @@ impl VoronoiModel {
     /// (O(N^2), independent of the code that builds the triangulation).
     pub fn check_delaunay_brute_force(&self) -> Result<(), MeshError> {
         for (t, tri) in self.delaunay.triangles.iter().enumerate() {
-            let h = tri.circumcentre;
-            let r = self
-                .periodic_box
-                .delta(h, self.points[tri.corners[0] as usize])
-                .norm();
             for (i, p) in self.points.iter().enumerate() {
-                if tri.corners.contains(&(i as u32)) {
-                    continue;
-                }
-                let d = self.periodic_box.delta(h, *p).norm();
-                if d < r * (1.0 - 1e-9) {
-                    return Err(MeshError::Geometry(format!(
-                        "centre {i} lies inside the circumcircle of triangle {t} ({d} < {r})"
-                    )));
+                if !tri.corners.contains(&(i as u32))
+                    && self.delaunay.in_circumcircle(&self.points, t, *p)
+                {
+                    return Err(MeshError::NotDelaunay {
+                        triangle: t,
+                        centre: i,
+                    });
                 }
             }
         }
@@ -381,7 +215,7 @@ impl Tissue for VoronoiModel {
         self.de_dh.resize(nt, Vec2::zeros());
         self.jacobians.clear();
         for t in 0..nt {
-            let [p0, p1, p2] = self.corners(t);
+            let [p0, p1, p2] = self.delaunay.corners_of(&self.points, t);
             let [jb, jc] = circumcentre_jacobians(p1 - p0, p2 - p0);
             let mut ja = [[0.0; 2]; 2];
             for r in 0..2 {
@@ -426,18 +260,18 @@ impl Tissue for VoronoiModel {
         // Delaunay repair): it is a function of the positions, not an event
         // of a protocol, and forces at an intermediate point (Heun's
         // predictor) must be those of the Voronoi cells there.
-        self.update_circumcentres();
+        self.delaunay.update_circumcentres(&self.points);
         self.maintain_topology();
         Ok(())
     }
 
-    fn after_step(&mut self, _step: u64) -> bool {
+    fn after_step(&mut self, _pass_due: bool) -> bool {
         // Already repaired by `displace`.
         true
     }
 
     fn maintain_topology(&mut self) {
-        if self.first_non_delaunay().is_none() || self.repair_by_flips() {
+        if self.delaunay.first_non_delaunay(&self.points).is_none() || self.repair_by_flips() {
             return;
         }
         // A failed rebuild keeps the old triangulation; the sanity check
@@ -514,26 +348,21 @@ impl Tissue for VoronoiModel {
             self.polygon(a, &mut poly);
             let area = polygon::area(&poly);
             if area.is_nan() || area <= 0.0 {
-                return Err(MeshError::Geometry(format!(
-                    "Voronoi cell {a} (tag {}) has area {area}",
-                    self.tags[a]
-                ))
+                return Err(MeshError::NonPositiveArea {
+                    cell: a,
+                    tag: self.tags[a],
+                    area,
+                }
                 .into());
             }
             total += area;
         }
         let box_area = self.periodic_box.area();
         if (total - box_area).abs() > 1e-8 * box_area {
-            return Err(MeshError::Geometry(format!(
-                "Voronoi areas sum to {total}, the box area is {box_area}"
-            ))
-            .into());
+            return Err(MeshError::AreaSum { total, box_area }.into());
         }
-        if let Some((t, opposite)) = self.first_non_delaunay() {
-            return Err(MeshError::Geometry(format!(
-                "triangle {t} is not Delaunay: centre {opposite} lies inside its circumcircle"
-            ))
-            .into());
+        if let Some((triangle, centre)) = self.delaunay.first_non_delaunay(&self.points) {
+            return Err(MeshError::NotDelaunay { triangle, centre }.into());
         }
         Ok(())
     }
@@ -550,11 +379,10 @@ impl Tissue for VoronoiModel {
         &mut self,
         cell: usize,
         choice: f64,
-        separation: f64,
         new_tag: u64,
     ) -> Result<Division, CyclingRefusal> {
         let (s, c) = (std::f64::consts::TAU * choice).sin_cos();
-        let offset = Vec2::new(c, s) * (0.5 * separation);
+        let offset = Vec2::new(c, s) * (0.5 * self.division_distance);
         let centre = self.points[cell];
         let saved = (
             self.points.clone(),
@@ -598,10 +426,6 @@ impl Tissue for VoronoiModel {
         Ok(centre)
     }
 
-    fn state(&self) -> ModelState {
-        ModelState::Voronoi(self.clone())
-    }
-
     fn snapshot(&self) -> Snapshot {
         let mut offsets = vec![0u64];
         let mut cells = Vec::new();
@@ -627,6 +451,7 @@ impl Tissue for VoronoiModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::delaunay::circumcentre;
     use rand::{Rng, SeedableRng};
 
     fn random_points(n: usize, seed: u64) -> (PeriodicBox, Vec<Vec2>) {
@@ -672,11 +497,11 @@ mod tests {
             pts[0].x = 0.004;
             pts[1].y = bx.ly() - 0.006;
             pts[2] = Vec2::new(bx.lx() - 0.003, 0.002);
-            let mut model = VoronoiModel::new(bx, &pts, shape, 1.0, 3.8).unwrap();
+            let mut model = VoronoiModel::new(bx, &pts, shape, [1.0, 3.8], 0.1).unwrap();
             let mut f = vec![Vec2::zeros(); n];
             model.velocities(None, &mut f);
             let energy = |p: &[Vec2]| {
-                VoronoiModel::new(bx, p, shape, 1.0, 3.8)
+                VoronoiModel::new(bx, p, shape, [1.0, 3.8], 0.1)
                     .unwrap()
                     .shape_energy()
             };
@@ -722,7 +547,7 @@ mod tests {
         let mut rng = rand::rngs::StdRng::seed_from_u64(8);
         for (n, seed) in [(50, 1), (200, 2)] {
             let (bx, pts) = random_points(n, seed);
-            let mut model = VoronoiModel::new(bx, &pts, shape, 1.0, 3.8).unwrap();
+            let mut model = VoronoiModel::new(bx, &pts, shape, [1.0, 3.8], 0.1).unwrap();
             for _ in 0..20 {
                 let d: Vec<Vec2> = (0..n)
                     .map(|_| {
@@ -752,7 +577,7 @@ mod tests {
     fn local_and_brute_force_delaunay_checks_agree_on_a_fresh_triangulation() {
         let (bx, pts) = random_points(200, 3);
         let model =
-            VoronoiModel::new(bx, &pts, ShapeParams { ka: 1.0, kp: 1.0 }, 1.0, 3.8).unwrap();
+            VoronoiModel::new(bx, &pts, ShapeParams { ka: 1.0, kp: 1.0 }, [1.0, 3.8], 0.1).unwrap();
         model.sanity_check().unwrap();
         model.check_delaunay_brute_force().unwrap();
     }
@@ -770,14 +595,14 @@ mod tests {
         ) {
             let (bx, pts) = random_points(40, seed);
             let mut model =
-                VoronoiModel::new(bx, &pts, ShapeParams { ka: 1.0, kp: 1.0 }, 1.0, 3.8).unwrap();
+                VoronoiModel::new(bx, &pts, ShapeParams { ka: 1.0, kp: 1.0 }, [1.0, 3.8], 0.1).unwrap();
             let mut next_tag = 1000;
             for (divide, pick, u) in ops {
                 let n = model.n_cells();
                 let a = pick % n;
                 let targets: f64 = model.targets.a0.iter().sum();
                 if divide {
-                    model.divide(a, u, 0.1, next_tag).unwrap();
+                    model.divide(a, u, next_tag).unwrap();
                     next_tag += 1;
                     proptest::prop_assert_eq!(model.n_cells(), n + 1);
                     proptest::prop_assert_eq!(model.targets(n), model.targets(a));

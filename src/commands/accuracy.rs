@@ -17,7 +17,8 @@
 //! replica's own path, with their standard errors.
 
 use super::{fresh_out, input_error, load, report_table};
-use crate::dynamics::{Checkpoint, Simulation};
+use crate::dynamics::integrator::Integrator;
+use crate::dynamics::{Simulation, State};
 use crate::io::plot::{write_plot, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::observe::write::log10_points;
@@ -30,6 +31,7 @@ use std::path::Path;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
+use tissue_models::Tissue;
 use tissue_models::Vec2;
 
 /// Ratios of the ladder's steps to the reference step.
@@ -41,7 +43,7 @@ pub const REFINE: u64 = 16;
 #[derive(Clone, Debug, Serialize)]
 pub struct Point {
     /// Integrator.
-    pub integrator: &'static str,
+    pub integrator: Integrator,
     /// Time step.
     pub dt: f64,
     /// Strong error at the horizon (RMS over degrees of freedom).
@@ -74,15 +76,18 @@ pub struct Report {
     /// Every run.
     pub points: Vec<Point>,
     /// Fitted order of the strong error, per integrator.
-    pub orders: Vec<(&'static str, f64)>,
+    pub orders: Vec<(Integrator, f64)>,
 }
 
-fn with(scene: &Scene, integrator: &str, dt: f64, substeps: u64, horizon: f64) -> Result<Scene> {
+fn with(
+    scene: &Scene,
+    integrator: Integrator,
+    dt: f64,
+    substeps: u64,
+    horizon: f64,
+) -> Result<Scene> {
     let mut s = scene.clone();
-    s.run.integrator = match integrator {
-        "heun" => crate::dynamics::integrator::Integrator::Heun,
-        _ => crate::dynamics::integrator::Integrator::Euler,
-    };
+    s.run.integrator = integrator;
     s.run.dt = dt;
     s.run.noise_substeps = substeps;
     s.run.duration = horizon;
@@ -108,9 +113,8 @@ struct Run {
 }
 
 /// Runs `scene` from `start` for its whole duration.
-fn run_from(scene: &Scene, start: &str) -> Result<Run> {
-    let checkpoint: Checkpoint = serde_json::from_str(start)?;
-    let mut sim = Simulation::resume(scene, checkpoint, Path::new("."));
+fn run_from(scene: &Scene, start: &State) -> Result<Run> {
+    let mut sim = Simulation::resume(scene, start.clone(), None);
     let before = topology_changes(&sim);
     let mut c0 = Vec::new();
     sim.model().cell_centres(&mut c0);
@@ -184,7 +188,7 @@ fn order(points: &[(f64, f64)]) -> f64 {
 /// the reference's first topology change), written into `out`.
 pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Result<Report> {
     let replicas = replicas.max(1);
-    let starts: Vec<(String, tissue_models::PeriodicBox)> =
+    let starts: Vec<(State, tissue_models::PeriodicBox)> =
         crate::runner::replicas::replica_scenes(&{
             let mut s = scene.clone();
             s.run.replicas = replicas as u32;
@@ -194,10 +198,7 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
         .map(|s| -> Result<_> {
             let mut sim = Simulation::new(s)?;
             sim.relax(&mut |_| {})?;
-            Ok((
-                serde_json::to_string(&sim.checkpoint())?,
-                sim.model().periodic_box(),
-            ))
+            Ok((sim.checkpoint().clone(), sim.model().periodic_box()))
         })
         .collect::<Result<_>>()?;
     let (start, bx) = (&starts[0].0, starts[0].1);
@@ -207,7 +208,7 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
     // replica 0 keeps its topology (strong errors need the same equations).
     let mut h = (horizon / coarsest).floor().max(1.0) * coarsest;
     let reference = loop {
-        let r = run_from(&with(scene, "heun", dt_ref, 1, h)?, start)?;
+        let r = run_from(&with(scene, Integrator::Heun, dt_ref, 1, h)?, start)?;
         if !r.changed {
             break r;
         }
@@ -222,12 +223,12 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
     let mut ref_energy = Vec::new();
     let mut ref_msd = Vec::new();
     for (s, _) in &starts {
-        let r = run_from(&with(scene, "heun", dt_ref, 1, weak_horizon)?, s)?;
+        let r = run_from(&with(scene, Integrator::Heun, dt_ref, 1, weak_horizon)?, s)?;
         ref_energy.push(r.energy);
         ref_msd.push(r.msd);
     }
     let mut points = Vec::new();
-    for integrator in ["euler", "heun"] {
+    for integrator in Integrator::ALL {
         for k in LADDER {
             let dt = dt_ref * k as f64;
             let strong = run_from(&with(scene, integrator, dt, k, h)?, start)?;
@@ -252,7 +253,7 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
             });
         }
     }
-    let orders = ["euler", "heun"]
+    let orders = Integrator::ALL
         .iter()
         .map(|&i| {
             let pts: Vec<(f64, f64)> = points
@@ -274,7 +275,7 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
     create_run_dir(out)?;
     write_json(&out.join("accuracy.json"), &report)?;
     write_atomic(&out.join("accuracy.md"), markdown(&report).as_bytes())?;
-    let series = ["euler", "heun"]
+    let series = Integrator::ALL
         .iter()
         .map(|&i| {
             let (t, e): (Vec<f64>, Vec<f64>) = report
@@ -284,7 +285,7 @@ pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Res
                 .map(|p| (p.seconds, p.strong_error))
                 .unzip();
             Series {
-                label: i.into(),
+                label: i.name().into(),
                 points: log10_points(&t, &e, true),
                 guide: false,
             }

@@ -5,6 +5,7 @@ use super::{input_error, load};
 use crate::dynamics::Simulation;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use tissue_models::Tissue;
 
 /// Arguments of `tissue check`.
 #[derive(clap::Args)]

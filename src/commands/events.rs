@@ -1,5 +1,4 @@
-//! Single-event experiments (`tissue events`; `MODEL_SPEC.md`, "Single-event
-//! experiments"; the paper's section 4 and appendix C).
+//! Single-event experiments (`tissue events`; the paper's section 4 and appendix C).
 //!
 //! Each realisation equilibrates the bare model of the scene (its
 //! relaxation, then `equilibrate` time units of dynamics), makes one random
@@ -33,7 +32,7 @@
 //! are used for the events in any case).
 
 use super::{fresh_out, input_error, report_table};
-use crate::cycling::SingleKind;
+use crate::cycling::{Cycling, SingleKind};
 use crate::dynamics::Simulation;
 use crate::io::plot::{write_arrows, write_plot, ArrowPlot, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_json, write_npy};
@@ -46,6 +45,7 @@ use serde::Serialize;
 use std::path::Path;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use tissue_models::Tissue;
 use tissue_models::Vec2;
 
 /// What `tissue events` runs.
@@ -162,14 +162,15 @@ pub fn event_scene(
     bare.trajectory = None;
     bare.run.replicas = 1;
     bare.run.duration = options.equilibrate + options.window + 2.0 * scene.run.dt;
-    // Validated with the protocol's table so that its requirements (the
-    // SPV's displacement cap) are checked; the table is then dropped.
+    // With the protocol's table, so that its requirements (the SPV's
+    // displacement cap) are checked and the model takes its division
+    // distance; its schedule is replaced by the single event before the
+    // first step (`realise`), and it has no tracers.
     bare.cycling = Some(CyclingSection {
         tracer_fraction: 0.0,
         ..config.clone()
     });
     bare.validate()?;
-    bare.cycling = None;
     Ok((bare, config))
 }
 
@@ -195,7 +196,14 @@ pub fn realise(
     scene.seed = replica_seed(scene.seed, r);
     let mut sim = Simulation::new(&scene).map_err(|e| e.to_string())?;
     sim.relax(&mut |_| {}).map_err(|e| e.to_string())?;
-    sim.schedule_single_event(config, kind, options.equilibrate);
+    sim.replace_cycling(Cycling::single(
+        config,
+        scene.seed,
+        sim.model(),
+        scene.model.a0,
+        kind,
+        options.equilibrate,
+    ));
     let bx = sim.model().periodic_box();
     let sample = scene.interval_steps(options.sample_every);
     let window = scene.interval_steps(options.window);
@@ -959,7 +967,7 @@ mod tests {
         let mut f = Field::new(6.0, 0.5, 6, 1.5);
         let n = 40_000;
         for i in 0..n {
-            let mut st = Stream::new(5, i, 0, Purpose::Bridge);
+            let mut st = Stream::new(5, i, 0, Purpose::ThermalBridge);
             let x = 12.0 * (((i as f64 * 0.754_877_7) % 1.0) - 0.5);
             let y = 12.0 * (((i as f64 * 0.569_840_3) % 1.0) - 0.5);
             let d = Vec2::new(standard_normal(&mut st), standard_normal(&mut st)) * s;

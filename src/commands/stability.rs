@@ -9,13 +9,15 @@
 //! times (a final bracket ratio of (DT_MAX / DT_MIN)^(1/2^ITERATIONS) = 1.05).
 
 use super::{fresh_out, input_error, report_table};
-use crate::dynamics::Simulation;
-use crate::scene::Scene;
+use crate::dynamics::integrator::Integrator;
+use crate::dynamics::{Control, Failure, RunError, Simulation};
+use crate::scene::{ModelKind, Scene};
 use anyhow::Result;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use tissue_models::{MeshError, ModelError, Tissue};
 
 /// Run length of one trial (time units).
 pub const DURATION: f64 = 5.0;
@@ -75,9 +77,9 @@ pub fn cases(large: bool, filter: Option<&str>) -> Vec<Case> {
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     /// Model.
-    pub model: &'static str,
+    pub model: ModelKind,
     /// Integrator.
-    pub integrator: &'static str,
+    pub integrator: Integrator,
     /// Case name.
     pub case: &'static str,
     /// Largest step found stable (`None`: unstable even at `DT_MIN`, or not
@@ -89,9 +91,9 @@ pub struct Row {
     pub first_failure: Option<String>,
 }
 
-fn base(model: &str) -> Vec<String> {
+fn base(model: ModelKind) -> Vec<String> {
     let mut o = vec![
-        format!("model.kind={model}"),
+        format!("model.kind={}", model.name()),
         "model.n_cells=100".into(),
         format!("run.duration={DURATION}"),
         "run.relax=2".into(),
@@ -99,20 +101,20 @@ fn base(model: &str) -> Vec<String> {
         // Valid at every step: a fold the repair leaves counts at once.
         "run.fold_grace=0".into(),
     ];
-    if model == "tvm" {
+    if model == ModelKind::Tvm {
         o.extend(["model.v0=0".into(), "model.temperature=4.5e-4".into()]);
     }
     o
 }
 
 /// The outcome of one trial: `None` if stable, else what broke.
-fn trial(model: &str, integrator: &str, case: &Case, dt: f64) -> Option<String> {
+fn trial(model: ModelKind, integrator: Integrator, case: &Case, dt: f64) -> Option<String> {
     let mut o = base(model);
     o.extend(case.overrides.iter().cloned());
     o.push(format!("run.dt={dt}"));
     o.push(format!("t1.interval={}", dt.max(0.05)));
     o.push(format!("run.integrator={integrator}"));
-    if case.cycling && model == "spv" {
+    if case.cycling && model == ModelKind::Spv {
         o.push("run.max_move=0.01".into());
     }
     let mut scene = match Scene::from_text(crate::scene::DEFAULT_SCENE, "stability", &o) {
@@ -125,36 +127,38 @@ fn trial(model: &str, integrator: &str, case: &Case, dt: f64) -> Option<String> 
         Err(e) => return Some(format!("initial state: {e}")),
     };
     if let Err(e) = sim.relax(&mut |_| {}) {
-        return Some(classify(&e.to_string()));
+        return Some(classify(&e));
     }
     let n = sim.model().n_cells() as f64;
-    if let Err(e) = sim.run(&mut |_| crate::dynamics::Control::Continue) {
-        return Some(classify(&e.to_string()));
+    if let Err(e) = sim.run(&mut |_| Control::Continue) {
+        return Some(classify(&e));
     }
     let e = sim.model().shape_energy() / n;
     (!(e.is_finite() && e < BLOW_UP)).then(|| format!("energy blow-up: {e:.3e} per cell"))
 }
 
-/// A short cause from a failure message.
-fn classify(message: &str) -> String {
-    let kind = if message.contains("non-finite") {
-        "NaN"
-    } else if message.contains("spans half the box") {
-        "cell stretched over half the box"
-    } else if message.contains("not simple") || message.contains("cross") {
-        "crossing or folded cell"
-    } else if message.contains("area") {
-        "negative or degenerate area"
-    } else if message.contains("Delaunay") {
-        "triangulation not Delaunay"
-    } else {
-        "invalid state"
+/// A short cause of a failure, by its kind, followed by its message.
+fn classify(e: &RunError) -> String {
+    let kind = match &e.source {
+        Failure::Model(ModelError::NonFinite { .. }) => "NaN",
+        Failure::Model(ModelError::Mesh(m)) => match m {
+            MeshError::SpansHalfBox { .. } => "cell stretched over half the box",
+            MeshError::NotSimple { .. } | MeshError::EdgesCross { .. } => "crossing or folded cell",
+            MeshError::NonPositiveArea { .. } | MeshError::AreaSum { .. } => {
+                "negative or degenerate area"
+            }
+            MeshError::NotDelaunay { .. } => "triangulation not Delaunay",
+            MeshError::Topology(_) | MeshError::Triangulation(_) | MeshError::OutsideBox { .. } => {
+                "invalid state"
+            }
+        },
+        Failure::Observer(_) | Failure::Output(_) => "invalid state",
     };
-    format!("{kind} ({message})")
+    format!("{kind} ({e})")
 }
 
 /// Bisection for one model, integrator and case.
-pub fn bisect(model: &'static str, integrator: &'static str, case: &Case) -> Row {
+pub fn bisect(model: ModelKind, integrator: Integrator, case: &Case) -> Row {
     let mut row = Row {
         model,
         integrator,
@@ -163,11 +167,11 @@ pub fn bisect(model: &'static str, integrator: &'static str, case: &Case) -> Row
         smallest_unstable_dt: None,
         first_failure: None,
     };
-    if model == "tvm" && case.name == "v0 = 1" {
+    if !model.is_active() && case.name == "v0 = 1" {
         row.first_failure = Some("not applicable: the TVM has no self-propulsion".into());
         return row;
     }
-    if model == "spv" && case.cycling && integrator == "heun" {
+    if model == ModelKind::Spv && case.cycling && integrator == Integrator::Heun {
         row.first_failure =
             Some("not applicable: SPV cycling needs the displacement cap, an Euler scheme".into());
         return row;
@@ -201,8 +205,8 @@ pub fn bisect(model: &'static str, integrator: &'static str, case: &Case) -> Row
 /// Every model x integrator x case of `cases`, in parallel.
 pub fn table(cases: &[Case]) -> Vec<Row> {
     let mut jobs = Vec::new();
-    for model in ["avm", "tvm", "spv"] {
-        for integrator in ["euler", "heun"] {
+    for model in ModelKind::ALL {
+        for integrator in Integrator::ALL {
             for case in cases {
                 jobs.push((model, integrator, case.clone()));
             }
@@ -225,7 +229,7 @@ pub fn markdown(rows: &[Row]) -> String {
         let short = f.split(" (").next().unwrap_or(f);
         t.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} |\n",
-            r.model,
+            r.model.name(),
             r.integrator,
             r.case,
             dt(r.largest_stable_dt),
@@ -291,15 +295,15 @@ mod tests {
     #[test]
     fn bisection_brackets_the_limit() {
         let case = &cases(false, Some("reference"))[0];
-        let row = bisect("avm", "euler", case);
+        let row = bisect(ModelKind::Avm, Integrator::Euler, case);
         let (lo, hi) = (
             row.largest_stable_dt.unwrap(),
             row.smallest_unstable_dt.unwrap(),
         );
         assert!(DT_MIN <= lo && lo < hi && hi <= DT_MAX, "{lo} {hi}");
         assert!(hi / lo < 1.06, "bracket {lo}..{hi} too wide");
-        assert!(trial("avm", "euler", case, lo).is_none());
-        assert!(trial("avm", "euler", case, hi).is_some());
+        assert!(trial(ModelKind::Avm, Integrator::Euler, case, lo).is_none());
+        assert!(trial(ModelKind::Avm, Integrator::Euler, case, hi).is_some());
         assert!(row.first_failure.is_some());
     }
 }

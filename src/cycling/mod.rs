@@ -1,6 +1,5 @@
-//! The cell-cycling protocol, shared by every model (`MODEL_SPEC.md`, "Cell
-//! cycling"): a constant-number ensemble that preserves the sum of target
-//! areas.
+//! The cell-cycling protocol, shared by every model: a constant-number
+//! ensemble that preserves the sum of target areas.
 //!
 //! * **Schedule.** Events form a Poisson process of rate `N / tau_delta`
 //!   (`N = model.n_cells`, the ensemble's cell number). Waiting time `i` is
@@ -202,7 +201,6 @@ pub struct Cycling {
     seed: u64,
     rate: f64,
     a_min: f64,
-    separation: f64,
     tracers: Vec<u64>,
     dying: Vec<Dying>,
     /// Daughters younger than [`GROWTH_TIME`]: `(tag, birth time)`.
@@ -266,7 +264,6 @@ impl Cycling {
             seed,
             rate,
             a_min: config.a_min * a0,
-            separation: config.division_distance * a0.sqrt(),
             tracers: tracer_tags(seed, n, config.tracer_fraction),
             dying: Vec::new(),
             young: Vec::new(),
@@ -477,7 +474,7 @@ impl Cycling {
             let choice: f64 = stream.random();
             let tag = model.cell_tags()[a];
             let daughter = self.next_tag;
-            match model.divide(a, choice, self.separation, daughter) {
+            match model.divide(a, choice, daughter) {
                 Ok(div) => {
                     self.next_tag += 1;
                     self.young.extend([(tag, time), (daughter, time)]);

@@ -1,10 +1,15 @@
-//! One run's state and its step: setup, integrators, drives, noise, the
-//! Brownian bridge of capped steps, the fold policy and triggers.
+//! One run's state and its step: setup, integrators and the capped step,
+//! drives, counter-based noise, the Brownian bridge, the fold policy.
 
 pub mod bridge;
 pub mod drive;
+pub mod folds;
 pub mod integrator;
 pub mod noise;
+pub mod setup;
 pub mod simulation;
 
-pub use simulation::*;
+pub use folds::FoldEpisodes;
+pub use simulation::{
+    Control, Failure, Outcome, Phase, RunError, Simulation, SplitCounts, State, ValidState,
+};

@@ -24,9 +24,9 @@ pub enum Purpose {
     ReplicaSeed = 4,
     /// Thermal noise on degrees of freedom (id = their index).
     ThermalNoise = 5,
-    /// Brownian-bridge splitting of a step's increments (id = degree of
-    /// freedom or cell tag; the step counter holds step x 1024 + substep).
-    Bridge = 6,
+    /// Brownian-bridge splitting of a step's polarity increments (id =
+    /// 2 x cell tag + 2; the step counter holds step x 1024 + substep).
+    PolarityBridge = 6,
     /// Choice of the tracer cells (id 0; the step counter is unused).
     Tracers = 7,
     /// Waiting time before cell-cycling event `step` (id 0): the schedule,
@@ -34,6 +34,12 @@ pub enum Purpose {
     CycleTime = 8,
     /// Cells and division choices of cell-cycling event `step` (id = draw).
     CycleChoice = 9,
+    /// Brownian-bridge splitting of a step's thermal increments (id = 2 x
+    /// degree of freedom + axis; the step counter holds step x 1024 +
+    /// substep). Until it had its own purpose it shared `PolarityBridge`'s,
+    /// and the x-bridge of degree of freedom t + 1 drew the numbers of the
+    /// polarity bridge of tag t.
+    ThermalBridge = 10,
 }
 
 /// The counter increment from one block of a stream to the next: the top

@@ -21,6 +21,7 @@
 //! progress are lost). The box is in `final/box.npy` and `scene.toml`.
 
 use crate::io::run_dir::{read_npy, write_npy};
+use crate::trigger::Trigger;
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 use tissue_models::{Tissue, Vec2};
@@ -33,7 +34,7 @@ pub struct TrajectoryWriter {
     /// Set again on resume ([`TrajectoryWriter::in_run_dir`]).
     #[serde(skip)]
     dir: PathBuf,
-    every_steps: u64,
+    trigger: Trigger,
     chunk_frames: usize,
     chunk: usize,
     buffer: Chunk,
@@ -54,24 +55,23 @@ struct Chunk {
 }
 
 impl TrajectoryWriter {
-    /// A writer into `run_dir/trajectory`, a frame every `every_steps`.
-    pub fn new(run_dir: &Path, every_steps: u64, chunk_frames: usize) -> Result<Self> {
+    /// A writer into `run_dir/trajectory`, a frame whenever `trigger` fires.
+    pub fn new(run_dir: &Path, trigger: Trigger, chunk_frames: usize) -> Result<Self> {
         let dir = run_dir.join("trajectory");
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
         Ok(Self {
             dir,
-            every_steps: every_steps.max(1),
+            trigger,
             chunk_frames: chunk_frames.max(1),
             chunk: 0,
             buffer: Chunk::default(),
         })
     }
 
-    /// The same writer, writing into `run_dir/trajectory` (after a resume).
-    pub fn in_run_dir(mut self, run_dir: &Path) -> Self {
+    /// Writes into `run_dir/trajectory` from now on (after a resume).
+    pub fn set_run_dir(&mut self, run_dir: &Path) {
         self.dir = run_dir.join("trajectory");
-        self
     }
 
     /// Records a frame at `step` (time `time`) if one is due.
@@ -82,7 +82,7 @@ impl TrajectoryWriter {
         model: &dyn Tissue,
         polarity: Option<&[f64]>,
     ) -> Result<()> {
-        if step % self.every_steps != 0 {
+        if !self.trigger.fires(step) {
             return Ok(());
         }
         let snap = model.snapshot();

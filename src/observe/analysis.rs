@@ -1,5 +1,5 @@
 //! Scalars from the dynamics curves: tau_alpha, the local and long-time MSD
-//! exponent, and the diffusion constant (`MODEL_SPEC.md`, "Observables").
+//! exponent, and the diffusion constant.
 
 use crate::stats::linear_fit;
 use serde::Serialize;

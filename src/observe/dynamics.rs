@@ -1,6 +1,6 @@
 //! Mean square displacement and self-overlap at log-spaced lags, averaged
 //! over cells and over time origins, raw and with the centre-of-mass drift
-//! removed (`MODEL_SPEC.md`, "Observables").
+//! removed.
 //!
 //! Samples arrive every `interval` time units as unwrapped positions in a
 //! fixed slot order. A time origin is opened every `origin_every` samples;

@@ -13,6 +13,7 @@ pub mod unwrap;
 pub mod write;
 
 use crate::scene::{DynamicsSection, Scene, StressSection};
+use crate::trigger::Trigger;
 use analysis::{brownian_tau_d, diffusion, local_exponent, tau_alpha, Diffusion};
 use correlator::Correlator;
 use dynamics::{DynamicsAccumulator, DynamicsCurves};
@@ -22,7 +23,7 @@ use unwrap::TrackedCells;
 
 #[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct DynamicsObserver {
-    every_steps: u64,
+    trigger: Trigger,
     config: DynamicsSection,
     tracked: TrackedCells,
     accumulator: DynamicsAccumulator,
@@ -30,7 +31,7 @@ struct DynamicsObserver {
 
 #[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct StressObserver {
-    every_steps: u64,
+    trigger: Trigger,
     /// `(t, sigma_xx, sigma_xy, sigma_yy)` per sample.
     series: Vec<[f64; 4]>,
     correlator: Correlator,
@@ -107,7 +108,7 @@ impl Observers {
             let interval = every_steps as f64 * dt;
             let total_samples = scene.steps() / every_steps;
             DynamicsObserver {
-                every_steps,
+                trigger: Trigger::Steps(every_steps),
                 config: d.clone(),
                 tracked: tracked_cells(scene),
                 accumulator: accumulator_for(d, interval, total_samples),
@@ -116,7 +117,7 @@ impl Observers {
         let stress = scene.observe.stress.as_ref().map(|s: &StressSection| {
             let every_steps = scene.interval_steps(s.every);
             StressObserver {
-                every_steps,
+                trigger: Trigger::Steps(every_steps),
                 series: Vec::new(),
                 correlator: Correlator::new(s.p as usize, s.m as usize, every_steps as f64 * dt),
             }
@@ -138,7 +139,7 @@ impl Observers {
     /// for every observer whose interval divides `step`.
     pub fn sample(&mut self, step: u64, model: &dyn Tissue) -> Result<(), String> {
         if let Some(d) = self.dynamics.as_mut() {
-            if step % d.every_steps == 0 {
+            if d.trigger.fires(step) {
                 model.cell_centres(&mut self.centres);
                 d.tracked.sample(
                     model.periodic_box(),
@@ -149,7 +150,7 @@ impl Observers {
             }
         }
         if let Some(s) = self.stress.as_mut() {
-            if step % s.every_steps == 0 {
+            if s.trigger.fires(step) {
                 if let Some(sigma) = model.stress() {
                     s.series
                         .push([step as f64 * self.dt, sigma[0], sigma[1], sigma[2]]);

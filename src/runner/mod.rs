@@ -12,14 +12,16 @@ mod summary;
 
 use summary::summarise;
 pub use summary::{Status, Summary};
+use tissue_models::Tissue;
 
-use crate::dynamics::{Checkpoint, Control, Outcome, Simulation};
+use crate::dynamics::{Control, Outcome, Simulation, State};
 use crate::io::meta::write_meta;
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy, write_state};
 use crate::io::trajectory::TrajectoryWriter;
 use crate::observe::write::write_observables;
 use crate::observe::Observables;
 use crate::scene::Scene;
+use crate::trigger::{Trigger, WallTrigger};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -44,12 +46,16 @@ pub struct RunOptions {
 
 /// `checkpoint.json`: the simulation state and the timings so far.
 #[derive(serde::Serialize, serde::Deserialize)]
-struct CheckpointFile {
+struct CheckpointFile<S> {
+    /// [`CHECKPOINT_FORMAT`].
     format: u32,
     relax_seconds: f64,
     loop_seconds: f64,
-    state: Checkpoint,
+    state: S,
 }
+
+/// The layout of `checkpoint.json` (2: the state is [`State`] whole).
+const CHECKPOINT_FORMAT: u32 = 2;
 
 /// Runs `scene` into `out` (which must not exist or be empty). Bad input must
 /// have been rejected before: the scene is valid and the simulation built.
@@ -78,10 +84,10 @@ pub fn run_scene_with(
     write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
     write_meta(out, scene, scene_source)?;
     if let Some(t) = &scene.trajectory {
-        let every = scene.interval_steps(t.every);
+        let every = Trigger::every_time(t.every, scene.run.dt);
         sim.set_trajectory(TrajectoryWriter::new(out, every, t.chunk_frames as usize)?);
     }
-    drive(scene, sim, out, options, None, wall)
+    run_loop(scene, sim, out, options, None, wall)
 }
 
 /// Continues the run in `run_dir` from its `checkpoint.json`.
@@ -103,10 +109,17 @@ pub fn resume_run(run_dir: &Path, options: RunOptions) -> Result<(Summary, Obser
     let path = run_dir.join("checkpoint.json");
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
-    let file: CheckpointFile = serde_json::from_str(&text)
+    let file: CheckpointFile<State> = serde_json::from_str(&text)
         .with_context(|| format!("{} is not a checkpoint", path.display()))?;
-    let sim = Simulation::resume(&scene, file.state, run_dir);
-    drive(
+    if file.format != CHECKPOINT_FORMAT {
+        bail!(
+            "{}: checkpoint format {} is not this program's ({CHECKPOINT_FORMAT})",
+            path.display(),
+            file.format
+        );
+    }
+    let sim = Simulation::resume(&scene, file.state, Some(run_dir));
+    run_loop(
         &scene,
         sim,
         run_dir,
@@ -119,7 +132,7 @@ pub fn resume_run(run_dir: &Path, options: RunOptions) -> Result<(Summary, Obser
 /// The loop of a fresh run (`prior` = None: relaxation first) or of a
 /// resumed one (`prior` = the seconds spent before), with checkpoints, and
 /// the outputs.
-fn drive(
+fn run_loop(
     scene: &Scene,
     mut sim: Simulation,
     out: &Path,
@@ -137,8 +150,8 @@ fn drive(
     }
     let pool = builder.build()?;
     let threads = pool.current_num_threads();
-    let every = scene.run.checkpoint_every;
-    let seconds = scene.run.checkpoint_seconds;
+    let by_steps = Trigger::every_steps(scene.run.checkpoint_every);
+    let mut by_wall = WallTrigger::every_seconds(scene.run.checkpoint_seconds);
     let mut checkpoint_error: Option<anyhow::Error> = None;
     let mut interrupted = false;
     let (result, relax_seconds, loop_seconds) = pool.install(|| {
@@ -150,7 +163,7 @@ fn drive(
         let relax_seconds = prior.map_or(relax_start.elapsed().as_secs_f64(), |p| p[0]);
         let loop_start = Instant::now();
         let loop_before = prior.map_or(0.0, |p| p[1]);
-        let mut last_checkpoint = Instant::now();
+        by_wall.restart();
         let mut outcome = Outcome::Complete;
         if result.is_ok() {
             let offset = scene.relax_steps();
@@ -159,12 +172,10 @@ fn drive(
                 tick(&bar, offset + step);
                 interrupted = INTERRUPTED.load(Ordering::Relaxed);
                 let stop = interrupted || options.stop_after == Some(step);
-                let due = stop
-                    || (every > 0 && step % every == 0)
-                    || (seconds > 0.0 && last_checkpoint.elapsed().as_secs_f64() > seconds);
+                let due = stop || by_steps.fires(step) || by_wall.fires();
                 if due {
                     let file = CheckpointFile {
-                        format: 1,
+                        format: CHECKPOINT_FORMAT,
                         relax_seconds,
                         loop_seconds: loop_before + loop_start.elapsed().as_secs_f64(),
                         state: s.checkpoint(),
@@ -173,7 +184,7 @@ fn drive(
                         checkpoint_error = Some(e);
                         return Control::Stop;
                     }
-                    last_checkpoint = Instant::now();
+                    by_wall.restart();
                 }
                 if stop {
                     Control::Stop

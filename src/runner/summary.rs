@@ -7,6 +7,7 @@ use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
+use tissue_models::Tissue;
 
 /// How a run ended (`summary.json`'s `status`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -170,8 +171,8 @@ pub(crate) fn summarise(
         threads,
         counters,
         relaxation,
-        capped_steps: sim.split_steps().0,
-        substeps: sim.split_steps().1,
+        capped_steps: sim.split_steps().capped_steps,
+        substeps: sim.split_steps().substeps,
         fold_episodes: sim.fold_episodes().episodes,
         longest_fold: sim.fold_episodes().longest_steps as f64 * scene.run.dt,
         t1_rate: per_step(t1 as f64 / (n as f64 * scene.run.dt)),

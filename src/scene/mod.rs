@@ -88,6 +88,15 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
+    /// Every model, in the order of the tables.
+    pub const ALL: [ModelKind; 3] = [ModelKind::Avm, ModelKind::Tvm, ModelKind::Spv];
+
+    /// Whether the model has an active drive (self-propulsion): all but
+    /// the thermal vertex model.
+    pub fn is_active(self) -> bool {
+        self != ModelKind::Tvm
+    }
+
     /// The name used in scenes and outputs.
     pub fn name(self) -> &'static str {
         match self {
@@ -135,8 +144,8 @@ pub struct Scene {
     pub cycling: Option<CyclingSection>,
 }
 
-/// `[cycling]`: the mitosis/apoptosis protocol (`MODEL_SPEC.md`, "Cell
-/// cycling"; see `tissue::cycling`). Lengths and areas are in units where
+/// `[cycling]`: the mitosis/apoptosis protocol (see `tissue::cycling`).
+/// Lengths and areas are in units where
 /// `model.a0 = 1` (scaled by `sqrt(a0)` and `a0`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -518,12 +527,16 @@ impl Scene {
     /// A time interval in whole steps of `run.dt` (at least 1): how T1
     /// passes, samples and frames are scheduled.
     pub fn interval_steps(&self, time: f64) -> u64 {
-        ((time / self.run.dt).round() as u64).max(1)
+        crate::trigger::steps_of(time, self.run.dt)
     }
 
-    /// Steps between T1 passes (at least 1).
-    pub fn t1_interval_steps(&self) -> u64 {
-        self.interval_steps(self.t1.interval)
+    /// Distance between the daughter centres of a Voronoi-model division,
+    /// in units of sqrt(A0): `cycling.division_distance`, or its default
+    /// when the scene has no `[cycling]`.
+    pub fn division_distance(&self) -> f64 {
+        self.cycling
+            .as_ref()
+            .map_or(defaults::division_distance(), |c| c.division_distance)
     }
 
     /// Box sides (Lx, Ly) at unit density.

@@ -1,4 +1,4 @@
-//! Division and removal of cells (`MODEL_SPEC.md`, "Cell cycling"): with
+//! Division and removal of cells: with
 //! the T1 flip the only topology edits of the mesh.
 //!
 //! * Division of cell `a` across its edges `k` and `l` (not adjacent): a new
@@ -17,9 +17,10 @@
 //! per `tau_delta / N` time units), so the undo is a copy of the mesh taken
 //! before the edit.
 
+use super::cell_lists::replace;
 use super::VertexMesh;
+use crate::error::CyclingRefusal;
 use crate::polygon;
-use crate::tissue::CyclingRefusal;
 use crate::Vec2;
 
 /// What one division did.
@@ -120,12 +121,12 @@ impl VertexMesh {
         self.positions.extend([rp, rq]);
         self.vertex_cells.extend([[au, d, x], [au, d, y]]);
         self.vertex_neighbours.extend([[vk, vk1, q], [vl, vl1, p]]);
-        super::t1::replace(&mut self.vertex_neighbours[vk as usize], vk1, p);
-        super::t1::replace(&mut self.vertex_neighbours[vk1 as usize], vk, p);
-        super::t1::replace(&mut self.vertex_neighbours[vl as usize], vl1, q);
-        super::t1::replace(&mut self.vertex_neighbours[vl1 as usize], vl, q);
+        replace(&mut self.vertex_neighbours[vk as usize], vk1, p);
+        replace(&mut self.vertex_neighbours[vk1 as usize], vk, p);
+        replace(&mut self.vertex_neighbours[vl as usize], vl1, q);
+        replace(&mut self.vertex_neighbours[vl1 as usize], vl, q);
         for &v in &second[1..second.len() - 1] {
-            super::t1::replace(&mut self.vertex_cells[v as usize], au, d);
+            replace(&mut self.vertex_cells[v as usize], au, d);
         }
 
         let stride = self.stride;
@@ -201,7 +202,7 @@ impl VertexMesh {
         self.vertex_cells[keep as usize] = around;
         self.vertex_neighbours[keep as usize] = outer;
         for k in 1..3 {
-            super::t1::replace(&mut self.vertex_neighbours[outer[k] as usize], c[k], keep);
+            replace(&mut self.vertex_neighbours[outer[k] as usize], c[k], keep);
         }
         // The merged vertex goes to the centroid or, when that folds a
         // neighbour (a thin one), to one of the three corners.
@@ -261,75 +262,6 @@ impl VertexMesh {
             }
         }
         all
-    }
-
-    /// In cell `x`'s list, replaces the corners of `merged` by `keep` and
-    /// drops the repeats this makes (they are adjacent).
-    fn merge_in_cell(&mut self, x: usize, merged: &[u32; 3], keep: u32) {
-        let list: Vec<u32> = self
-            .cell(x)
-            .iter()
-            .map(|&v| if merged.contains(&v) { keep } else { v })
-            .collect();
-        let n = list.len();
-        let mut out: Vec<u32> = Vec::with_capacity(n);
-        for (i, &v) in list.iter().enumerate() {
-            if v == keep && list[(i + n - 1) % n] == keep {
-                continue;
-            }
-            out.push(v);
-        }
-        let base = x * self.stride;
-        self.cell_vertices[base..base + self.stride].fill(u32::MAX);
-        self.cell_vertices[base..base + out.len()].copy_from_slice(&out);
-        self.cell_len[x] = out.len() as u32;
-    }
-
-    /// Removes cell `a` (no vertex may still list it); the last cell takes
-    /// index `a`.
-    fn swap_remove_cell(&mut self, a: usize) {
-        let last = self.n_cells() - 1;
-        let stride = self.stride;
-        if a != last {
-            self.cell_vertices
-                .copy_within(last * stride..(last + 1) * stride, a * stride);
-            self.cell_len[a] = self.cell_len[last];
-            self.cell_tags[a] = self.cell_tags[last];
-            for k in 0..self.cell_len[a] as usize {
-                let v = self.cell_vertices[a * stride + k] as usize;
-                super::t1::replace(&mut self.vertex_cells[v], last as u32, a as u32);
-            }
-        }
-        self.cell_vertices.truncate(last * stride);
-        self.cell_len.pop();
-        self.cell_tags.pop();
-    }
-
-    /// Removes vertex `v` (no cell or vertex may still list it); the last
-    /// vertex takes index `v`.
-    fn swap_remove_vertex(&mut self, v: usize) {
-        let last = self.n_vertices() - 1;
-        if v != last {
-            self.positions[v] = self.positions[last];
-            self.vertex_cells[v] = self.vertex_cells[last];
-            self.vertex_neighbours[v] = self.vertex_neighbours[last];
-            let (lu, vu) = (last as u32, v as u32);
-            for x in self.vertex_cells[v] {
-                let base = x as usize * self.stride;
-                let len = self.cell_len[x as usize] as usize;
-                for slot in &mut self.cell_vertices[base..base + len] {
-                    if *slot == lu {
-                        *slot = vu;
-                    }
-                }
-            }
-            for u in self.vertex_neighbours[v] {
-                super::t1::replace(&mut self.vertex_neighbours[u as usize], lu, vu);
-            }
-        }
-        self.positions.pop();
-        self.vertex_cells.pop();
-        self.vertex_neighbours.pop();
     }
 }
 

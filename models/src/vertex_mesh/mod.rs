@@ -15,6 +15,7 @@
 //! motility forces), [`t1`] (neighbour exchanges), [`sanity`] (invariant
 //! checks), [`stress`] (tissue stress).
 
+mod cell_lists;
 pub mod cycling;
 pub mod forces;
 pub mod sanity;
@@ -25,8 +26,7 @@ use crate::delaunay::{DelaunayError, PeriodicDelaunay};
 use crate::polygon;
 use crate::{PeriodicBox, Vec2};
 
-pub use forces::{Motility, ShapeParams};
-pub use sanity::MeshError;
+pub use forces::Motility;
 
 /// A periodic vertex mesh with stable cell tags.
 ///

@@ -6,28 +6,13 @@
 //! two edges of the whole mesh cross (a uniform grid makes that `O(E)`).
 
 use super::VertexMesh;
+use crate::error::MeshError;
 use crate::polygon::{self, cross};
 use crate::Vec2;
 use std::collections::HashMap;
-use thiserror::Error;
-
-/// A broken invariant, naming the vertex, edge or cell.
-#[derive(Debug, Error, Clone, PartialEq)]
-pub enum MeshError {
-    /// A topological invariant does not hold.
-    #[error("mesh topology: {0}")]
-    Topology(String),
-    /// A geometric invariant does not hold.
-    #[error("mesh geometry: {0}")]
-    Geometry(String),
-}
 
 fn topo(msg: String) -> Result<(), MeshError> {
     Err(MeshError::Topology(msg))
-}
-
-fn geom(msg: String) -> Result<(), MeshError> {
-    Err(MeshError::Geometry(msg))
 }
 
 impl VertexMesh {
@@ -148,10 +133,11 @@ impl VertexMesh {
         let bx = self.periodic_box;
         for (v, r) in self.positions.iter().enumerate() {
             if !bx.contains(*r) {
-                return geom(format!(
-                    "vertex {v} at ({}, {}) is not a finite position in the box",
-                    r.x, r.y
-                ));
+                return Err(MeshError::OutsideBox {
+                    vertex: v,
+                    x: r.x,
+                    y: r.y,
+                });
             }
         }
         let mut poly = Vec::new();
@@ -160,10 +146,10 @@ impl VertexMesh {
             total += self.check_cell(a, &mut poly)?;
         }
         if (total - bx.area()).abs() > 1e-8 * bx.area() {
-            return geom(format!(
-                "cell areas sum to {total}, the box area is {}",
-                bx.area()
-            ));
+            return Err(MeshError::AreaSum {
+                total,
+                box_area: bx.area(),
+            });
         }
         self.check_no_crossing_edges()
     }
@@ -187,22 +173,20 @@ impl VertexMesh {
                 || poly[k].y.abs() >= hy
                 || (edge - through_frame).norm() > 1e-9 * hx
             {
-                return Err(MeshError::Geometry(format!(
-                    "cell {a} (tag {tag}) spans half the box or more; minimum images are ambiguous"
-                )));
+                return Err(MeshError::SpansHalfBox { cell: a, tag });
             }
         }
         let area = polygon::area(poly);
         if area.is_nan() || area <= 0.0 {
-            return Err(MeshError::Geometry(format!(
-                "cell {a} (tag {tag}) has area {area}: inverted or degenerate"
-            )));
+            return Err(MeshError::NonPositiveArea { cell: a, tag, area });
         }
         if let Some((k, l)) = self_intersection(poly) {
-            return Err(MeshError::Geometry(format!(
-                "cell {a} (tag {tag}) is not simple: its edges from vertices {} and {} cross",
-                c[k], c[l]
-            )));
+            return Err(MeshError::NotSimple {
+                cell: a,
+                tag,
+                from_a: c[k],
+                from_b: c[l],
+            });
         }
         Ok(area)
     }
@@ -253,7 +237,10 @@ impl VertexMesh {
                         let q2 =
                             q + bx.delta(self.positions[s as usize], self.positions[t as usize]);
                         if segments_cross(Vec2::zeros(), d, q, q2) {
-                            return geom(format!("edges {u}-{w} and {s}-{t} cross"));
+                            return Err(MeshError::EdgesCross {
+                                first: [u, w],
+                                second: [s, t],
+                            });
                         }
                     }
                 }

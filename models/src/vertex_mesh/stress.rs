@@ -1,5 +1,4 @@
-//! The tissue stress tensor of a vertex mesh (`MODEL_SPEC.md`, "Tissue
-//! stress").
+//! The tissue stress tensor of a vertex mesh.
 //!
 //! Per cell `sigma_a = -Pi_a I + (T_a / A_a) sum_e l_e (x) l_e / |l_e|` with
 //! tension `T_a = 2 kP (P_a - P0_a)` and pressure `Pi_a = -2 kA (A_a - A0_a)`;
@@ -8,9 +7,9 @@
 //! of the box, `dE/d eps = A_box sigma_xy`, and under `x -> (1 + eps) x`,
 //! `dE/d eps = A_box sigma_xx` (tested below by finite differences).
 
-use super::forces::{ShapeParams, Targets};
 use super::VertexMesh;
 use crate::polygon;
+use crate::shape::{ShapeParams, Targets};
 
 /// A symmetric 2 x 2 tensor as `[xx, xy, yy]`.
 pub type Stress = [f64; 3];

@@ -1,4 +1,4 @@
-//! T1 neighbour exchanges (`MODEL_SPEC.md`, "T1 transitions").
+//! T1 neighbour exchanges.
 //!
 //! Edge `i -> j` with cell `A` on its left and `B` on its right, `C` the third
 //! cell at `i` and `D` the third cell at `j`:
@@ -15,6 +15,7 @@
 //! away from `B`) and its length is multiplied by `lambda`. A flip that would
 //! leave one of the four cells non-simple or inverted is undone and counted.
 
+use super::cell_lists::replace;
 use super::sanity::self_intersection;
 use super::VertexMesh;
 use crate::Vec2;
@@ -402,55 +403,6 @@ impl VertexMesh {
         self.rebuild_vertex_slots();
         result
     }
-
-    fn position_in_cell(&self, cell: usize, v: u32) -> Option<usize> {
-        self.cell(cell).iter().position(|&x| x == v)
-    }
-
-    fn next_in_cell(&self, cell: usize, v: u32) -> Option<u32> {
-        let c = self.cell(cell);
-        self.position_in_cell(cell, v).map(|p| c[(p + 1) % c.len()])
-    }
-
-    fn prev_in_cell(&self, cell: usize, v: u32) -> Option<u32> {
-        let c = self.cell(cell);
-        self.position_in_cell(cell, v)
-            .map(|p| c[(p + c.len() - 1) % c.len()])
-    }
-
-    fn remove_from_cell(&mut self, cell: usize, v: u32) {
-        if let Some(p) = self.position_in_cell(cell, v) {
-            let base = cell * self.stride;
-            let len = self.cell_len[cell] as usize;
-            self.cell_vertices
-                .copy_within(base + p + 1..base + len, base + p);
-            self.cell_vertices[base + len - 1] = u32::MAX;
-            self.cell_len[cell] -= 1;
-        }
-    }
-
-    pub(super) fn insert_after(&mut self, cell: usize, after: u32, v: u32) {
-        if let Some(p) = self.position_in_cell(cell, after) {
-            let base = cell * self.stride;
-            let len = self.cell_len[cell] as usize;
-            self.cell_vertices
-                .copy_within(base + p + 1..base + len, base + p + 2);
-            self.cell_vertices[base + p + 1] = v;
-            self.cell_len[cell] += 1;
-        }
-    }
-
-    /// Re-packs the cell lists with a larger stride (`need` plus headroom).
-    pub(super) fn grow_stride(&mut self, need: usize) {
-        let stride = need + 2;
-        let mut packed = vec![u32::MAX; self.n_cells() * stride];
-        for a in 0..self.n_cells() {
-            let len = self.cell_len[a] as usize;
-            packed[a * stride..a * stride + len].copy_from_slice(self.cell(a));
-        }
-        self.cell_vertices = packed;
-        self.stride = stride;
-    }
 }
 
 /// The bookkeeping of one T1 pass.
@@ -477,12 +429,6 @@ impl Pass {
 struct LocalState {
     cells: Vec<(u32, Vec<u32>)>,
     vertices: Vec<(u32, [u32; 3], [u32; 3], Vec2)>,
-}
-
-pub(super) fn replace(list: &mut [u32; 3], old: u32, new: u32) {
-    if let Some(x) = list.iter_mut().find(|x| **x == old) {
-        *x = new;
-    }
 }
 
 #[cfg(test)]

@@ -13,9 +13,13 @@
 //! 3 x 3 tiling.
 
 use crate::{PeriodicBox, Vec2};
+
+mod upkeep;
+
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
 use std::collections::HashMap;
 use thiserror::Error;
+pub use upkeep::IN_CIRCLE_TOLERANCE;
 
 /// Failure to build a periodic triangulation.
 #[derive(Debug, Error, PartialEq)]

@@ -1,0 +1,177 @@
+//! Keeping a periodic triangulation Delaunay while its points move: the
+//! in-circle test (written once, with one tolerance), circumcentre updates,
+//! and Lawson's edge flips. The points are the caller's (the Voronoi model's
+//! centres, in cell order); the triangulation holds only their indices.
+
+use super::{circumcentre, PeriodicDelaunay};
+use crate::polygon;
+use crate::Vec2;
+
+/// Relative tolerance of the in-circle test on squared distances: a point
+/// is inside a circumcircle of radius `r` when its squared distance to the
+/// centre is below `r^2 (1 - IN_CIRCLE_TOLERANCE)`, so that cocircular
+/// points (a regular lattice) do not flip back and forth on rounding.
+pub const IN_CIRCLE_TOLERANCE: f64 = 2e-9;
+
+impl PeriodicDelaunay {
+    /// Corner positions of triangle `t` as one consistent periodic copy:
+    /// corners 1 and 2 as minimum images relative to corner 0 (triangles are
+    /// far smaller than half the box).
+    pub fn corners_of(&self, points: &[Vec2], t: usize) -> [Vec2; 3] {
+        let c = self.triangles[t].corners.map(|i| points[i as usize]);
+        let bx = self.periodic_box;
+        [
+            c[0],
+            c[0] + bx.delta(c[0], c[1]),
+            c[0] + bx.delta(c[0], c[2]),
+        ]
+    }
+
+    /// Triangle `t`'s circumcentre from `points`, wrapped.
+    pub fn circumcentre_of(&self, points: &[Vec2], t: usize) -> Vec2 {
+        let [p0, p1, p2] = self.corners_of(points, t);
+        self.periodic_box.wrap(p0 + circumcentre(p1 - p0, p2 - p0))
+    }
+
+    /// Recomputes every circumcentre from `points`.
+    pub fn update_circumcentres(&mut self, points: &[Vec2]) {
+        for t in 0..self.triangles.len() {
+            self.triangles[t].circumcentre = self.circumcentre_of(points, t);
+        }
+    }
+
+    /// Whether `point` lies inside the circumcircle of triangle `t` (its
+    /// stored circumcentre), by [`IN_CIRCLE_TOLERANCE`].
+    pub fn in_circumcircle(&self, points: &[Vec2], t: usize, point: Vec2) -> bool {
+        let tri = &self.triangles[t];
+        let h = tri.circumcentre;
+        let bx = self.periodic_box;
+        let r2 = bx.delta(h, points[tri.corners[0] as usize]).norm_squared();
+        bx.delta(h, point).norm_squared() < r2 * (1.0 - IN_CIRCLE_TOLERANCE)
+    }
+
+    /// The corner of the neighbouring triangle across edge `k` of `t`.
+    fn opposite(&self, t: usize, k: usize) -> usize {
+        let (nt, ne) = self.triangles[t].neighbours[k];
+        self.triangles[nt as usize].corners[(ne as usize + 2) % 3] as usize
+    }
+
+    /// Whether the corner opposite edge `k` of triangle `t`, in the
+    /// neighbouring triangle, lies inside `t`'s circumcircle.
+    pub fn edge_fails(&self, points: &[Vec2], t: usize, k: usize) -> bool {
+        self.in_circumcircle(points, t, points[self.opposite(t, k)])
+    }
+
+    /// The first edge whose neighbouring corner lies inside the triangle's
+    /// circumcircle, as `(triangle, that corner)`.
+    pub fn first_non_delaunay(&self, points: &[Vec2]) -> Option<(usize, usize)> {
+        (0..self.triangles.len())
+            .flat_map(|t| (0..3).map(move |k| (t, k)))
+            .find(|&(t, k)| self.edge_fails(points, t, k))
+            .map(|(t, k)| (t, self.opposite(t, k)))
+    }
+
+    /// Twice the signed area of triangle `t` (positive: counter-clockwise).
+    pub fn orientation(&self, points: &[Vec2], t: usize) -> f64 {
+        let [p0, p1, p2] = self.corners_of(points, t);
+        polygon::cross(p1 - p0, p2 - p0)
+    }
+
+    /// Lawson's flips until every edge is locally Delaunay; returns the
+    /// number of flips. `None` (and a triangulation that the caller must
+    /// rebuild) when a triangle is inverted, a flip would invert one, a
+    /// flip would touch a triangle twice (tiny periodic systems), or it
+    /// does not converge.
+    pub fn repair_by_flips(&mut self, points: &[Vec2]) -> Option<u64> {
+        let nt = self.triangles.len();
+        if (0..nt).any(|t| self.orientation(points, t) <= 0.0) {
+            return None;
+        }
+        let mut queue: Vec<(u32, u8)> = Vec::new();
+        for t in 0..nt {
+            for k in 0..3 {
+                if self.edge_fails(points, t, k) {
+                    queue.push((t as u32, k as u8));
+                }
+            }
+        }
+        let mut flips = 0;
+        while let Some((t, k)) = queue.pop() {
+            let (t, k) = (t as usize, k as usize);
+            if !self.edge_fails(points, t, k) {
+                continue;
+            }
+            if flips > 10 * nt || !self.flip(points, t, k) {
+                return None;
+            }
+            flips += 1;
+            let u = self.triangles[t].neighbours[2].0 as usize;
+            for x in [t, u] {
+                for e in 0..3 {
+                    queue.push((x as u32, e as u8));
+                }
+            }
+        }
+        Some(flips as u64)
+    }
+
+    /// Flips edge `k` of triangle `t`: `t = (a, b, c)` and its neighbour
+    /// `u = (b, a, d)` become `t = (c, a, d)` and `u = (d, b, c)`, their
+    /// shared edge `c - d` being edge 2 of both. Refused (nothing changed)
+    /// when a new triangle would not be counter-clockwise or the outer
+    /// neighbours include `t` or `u`.
+    pub fn flip(&mut self, points: &[Vec2], t: usize, k: usize) -> bool {
+        let tri = self.triangles[t].clone();
+        let (u, m) = tri.neighbours[k];
+        let (u, m) = (u as usize, m as usize);
+        if u == t {
+            return false;
+        }
+        let other = self.triangles[u].clone();
+        let (a, b, c) = (
+            tri.corners[k],
+            tri.corners[(k + 1) % 3],
+            tri.corners[(k + 2) % 3],
+        );
+        let d = other.corners[(m + 2) % 3];
+        let n_bc = tri.neighbours[(k + 1) % 3];
+        let n_ca = tri.neighbours[(k + 2) % 3];
+        let n_ad = other.neighbours[(m + 1) % 3];
+        let n_db = other.neighbours[(m + 2) % 3];
+        if [n_bc, n_ca, n_ad, n_db]
+            .iter()
+            .any(|&(x, _)| x as usize == t || x as usize == u)
+        {
+            return false;
+        }
+        let bx = self.periodic_box;
+        let (pa, pb, pc, pd) = (
+            points[a as usize],
+            points[b as usize],
+            points[c as usize],
+            points[d as usize],
+        );
+        // Orientation of the new triangles from minimum images around c.
+        let (ra, rb, rd) = (bx.delta(pc, pa), bx.delta(pc, pb), bx.delta(pc, pd));
+        if polygon::cross(ra, rd) <= 0.0 || polygon::cross(rb - rd, -rd) <= 0.0 {
+            return false;
+        }
+        {
+            let t_new = &mut self.triangles[t];
+            t_new.corners = [c, a, d];
+            t_new.neighbours = [n_ca, n_ad, (u as u32, 2)];
+        }
+        {
+            let u_new = &mut self.triangles[u];
+            u_new.corners = [d, b, c];
+            u_new.neighbours = [n_db, n_bc, (t as u32, 2)];
+        }
+        for (owner, edge, (x, e)) in [(t, 0u8, n_ca), (t, 1, n_ad), (u, 0, n_db), (u, 1, n_bc)] {
+            self.triangles[x as usize].neighbours[e as usize] = (owner as u32, edge);
+        }
+        for x in [t, u] {
+            self.triangles[x].circumcentre = self.circumcentre_of(points, x);
+        }
+        true
+    }
+}
