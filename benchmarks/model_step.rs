@@ -1,6 +1,6 @@
 //! One AVM time step (forces, Euler-Maruyama move, polarity noise, and the T1
 //! pass when due) at N = 300 and N = 3000, single-threaded, for both motility
-//! rules. Parameters match the cellGPU reference of issue 2: dt = 0.01,
+//! rules. Parameters match the cellGPU reference runs: dt = 0.01,
 //! p0 = 3.8, v0 = 0.1, Dr = 1, T1 threshold 0.04, t_T1 = 0.05 (a T1 pass
 //! every 5th step, as in the real run). Full sanity checks are off, as in
 //! cellGPU. Criterion reports time per step and, through the element

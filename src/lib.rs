@@ -1,6 +1,51 @@
 //! `tissue`: the shared layer of the simulator. It reads scenes, builds the
-//! initial tissue, drives any model of `tissue_models`, and writes run
-//! directories.
+//! initial tissue, drives either model of `tissue_models` through one step
+//! loop, observes it, and writes run directories.
+//!
+//! # Layers
+//!
+//! Data flows one way: scene -> initial state -> steps -> run directory.
+//!
+//! * [`scene`]: the TOML description of one run (types, defaults,
+//!   validation, `--set`).
+//! * [`trigger`], [`stats`]: leaves every layer may use ("every N steps /
+//!   t time / s seconds"; mean and standard error, the least-squares line,
+//!   replica seeds).
+//! * [`dynamics`]: one run's parameters, [`dynamics::State`] (its own
+//!   checkpoint) and step: setup, integrators and the capped step, drives,
+//!   counter-based noise, the Brownian bridge, the fold policy.
+//! * [`cycling`]: the mitosis/apoptosis protocol shared by every model.
+//! * [`observe`]: observers built only when a scene asks (unwrapping,
+//!   MSD/Q, tau_alpha, D, stress, the multiple-tau correlator).
+//! * [`io`]: what a run leaves on disk (run directory, `.npy`, `meta.json`,
+//!   trajectory, plots).
+//! * [`runner`]: one run from scene to run directory (the loop with
+//!   checkpoints and signals, the summary), and replicas.
+//! * [`commands`]: one module per command of the program.
+//!
+//! Rules: commands never import each other, and no layer imports a command;
+//! `tissue_models` never imports this crate; the step loop reaches a model
+//! only through [`tissue_models::Model`] and its trait.
+//!
+//! # Design notes
+//!
+//! * Noise: Philox4x32-10 streams keyed by (seed, step, id, purpose), so
+//!   results do not depend on thread count, visiting order or where a run
+//!   was resumed; every purpose has its own key (a test draws every stream
+//!   one capped step uses and finds no two alike). The first blocks of four
+//!   streams are computed together in SSE2 registers on x86-64: the crate's
+//!   one `unsafe` block, the call into that function, whose one requirement
+//!   (SSE2) is part of the x86-64 baseline.
+//! * The displacement cap splits a stiff step into Euler sub-steps whose
+//!   noise increments come from a Brownian bridge, so sums and statistics
+//!   are those of the unsplit step.
+//! * Fold policy: a fold that the vertex models' repair could not undo at a
+//!   T1 pass is followed across passes; a check due while one is open
+//!   waits, and one older than `run.fold_grace` fails the run (measured at
+//!   tau_delta = 30: 13-30 such folds per 1000 time units, the longest
+//!   0.2-0.4 time units).
+//! * A run's evolving state is one serialisable struct; a checkpoint is that
+//!   struct written out, and cloning a simulation forks it.
 #![deny(unsafe_code)]
 
 pub mod commands;

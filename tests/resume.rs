@@ -165,11 +165,9 @@ fn sigterm_checkpoints_and_the_run_resumes_exactly() {
     // Signalled once the run proper has written its first chunk (7 frames).
     let status = run_and_signal(&scene, &killed, "chunk_000000", "-TERM");
     let s = summary_without_timings(&killed);
-    if s["status"] == "complete" {
-        // The run finished before the signal arrived: nothing to test here.
-        assert_eq!(status.code(), Some(0));
-        return;
-    }
+    // The signal must arrive before the run's end (600 time units; the
+    // first chunk is written after 7): a run that completed has not tested
+    // the signal, and fails here.
     assert_eq!(
         (status.code(), s["status"].as_str()),
         (Some(130), Some("interrupted"))

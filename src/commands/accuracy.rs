@@ -16,7 +16,7 @@
 //! independent replicas, as paired differences with the reference on each
 //! replica's own path, with their standard errors.
 
-use super::{fresh_out, input_error, load, report_table};
+use super::{fresh_out, input_error, report_table};
 use crate::dynamics::integrator::Integrator;
 use crate::dynamics::{Simulation, State};
 use crate::io::plot::{write_plot, Plot, Series};
@@ -28,7 +28,6 @@ use crate::stats::mean_se;
 use anyhow::{bail, Result};
 use serde::Serialize;
 use std::path::Path;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 use tissue_models::Tissue;
@@ -335,14 +334,8 @@ pub fn markdown(r: &Report) -> String {
 /// Arguments of `tissue accuracy`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene file (TOML); the embedded default scene when none is given.
-    scene: Option<PathBuf>,
-    /// Output directory (must not exist or be empty); default runs/accuracy-<UTC time>.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Override a scene field (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+    #[command(flatten)]
+    scene: super::SceneArgs,
     /// Horizon after relaxation (time units), shortened to end before
     /// the first topology change.
     #[arg(long, default_value_t = 1.0)]
@@ -354,7 +347,7 @@ pub struct Args {
 
 /// Runs `tissue accuracy`.
 pub fn main(args: Args) -> ExitCode {
-    let (scene, _) = match load(args.scene.as_deref(), &args.set) {
+    let (scene, _) = match args.scene.load() {
         Ok(s) => s,
         Err(e) => return input_error(e),
     };
@@ -364,7 +357,7 @@ pub fn main(args: Args) -> ExitCode {
             "--horizon {horizon} is not allowed: must be a finite number > 0"
         ));
     }
-    let out = match fresh_out(args.out, "accuracy") {
+    let out = match fresh_out(args.scene.out, "accuracy") {
         Ok(o) => o,
         Err(code) => return code,
     };

@@ -43,7 +43,6 @@ use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use tissue_models::Tissue;
 use tissue_models::Vec2;
@@ -814,16 +813,8 @@ pub enum KindChoice {
 /// Arguments of `tissue events`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene file (TOML); the embedded default scene when none is given.
-    /// Its [cycling] table, if any, gives a_min, division_distance and the
-    /// tau_delta of the predicted D_delta; its random schedule is not run.
-    scene: Option<PathBuf>,
-    /// Output directory (must not exist or be empty); default runs/events-<UTC time>.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Override a scene field (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+    #[command(flatten)]
+    scene: super::SceneArgs,
     /// Which events.
     #[arg(long, value_enum, default_value = "both")]
     kind: KindChoice,
@@ -856,7 +847,7 @@ pub struct Args {
 
 /// Runs `tissue events`.
 pub fn main(args: Args) -> ExitCode {
-    let (scene, _) = match super::load(args.scene.as_deref(), &args.set) {
+    let (scene, _) = match args.scene.load() {
         Ok(s) => s,
         Err(e) => return input_error(e),
     };
@@ -884,7 +875,7 @@ pub fn main(args: Args) -> ExitCode {
             "{e} (the events of `tissue events` are cell-cycling events)"
         ));
     }
-    let out = match fresh_out(args.out, "events") {
+    let out = match fresh_out(args.scene.out, "events") {
         Ok(o) => o,
         Err(code) => return code,
     };

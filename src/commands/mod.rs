@@ -23,6 +23,27 @@ pub fn install_signal_handler() {
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed));
 }
 
+/// The scene, output directory and overrides that most commands take.
+#[derive(clap::Args)]
+pub struct SceneArgs {
+    /// Scene file (TOML); the embedded default scene when none is given.
+    pub scene: Option<PathBuf>,
+    /// Output directory (must not exist or be empty); default
+    /// runs/<model or command>-<UTC time>.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override a scene field, for example --set model.s0=3.9 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl SceneArgs {
+    /// The scene with its overrides, and a name for its source.
+    pub(crate) fn load(&self) -> Result<(Scene, String), SceneError> {
+        load(self.scene.as_deref(), &self.set)
+    }
+}
+
 /// The scene at `scene` (the embedded default when `None`) with the
 /// `--set` overrides, and a name for its source.
 pub(crate) fn load(scene: Option<&Path>, set: &[String]) -> Result<(Scene, String), SceneError> {

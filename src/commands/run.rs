@@ -1,7 +1,7 @@
 //! `tissue run [SCENE]`: one scene (or its replicas) into a run directory,
 //! or a stopped run continued from its checkpoint (`--resume`).
 
-use super::{failure, fresh_out, input_error, load};
+use super::{failure, fresh_out, input_error};
 use crate::dynamics::Simulation;
 use crate::runner::replicas;
 use crate::runner::{resume_run, run_scene, RunOptions, Status, Summary, INTERRUPTED};
@@ -12,14 +12,8 @@ use std::process::ExitCode;
 /// Arguments of `tissue run`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene file (TOML).
-    scene: Option<PathBuf>,
-    /// Output directory (must not exist or be empty); default runs/<model>-<UTC time>.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Override a scene field, for example --set model.s0=3.9 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+    #[command(flatten)]
+    scene: super::SceneArgs,
     /// Continue the stopped or interrupted run in this directory from its
     /// checkpoint (no scene, --out or --set with it).
     #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scene", "out", "set"])]
@@ -42,11 +36,11 @@ pub fn main(args: Args) -> ExitCode {
             Err(e) => input_error(format!("{e:#}")),
         };
     }
-    let (scene, source) = match load(args.scene.as_deref(), &args.set) {
+    let (scene, source) = match args.scene.load() {
         Ok(s) => s,
         Err(e) => return input_error(e),
     };
-    let out = match fresh_out(args.out, scene.model.kind.name()) {
+    let out = match fresh_out(args.scene.out, scene.model.kind.name()) {
         Ok(o) => o,
         Err(code) => return code,
     };

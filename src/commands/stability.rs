@@ -42,7 +42,7 @@ pub struct Case {
     pub cycling: bool,
 }
 
-/// The stiff and extreme cases of issue 6 (`large`: with N = 30000) whose
+/// The stiff and extreme cases (`large`: with N = 30000) whose
 /// name contains `filter`, when given.
 /// Apoptosis: cycling at `tau_delta = 100` (about 5 collapsing cells in a
 /// trial of 100 cells) and at the stress rate `tau_delta = 30` (about 17).

@@ -14,6 +14,25 @@
 //! is rotated by `pi/2` about its midpoint (so `i` moves away from `A`, `j`
 //! away from `B`) and its length is multiplied by `lambda`. A flip that would
 //! leave one of the four cells non-simple or inverted is undone and counted.
+//!
+//! # Fold repair
+//!
+//! With t_T1 = 5 dt, an edge shorter than one step's move can pass through
+//! zero length between two T1 passes (its ends cross), and in a floppy
+//! tissue a vertex at the tip of a thin finger can cross the edge beside
+//! it. Either way two edges of one cell cross: the cell has gone through a
+//! neighbour exchange that the discrete protocol missed. After every T1
+//! pass a repair pass looks for such folds and performs that exchange (a T1
+//! on an edge in between, the shorter of two first, with the usual length
+//! factor or, when that folds a neighbour, 1), counted as `t1_repairs`;
+//! when one T1 is not enough (two vertices of a collapsing wedge crossed),
+//! both middle edges are flipped together and kept if the cell is simple
+//! again and no valid cell around was folded. Passes repeat, four at most,
+//! while they repair something. Length factors below 1 were tried and
+//! dropped: they made relaxation at dt = 0.05 invert a cell. Measured with
+//! a check after every pass (s0 = 3.85 and 3.95, seeds 1-5, 2000 time
+//! units): all complete, with 1-9 repairs at s0 = 3.95; before the repair
+//! the same scenes stopped with a non-simple cell after 300-700 time units.
 
 use super::cell_lists::replace;
 use super::sanity::self_intersection;

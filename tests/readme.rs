@@ -1,0 +1,71 @@
+//! The README's scene table must not drift from the code: every default it
+//! lists is the value a scene that leaves the field out gets.
+
+use tissue::scene::Scene;
+
+/// `(dotted key, default literal)` of every row of the README's scene table
+/// whose default is a value (not "absent"). A row may list several keys of
+/// one table (`model.s0`, `ka`): the later ones take the first one's table.
+fn readme_defaults() -> Vec<(String, String)> {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let table = readme
+        .split("| field | default | meaning |")
+        .nth(1)
+        .expect("the README has a scene table");
+    let mut out = Vec::new();
+    for line in table.lines().skip(2) {
+        let cells: Vec<&str> = line.split(" | ").collect();
+        if !line.starts_with('|') || cells.len() < 3 {
+            break;
+        }
+        let keys: Vec<&str> = cells[0]
+            .trim_start_matches("| ")
+            .split(", ")
+            .map(|k| k.trim_matches('`'))
+            .collect();
+        if keys[0].starts_with('[') {
+            continue;
+        }
+        let values: Vec<&str> = cells[1].split(", ").collect();
+        assert_eq!(keys.len(), values.len(), "row {line}");
+        let table = keys[0].rsplit_once('.').map(|(t, _)| t);
+        for (i, (k, v)) in keys.iter().zip(&values).enumerate() {
+            let key = match (i, table) {
+                (0, _) | (_, None) => k.to_string(),
+                (_, Some(t)) => format!("{t}.{k}"),
+            };
+            out.push((key, v.to_string()));
+        }
+    }
+    out
+}
+
+#[test]
+fn the_readme_scene_table_gives_the_code_defaults() {
+    let scene = Scene::from_text("", "empty scene", &[]).unwrap();
+    let resolved: toml::Table = scene.to_toml().parse().unwrap();
+    let rows = readme_defaults();
+    assert!(rows.len() >= 25, "only {} rows read", rows.len());
+    for (key, literal) in rows {
+        let mut v = toml::Value::Table(resolved.clone());
+        for part in key.split('.') {
+            v = v
+                .get(part)
+                .unwrap_or_else(|| panic!("README field {key} is not a scene field"))
+                .clone();
+        }
+        let expected: toml::Value =
+            format!("x = {literal}").parse::<toml::Table>().unwrap()["x"].clone();
+        let same = match (
+            v.as_float().or(v.as_integer().map(|i| i as f64)),
+            expected
+                .as_float()
+                .or(expected.as_integer().map(|i| i as f64)),
+        ) {
+            (Some(a), Some(b)) => a == b,
+            _ => v == expected,
+        };
+        assert!(same, "README gives {key} = {literal}, the code {v}");
+    }
+}
