@@ -40,6 +40,9 @@ enum Command {
     Analyze(commands::analyze::Args),
     /// Validate a scene and build its initial state; run nothing, write nothing.
     Check(commands::check::Args),
+    /// Many runs over axes of scene parameters, here or on a Slurm cluster:
+    /// plan, run, slurm, collect.
+    Sweep(commands::sweep::Args),
 }
 
 fn main() -> ExitCode {
@@ -53,5 +56,6 @@ fn main() -> ExitCode {
         Command::Events(a) => commands::events::main(a),
         Command::Analyze(a) => commands::analyze::main(a),
         Command::Check(a) => commands::check::main(a),
+        Command::Sweep(a) => commands::sweep::main(a),
     }
 }

@@ -22,11 +22,13 @@ pub struct Targets {
 
 impl Targets {
     /// `(A0_a, P0_a)` of cell `a`.
+    #[inline]
     pub fn of(&self, a: usize) -> (f64, f64) {
         (self.a0[a], self.p0[a])
     }
 
     /// Sets the targets of cell `a`.
+    #[inline]
     pub fn set(&mut self, a: usize, a0: f64, p0: f64) {
         self.a0[a] = a0;
         self.p0[a] = p0;

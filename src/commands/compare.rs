@@ -64,7 +64,7 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
             &name,
             RunOptions {
                 threads: Some(1),
-                stop_after: None,
+                ..Default::default()
             },
         )?;
         let fit = s.observables.diffusion_fit.as_ref();

@@ -10,6 +10,7 @@ pub mod compare;
 pub mod events;
 pub mod run;
 pub mod stability;
+pub mod sweep;
 
 use crate::io::run_dir::{check_fresh_run_dir, utc_now};
 use crate::runner::INTERRUPTED;

@@ -29,6 +29,7 @@ pub fn main(args: Args) -> ExitCode {
     let options = RunOptions {
         threads: None,
         stop_after: args.stop_after,
+        quiet: false,
     };
     if let Some(run_dir) = args.resume {
         return match resume_run(&run_dir, options) {

@@ -220,12 +220,22 @@ impl ThermalDrive {
     }
 }
 
+/// libm's `(sin x, cos x)`, out of line: the compiler treats the libm
+/// functions as pure and, inlined, evaluated them on every call and kept
+/// the result only for |x| > 1 (measured, callgrind: 300000 libm calls in
+/// 100 AVM steps of 3000 cells, 27M instructions, 5% of the step).
+#[cold]
+#[inline(never)]
+fn sin_cos_libm(x: f64) -> (f64, f64) {
+    x.sin_cos()
+}
+
 /// `(sin x, cos x)`: Taylor series to x^19 / x^20 for |x| <= 1 (truncation
 /// below 1e-19), libm otherwise.
 #[inline]
 fn sin_cos_small(x: f64) -> (f64, f64) {
     if x.abs() > 1.0 {
-        return x.sin_cos();
+        return sin_cos_libm(x);
     }
     // Horner in x^2 with the ratios of successive Taylor coefficients,
     // 1 / ((2k)(2k+1)) for sine and 1 / ((2k-1)(2k)) for cosine.

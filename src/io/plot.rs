@@ -62,10 +62,32 @@ pub struct ArrowPlot {
     pub half: f64,
 }
 
+/// A map of values over a grid of two parameters: cell `(i, j)` is
+/// `values[j * xs.len() + i]` at `(xs[i], ys[j])`, drawn in a colour from
+/// blue (smallest) to yellow (largest), white when `None`, and crossed when
+/// `marks` says so.
+pub struct HeatMap {
+    /// Title (say what the colours and crosses mean).
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// Grid values along x, increasing.
+    pub xs: Vec<f64>,
+    /// Grid values along y, increasing.
+    pub ys: Vec<f64>,
+    /// Row-major values (rows are y).
+    pub values: Vec<Option<f64>>,
+    /// Cells to cross.
+    pub marks: Vec<bool>,
+}
+
 /// What one figure file shows.
 enum Figure<'a> {
     Lines(&'a Plot),
     Arrows(&'a ArrowPlot),
+    Heat(&'a HeatMap),
 }
 
 impl Figure<'_> {
@@ -73,6 +95,7 @@ impl Figure<'_> {
         match self {
             Figure::Lines(p) => &p.title,
             Figure::Arrows(p) => &p.title,
+            Figure::Heat(p) => &p.title,
         }
     }
 }
@@ -85,6 +108,11 @@ pub fn write_plot(stem: &Path, plot: &Plot) -> Result<()> {
 /// Writes the arrow map as `stem.png` and `stem.svg`.
 pub fn write_arrows(stem: &Path, plot: &ArrowPlot) -> Result<()> {
     write_figure(stem, &Figure::Arrows(plot))
+}
+
+/// Writes the heat map as `stem.png` and `stem.svg`.
+pub fn write_heatmap(stem: &Path, map: &HeatMap) -> Result<()> {
+    write_figure(stem, &Figure::Heat(map))
 }
 
 fn write_figure(stem: &Path, figure: &Figure) -> Result<()> {
@@ -132,6 +160,7 @@ where
     let plot = match figure {
         Figure::Lines(plot) => plot,
         Figure::Arrows(map) => return draw_arrows(root, map),
+        Figure::Heat(map) => return draw_heat(root, map),
     };
     let data = plot
         .series
@@ -247,6 +276,76 @@ where
                 PathElement::new(vec![barb(1.0), tip, barb(-1.0)], style),
             ])
             .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Cell edges of a grid of centres: midpoints, and half a spacing beyond
+/// the ends (a spacing of 1 for a single value).
+fn edges(c: &[f64]) -> Vec<f64> {
+    let n = c.len();
+    if n == 1 {
+        return vec![c[0] - 0.5, c[0] + 0.5];
+    }
+    let mut e = vec![c[0] - 0.5 * (c[1] - c[0])];
+    e.extend(c.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+    e.push(c[n - 1] + 0.5 * (c[n - 1] - c[n - 2]));
+    e
+}
+
+/// The heat map: one rectangle per cell, its value's colour, a cross on
+/// marked cells, and the range of the values in the x label.
+fn draw_heat<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, map: &HeatMap) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot {}: {e}", map.title);
+    let (ex, ey) = (edges(&map.xs), edges(&map.ys));
+    let (lo, hi) = map
+        .values
+        .iter()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let x_label = if lo.is_finite() {
+        format!("{}   (colour: {lo:.3} blue to {hi:.3} yellow)", map.x_label)
+    } else {
+        map.x_label.clone()
+    };
+    let mut chart = axes(
+        root,
+        map.title.as_str(),
+        [&x_label, &map.y_label],
+        ex[0]..ex[ex.len() - 1],
+        ey[0]..ey[ey.len() - 1],
+    )?;
+    let nx = map.xs.len();
+    for (k, v) in map.values.iter().enumerate() {
+        let (i, j) = (k % nx, k / nx);
+        let f = v.map(|v| if hi > lo { (v - lo) / (hi - lo) } else { 0.5 });
+        let colour = f.map_or(WHITE, |f| {
+            RGBColor(
+                (40.0 + 215.0 * f) as u8,
+                (40.0 + 190.0 * f) as u8,
+                (160.0 * (1.0 - f)) as u8,
+            )
+        });
+        let rect = [(ex[i], ey[j]), (ex[i + 1], ey[j + 1])];
+        chart
+            .draw_series([Rectangle::new(rect, colour.filled())])
+            .map_err(err)?;
+        if map.marks.get(k).copied().unwrap_or(false) {
+            let (cx, cy) = (0.5 * (ex[i] + ex[i + 1]), 0.5 * (ey[j] + ey[j + 1]));
+            let (hx, hy) = (0.2 * (ex[i + 1] - ex[i]), 0.2 * (ey[j + 1] - ey[j]));
+            let style = ShapeStyle::from(&BLACK).stroke_width(2);
+            chart
+                .draw_series([
+                    PathElement::new(vec![(cx - hx, cy - hy), (cx + hx, cy + hy)], style),
+                    PathElement::new(vec![(cx - hx, cy + hy), (cx + hx, cy - hy)], style),
+                ])
+                .map_err(err)?;
+        }
     }
     Ok(())
 }

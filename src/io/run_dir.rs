@@ -50,12 +50,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
+/// `NAME.partial.PID.K`: unique to this process and call, so that two
+/// processes (sweep tasks on a shared file system) writing the same file
+/// never write into one temporary file; the rename decides.
 fn tmp_name(path: &Path) -> PathBuf {
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let k = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut name = path
         .file_name()
         .map(|n| n.to_os_string())
         .unwrap_or_default();
-    name.push(".partial");
+    name.push(format!(".partial.{}.{k}", std::process::id()));
     path.with_file_name(name)
 }
 

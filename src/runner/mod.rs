@@ -42,6 +42,8 @@ pub struct RunOptions {
     /// Stop after this step of the run proper, checkpointed (status
     /// `incomplete`), to be continued with `--resume`.
     pub stop_after: Option<u64>,
+    /// No progress bar (runs side by side in one terminal: a sweep).
+    pub quiet: bool,
 }
 
 /// `checkpoint.json`: the simulation state and the timings so far.
@@ -92,7 +94,6 @@ pub fn run_scene_with(
 
 /// Continues the run in `run_dir` from its `checkpoint.json`.
 pub fn resume_run(run_dir: &Path, options: RunOptions) -> Result<(Summary, Observables)> {
-    let wall = Instant::now();
     let status = std::fs::read_to_string(run_dir.join("summary.json"))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
@@ -105,6 +106,17 @@ pub fn resume_run(run_dir: &Path, options: RunOptions) -> Result<(Summary, Obser
         ),
         None => bail!("{}: no summary.json of a stopped run", run_dir.display()),
     }
+    continue_from_checkpoint(run_dir, options)
+}
+
+/// Continues the run in `run_dir` from its `checkpoint.json`, whatever its
+/// summary says (a run killed outright has none): what a sweep does with a
+/// point that was running when it was killed.
+pub fn continue_from_checkpoint(
+    run_dir: &Path,
+    options: RunOptions,
+) -> Result<(Summary, Observables)> {
+    let wall = Instant::now();
     let scene = Scene::from_file(&run_dir.join("scene.toml"), &[])?;
     let path = run_dir.join("checkpoint.json");
     let text = std::fs::read_to_string(&path)
@@ -157,7 +169,7 @@ fn run_loop(
     let (result, relax_seconds, loop_seconds) = pool.install(|| {
         let relax_start = Instant::now();
         let mut result = match prior {
-            None => sim.relax(&mut |s| tick(&bar, s)),
+            None => sim.relax(&mut |s| tick(&bar, s, options.quiet)),
             Some(_) => Ok(()),
         };
         let relax_seconds = prior.map_or(relax_start.elapsed().as_secs_f64(), |p| p[0]);
@@ -169,7 +181,7 @@ fn run_loop(
             let offset = scene.relax_steps();
             let run = sim.run(&mut |s: &Simulation| {
                 let step = s.steps_done();
-                tick(&bar, offset + step);
+                tick(&bar, offset + step, options.quiet);
                 interrupted = INTERRUPTED.load(Ordering::Relaxed);
                 let stop = interrupted || options.stop_after == Some(step);
                 let due = stop || by_steps.fires(step) || by_wall.fires();
@@ -280,8 +292,8 @@ fn progress_bar(total: u64) -> ProgressBar {
     bar
 }
 
-fn tick(bar: &ProgressBar, step: u64) {
-    if step % 256 != 0 {
+fn tick(bar: &ProgressBar, step: u64, quiet: bool) {
+    if quiet || step % 256 != 0 {
         return;
     }
     if bar.is_hidden() && bar.elapsed() > Duration::from_secs(2) && std::io::stderr().is_terminal()

@@ -105,7 +105,7 @@ pub fn run_replicas(
                 scene_source,
                 RunOptions {
                     threads: Some(1),
-                    stop_after: None,
+                    ..Default::default()
                 },
             )?;
             Ok((s.seed, dir, summary, obs))

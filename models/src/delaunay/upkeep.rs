@@ -17,6 +17,7 @@ impl PeriodicDelaunay {
     /// Corner positions of triangle `t` as one consistent periodic copy:
     /// corners 1 and 2 as minimum images relative to corner 0 (triangles are
     /// far smaller than half the box).
+    #[inline]
     pub fn corners_of(&self, points: &[Vec2], t: usize) -> [Vec2; 3] {
         let c = self.triangles[t].corners.map(|i| points[i as usize]);
         let bx = self.periodic_box;
@@ -28,6 +29,7 @@ impl PeriodicDelaunay {
     }
 
     /// Triangle `t`'s circumcentre from `points`, wrapped.
+    #[inline]
     pub fn circumcentre_of(&self, points: &[Vec2], t: usize) -> Vec2 {
         let [p0, p1, p2] = self.corners_of(points, t);
         self.periodic_box.wrap(p0 + circumcentre(p1 - p0, p2 - p0))
@@ -40,17 +42,33 @@ impl PeriodicDelaunay {
         }
     }
 
-    /// Whether `point` lies inside the circumcircle of triangle `t` (its
-    /// stored circumcentre), by [`IN_CIRCLE_TOLERANCE`].
-    pub fn in_circumcircle(&self, points: &[Vec2], t: usize, point: Vec2) -> bool {
+    /// The squared circumradius of triangle `t` (from its stored
+    /// circumcentre to its first corner).
+    #[inline]
+    fn radius2(&self, points: &[Vec2], t: usize) -> f64 {
         let tri = &self.triangles[t];
-        let h = tri.circumcentre;
-        let bx = self.periodic_box;
-        let r2 = bx.delta(h, points[tri.corners[0] as usize]).norm_squared();
-        bx.delta(h, point).norm_squared() < r2 * (1.0 - IN_CIRCLE_TOLERANCE)
+        self.periodic_box
+            .delta(tri.circumcentre, points[tri.corners[0] as usize])
+            .norm_squared()
+    }
+
+    /// The in-circle test, the one of this module: whether `point` lies
+    /// inside the circle of triangle `t` of squared radius `r2`, by
+    /// [`IN_CIRCLE_TOLERANCE`].
+    #[inline]
+    fn inside(&self, t: usize, r2: f64, point: Vec2) -> bool {
+        let h = self.triangles[t].circumcentre;
+        self.periodic_box.delta(h, point).norm_squared() < r2 * (1.0 - IN_CIRCLE_TOLERANCE)
+    }
+
+    /// Whether `point` lies inside the circumcircle of triangle `t` (its
+    /// stored circumcentre).
+    pub fn in_circumcircle(&self, points: &[Vec2], t: usize, point: Vec2) -> bool {
+        self.inside(t, self.radius2(points, t), point)
     }
 
     /// The corner of the neighbouring triangle across edge `k` of `t`.
+    #[inline]
     fn opposite(&self, t: usize, k: usize) -> usize {
         let (nt, ne) = self.triangles[t].neighbours[k];
         self.triangles[nt as usize].corners[(ne as usize + 2) % 3] as usize
@@ -58,6 +76,7 @@ impl PeriodicDelaunay {
 
     /// Whether the corner opposite edge `k` of triangle `t`, in the
     /// neighbouring triangle, lies inside `t`'s circumcircle.
+    #[inline]
     pub fn edge_fails(&self, points: &[Vec2], t: usize, k: usize) -> bool {
         self.in_circumcircle(points, t, points[self.opposite(t, k)])
     }
@@ -65,13 +84,20 @@ impl PeriodicDelaunay {
     /// The first edge whose neighbouring corner lies inside the triangle's
     /// circumcircle, as `(triangle, that corner)`.
     pub fn first_non_delaunay(&self, points: &[Vec2]) -> Option<(usize, usize)> {
-        (0..self.triangles.len())
-            .flat_map(|t| (0..3).map(move |k| (t, k)))
-            .find(|&(t, k)| self.edge_fails(points, t, k))
-            .map(|(t, k)| (t, self.opposite(t, k)))
+        for t in 0..self.triangles.len() {
+            let r2 = self.radius2(points, t);
+            for k in 0..3 {
+                let o = self.opposite(t, k);
+                if self.inside(t, r2, points[o]) {
+                    return Some((t, o));
+                }
+            }
+        }
+        None
     }
 
     /// Twice the signed area of triangle `t` (positive: counter-clockwise).
+    #[inline]
     pub fn orientation(&self, points: &[Vec2], t: usize) -> f64 {
         let [p0, p1, p2] = self.corners_of(points, t);
         polygon::cross(p1 - p0, p2 - p0)

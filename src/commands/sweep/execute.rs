@@ -1,0 +1,313 @@
+//! Running a sweep's points: the manifest, the state of each point read
+//! from its own run directory, one point (`--index`, what a Slurm array
+//! task runs) and a pool of workers over the points left.
+//!
+//! Files: `DIR/manifest.json` (the resolved points, each with its scene
+//! hash; written by whichever process comes first, atomically, and then
+//! only by `sweep run` without `--index`, which refreshes the statuses) and
+//! `DIR/points/NAME/` (an ordinary run directory per point, written by the
+//! one process that runs the point). A point's status is its own
+//! `summary.json`; the manifest's copy is a convenience.
+
+use super::file::{Point, Sweep};
+use crate::dynamics::Simulation;
+use crate::io::run_dir::{write_atomic, write_json};
+use crate::runner::{continue_from_checkpoint, run_scene_with, RunOptions, Status, INTERRUPTED};
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// The layout of `manifest.json`.
+const MANIFEST_FORMAT: u32 = 1;
+
+/// `manifest.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Manifest {
+    /// [`MANIFEST_FORMAT`].
+    pub format: u32,
+    /// The axis keys, in file order.
+    pub keys: Vec<String>,
+    /// Every point with its last known state.
+    pub points: Vec<Entry>,
+}
+
+/// A point and its state.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Entry {
+    /// The point.
+    #[serde(flatten)]
+    pub point: Point,
+    /// Its state when the manifest was last written.
+    pub status: PointStatus,
+    /// Why it failed, when it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// Where a point stands, read from its run directory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PointStatus {
+    /// Not started.
+    Pending,
+    /// Started, stopped or killed: continued from its checkpoint, or
+    /// started again when it has none.
+    Unfinished,
+    /// Done.
+    Complete,
+    /// The run failed; left as it is unless `--retry-failed`.
+    Failed,
+}
+
+/// The directory of point `p` of the sweep in `dir`.
+pub fn point_dir(dir: &Path, p: &Point) -> PathBuf {
+    dir.join("points").join(&p.name)
+}
+
+/// The status (and error) of the point whose run directory is `run`.
+pub fn status_of(run: &Path) -> (PointStatus, Option<String>) {
+    let summary = std::fs::read_to_string(run.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    match summary {
+        None if run.exists() => (PointStatus::Unfinished, None),
+        None => (PointStatus::Pending, None),
+        Some(v) => match serde_json::from_value::<Status>(v["status"].clone()) {
+            Ok(Status::Complete) => (PointStatus::Complete, None),
+            Ok(Status::Failed) => (PointStatus::Failed, v["error"].as_str().map(str::to_string)),
+            _ => (PointStatus::Unfinished, None),
+        },
+    }
+}
+
+/// Reads `dir/manifest.json`, or writes it for `sweep` if there is none.
+/// A manifest of another sweep (a point count or a scene hash that differs)
+/// is refused with the first point that differs, and nothing is written.
+pub fn prepare(dir: &Path, sweep: &Sweep) -> Result<Manifest, String> {
+    let path = dir.join("manifest.json");
+    if let Some(m) = read_manifest(dir, sweep)? {
+        return Ok(m);
+    }
+    // Empty, or being prepared by another task at this moment (its folders,
+    // its temporary manifest, or the manifest it has just renamed into
+    // place, which is then read again).
+    let foreign = |e: std::fs::DirEntry| {
+        let n = e.file_name().to_string_lossy().to_string();
+        !(n == "points"
+            || n == "slurm"
+            || n == "manifest.json"
+            || n.starts_with("manifest.json.partial"))
+    };
+    if dir.exists()
+        && std::fs::read_dir(dir).map_or(true, |d| d.filter_map(|e| e.ok()).any(foreign))
+    {
+        return Err(format!(
+            "{} exists, is not empty and holds no sweep manifest; choose another --out",
+            dir.display()
+        ));
+    }
+    if let Some(m) = read_manifest(dir, sweep)? {
+        return Ok(m);
+    }
+    let m = Manifest {
+        format: MANIFEST_FORMAT,
+        keys: sweep.keys.clone(),
+        points: sweep
+            .points
+            .iter()
+            .map(|p| Entry {
+                point: p.clone(),
+                status: PointStatus::Pending,
+                error: None,
+            })
+            .collect(),
+    };
+    std::fs::create_dir_all(dir.join("points"))
+        .and_then(|()| std::fs::create_dir_all(dir.join("slurm")))
+        .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    // Two tasks that both got here write the same text; the rename of
+    // either leaves a whole manifest.
+    write_json(&path, &m).map_err(|e| format!("{e:#}"))?;
+    Ok(m)
+}
+
+/// The manifest in `dir`, checked against `sweep`, if there is one.
+fn read_manifest(dir: &Path, sweep: &Sweep) -> Result<Option<Manifest>, String> {
+    let path = dir.join("manifest.json");
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        let m: Manifest = serde_json::from_str(&text)
+            .map_err(|e| format!("{} is not a sweep manifest: {e}", path.display()))?;
+        if m.points.len() != sweep.points.len() {
+            return Err(format!(
+                "{} was made by another sweep: it has {} points, this sweep {}",
+                dir.display(),
+                m.points.len(),
+                sweep.points.len()
+            ));
+        }
+        if let Some((old, new)) = m
+            .points
+            .iter()
+            .zip(&sweep.points)
+            .find(|(o, n)| o.point.scene_hash != n.scene_hash)
+        {
+            return Err(format!(
+                "{} was made by another sweep: point {} ({}) has scene hash {} there, {} here",
+                dir.display(),
+                new.index,
+                new.name,
+                old.point.scene_hash,
+                new.scene_hash
+            ));
+        }
+        return Ok(Some(m));
+    }
+    Ok(None)
+}
+
+/// The manifest with every point's status read again from its directory,
+/// written back atomically.
+pub fn refresh(dir: &Path, mut m: Manifest) -> Result<Manifest> {
+    for e in &mut m.points {
+        (e.status, e.error) = status_of(&point_dir(dir, &e.point));
+    }
+    write_json(&dir.join("manifest.json"), &m)?;
+    Ok(m)
+}
+
+/// Runs point `p` of the sweep in `dir` to its end, single-threaded:
+/// nothing for a complete point, nothing for a failed one unless `retry`,
+/// a continuation from its checkpoint for an unfinished one that has one,
+/// and a fresh run otherwise. Returns its status afterwards.
+pub fn run_point(dir: &Path, p: &Point, retry: bool) -> Result<PointStatus> {
+    let run = point_dir(dir, p);
+    let options = RunOptions {
+        threads: Some(1),
+        quiet: true,
+        ..Default::default()
+    };
+    let (status, _) = status_of(&run);
+    match status {
+        PointStatus::Complete => return Ok(status),
+        PointStatus::Failed if !retry => return Ok(status),
+        PointStatus::Unfinished if run.join("checkpoint.json").exists() => {
+            continue_from_checkpoint(&run, options)
+                .with_context(|| format!("point {} ({})", p.index, p.name))?;
+            return Ok(status_of(&run).0);
+        }
+        _ => {}
+    }
+    if run.exists() {
+        std::fs::remove_dir_all(&run).with_context(|| format!("cannot clear {}", run.display()))?;
+    }
+    let scene = p.scene();
+    match Simulation::new(&scene) {
+        Ok(sim) => {
+            run_scene_with(&scene, sim, &run, &p.name, options)
+                .with_context(|| format!("point {} ({})", p.index, p.name))?;
+        }
+        Err(e) => {
+            // A start that cannot be built is this point's failure, not
+            // the sweep's.
+            std::fs::create_dir_all(&run)?;
+            let summary =
+                serde_json::json!({"status": "failed", "error": format!("initial state: {e}")});
+            write_atomic(
+                &run.join("summary.json"),
+                format!("{summary:#}\n").as_bytes(),
+            )?;
+        }
+    }
+    Ok(status_of(&run).0)
+}
+
+/// What a pool of workers did.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    /// Points run in this call.
+    pub ran: usize,
+    /// Points already complete before it.
+    pub skipped: usize,
+    /// Failed points (index, name, error) after it.
+    pub failed: Vec<(usize, String, String)>,
+    /// Points left unfinished (interrupted).
+    pub unfinished: usize,
+}
+
+/// Runs every point of the sweep in `dir` that is not complete (nor
+/// failed, unless `retry`) on `jobs` worker threads, with one progress bar
+/// over points, then refreshes the manifest.
+pub fn run_all(dir: &Path, manifest: Manifest, jobs: usize, retry: bool) -> Result<Outcome> {
+    let todo: Vec<Point> = manifest
+        .points
+        .iter()
+        .map(|e| e.point.clone())
+        .filter(|p| match status_of(&point_dir(dir, p)).0 {
+            PointStatus::Complete => false,
+            PointStatus::Failed => retry,
+            _ => true,
+        })
+        .collect();
+    let skipped = manifest.points.len() - todo.len();
+    let bar = points_bar(todo.len() as u64);
+    let next = AtomicUsize::new(0);
+    let errors: Mutex<Vec<anyhow::Error>> = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1) {
+            s.spawn(|| loop {
+                if INTERRUPTED.load(Ordering::Relaxed) {
+                    break;
+                }
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(p) = todo.get(k) else { break };
+                if let Err(e) = run_point(dir, p, retry) {
+                    errors.lock().unwrap_or_else(|e| e.into_inner()).push(e);
+                }
+                bar.inc(1);
+            });
+        }
+    });
+    bar.finish_and_clear();
+    if let Some(e) = errors.into_inner().unwrap_or_else(|e| e.into_inner()).pop() {
+        return Err(e);
+    }
+    let m = refresh(dir, manifest)?;
+    Ok(Outcome {
+        ran: todo.len(),
+        skipped,
+        failed: m
+            .points
+            .iter()
+            .filter(|e| e.status == PointStatus::Failed)
+            .map(|e| {
+                (
+                    e.point.index,
+                    e.point.name.clone(),
+                    e.error.clone().unwrap_or_default(),
+                )
+            })
+            .collect(),
+        unfinished: m
+            .points
+            .iter()
+            .filter(|e| matches!(e.status, PointStatus::Unfinished | PointStatus::Pending))
+            .count(),
+    })
+}
+
+/// A progress bar over points with an ETA, on a terminal only.
+fn points_bar(total: u64) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} points (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        bar.set_draw_target(ProgressDrawTarget::stderr());
+    }
+    bar
+}

@@ -1,0 +1,255 @@
+//! `tissue sweep plan|run|slurm|collect SWEEP`: many runs of one scene over
+//! axes of its parameters, on this machine (worker threads) or on a Slurm
+//! cluster (a job array whose tasks each run one point), and their tables
+//! and figures. A sweep directory is a manifest plus one ordinary run
+//! directory per point, the same whichever machine ran it.
+
+mod collect;
+mod execute;
+mod file;
+mod slurm;
+
+use super::{failure, input_error};
+use crate::scene::{ModelKind, MotilityRule, Scene};
+use execute::{prepare, run_all, run_point, PointStatus};
+pub use file::{Point, Sweep, SweepFile};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `tissue sweep`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    action: Action,
+}
+
+#[derive(clap::Subcommand)]
+enum Action {
+    /// Validate every point, print the points and their estimated cost; run
+    /// nothing, write nothing.
+    Plan {
+        /// Sweep file (TOML).
+        sweep: PathBuf,
+    },
+    /// Run the points not complete yet (all of them, or one with --index).
+    Run {
+        /// Sweep file (TOML).
+        sweep: PathBuf,
+        /// Sweep directory (made by this sweep, or new).
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads, each running one point single-threaded (default:
+        /// the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Run point K alone (what one Slurm array task runs).
+        #[arg(long, value_name = "K")]
+        index: Option<usize>,
+        /// Run failed points again from their start.
+        #[arg(long)]
+        retry_failed: bool,
+    },
+    /// Write DIR/submit.sbatch, a Slurm job array of one task per point,
+    /// and print the command that submits it.
+    Slurm {
+        /// Sweep file (TOML).
+        sweep: PathBuf,
+        /// Sweep directory (made by this sweep, or new).
+        #[arg(long)]
+        out: PathBuf,
+        /// Slurm partition (default: the cluster's).
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit of a task: the costliest point's estimate times this.
+        #[arg(long, default_value_t = 3.0)]
+        time_margin: f64,
+        /// Tasks running at once (the array's %M).
+        #[arg(long, default_value_t = 100)]
+        max_parallel: usize,
+    },
+    /// Tables (table.csv, points.csv) and figures of a sweep directory.
+    Collect {
+        /// Sweep directory.
+        dir: PathBuf,
+    },
+}
+
+/// Measured single-threaded cost of one cell-step (microseconds) of the
+/// model `scene` runs: `cargo bench --bench model_step` at N = 3000
+/// (benchmarks/results/speed.md: AVM centroid 0.122, vertex-mean 0.104,
+/// TVM 0.105, SPV 0.290), the SPV with cycling 4.7 times its bare cost
+/// (a dying Voronoi cell splits steps: 1.35 against 0.29 measured at
+/// tau_delta = 3000).
+pub fn cost_per_cell_step(scene: &Scene) -> f64 {
+    match (scene.model.kind, scene.model.motility) {
+        (ModelKind::Avm, MotilityRule::Centroid) => 0.122,
+        (ModelKind::Avm, MotilityRule::VertexMean) => 0.104,
+        (ModelKind::Tvm, _) => 0.105,
+        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * 4.7,
+        (ModelKind::Spv, _) => 0.29,
+    }
+}
+
+/// Estimated seconds of one point: cells x steps (relaxation included) x
+/// the measured cost per cell-step.
+pub fn cost_seconds(scene: &Scene) -> f64 {
+    let steps = scene.steps() + scene.relax_steps();
+    scene.model.n_cells as f64 * steps as f64 * cost_per_cell_step(scene) * 1e-6
+}
+
+/// `h:mm:ss` of `seconds`.
+fn clock(seconds: f64) -> String {
+    let s = seconds.round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
+}
+
+/// Runs `tissue sweep`.
+pub fn main(args: Args) -> ExitCode {
+    match args.action {
+        Action::Plan { sweep } => {
+            let s = match Sweep::from_file(&sweep) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            print!("{}", plan_table(&s));
+            ExitCode::SUCCESS
+        }
+        Action::Run {
+            sweep,
+            out,
+            jobs,
+            index,
+            retry_failed,
+        } => {
+            let s = match Sweep::from_file(&sweep) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            if let Some(k) = index {
+                if k >= s.points.len() {
+                    return input_error(format!(
+                        "--index {k} is out of range: the sweep has points 0 to {}",
+                        s.points.len() - 1
+                    ));
+                }
+            }
+            let manifest = match prepare(&out, &s) {
+                Ok(m) => m,
+                Err(e) => return input_error(e),
+            };
+            if let Some(k) = index {
+                return match run_point(&out, &s.points[k], retry_failed) {
+                    Ok(PointStatus::Failed) => {
+                        eprintln!(
+                            "error: point {k} ({}) failed (see its summary.json)",
+                            s.points[k].name
+                        );
+                        ExitCode::from(1)
+                    }
+                    Ok(status) => {
+                        println!("point {k} ({}): {status:?}", s.points[k].name);
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => failure(e),
+                };
+            }
+            let jobs =
+                jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            match run_all(&out, manifest, jobs, retry_failed) {
+                Ok(o) => {
+                    println!(
+                        "{} points: {} run now, {} already complete, {} failed, {} unfinished; results in {}",
+                        s.points.len(),
+                        o.ran,
+                        o.skipped,
+                        o.failed.len(),
+                        o.unfinished,
+                        out.display()
+                    );
+                    for (k, name, e) in &o.failed {
+                        eprintln!("failed: point {k} ({name}): {e}");
+                    }
+                    if o.unfinished > 0 {
+                        eprintln!("interrupted: run the same command again to continue");
+                        ExitCode::from(130)
+                    } else if o.failed.is_empty() {
+                        ExitCode::SUCCESS
+                    } else {
+                        ExitCode::from(1)
+                    }
+                }
+                Err(e) => failure(e),
+            }
+        }
+        Action::Slurm {
+            sweep,
+            out,
+            partition,
+            time_margin,
+            max_parallel,
+        } => {
+            if !(time_margin.is_finite() && time_margin > 0.0) {
+                return input_error(format!(
+                    "--time-margin {time_margin} is not allowed: must be a finite number > 0"
+                ));
+            }
+            if max_parallel == 0 {
+                return input_error("--max-parallel 0 is not allowed: at least 1");
+            }
+            let s = match Sweep::from_file(&sweep) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            if let Err(e) = prepare(&out, &s) {
+                return input_error(e);
+            }
+            let job = slurm::Job {
+                partition,
+                time_margin,
+                max_parallel,
+            };
+            match slurm::write(&sweep, &out, &s, &job) {
+                Ok(script) => {
+                    println!("sbatch {}", script.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => failure(e),
+            }
+        }
+        Action::Collect { dir } => match collect::collect(&dir) {
+            Ok(report) => {
+                print!("{report}");
+                println!("results in {}", dir.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => input_error(format!("{e:#}")),
+        },
+    }
+}
+
+/// The points of `s` and their estimated cost, as a table.
+fn plan_table(s: &Sweep) -> String {
+    let mut t = String::from("| index | point | seed | cells | steps | estimate |\n| --- | --- | --- | --- | --- | --- |\n");
+    let mut total = 0.0;
+    for p in &s.points {
+        let scene = p.scene();
+        let secs = cost_seconds(&scene);
+        total += secs;
+        t.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            p.index,
+            p.name,
+            p.seed,
+            scene.model.n_cells,
+            scene.steps() + scene.relax_steps(),
+            clock(secs)
+        ));
+    }
+    t.push_str(&format!(
+        "\n{} points, estimated {} of single-core time ({:.2} core-hours)\n",
+        s.points.len(),
+        clock(total),
+        total / 3600.0
+    ));
+    t
+}

@@ -1,0 +1,68 @@
+//! `DIR/submit.sbatch`: a Slurm job array with one task per point, one CPU
+//! each, whose task K runs `tissue sweep run SWEEP --out DIR --index K`. A
+//! complete point's task does nothing, so resubmitting the same script after
+//! some tasks died runs only what is missing.
+
+use super::file::Sweep;
+use super::{clock, cost_seconds};
+use crate::io::run_dir::write_atomic;
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+
+/// The job's settings.
+pub struct Job {
+    /// `--partition`, when given.
+    pub partition: Option<String>,
+    /// Time limit = the costliest point's estimate times this.
+    pub time_margin: f64,
+    /// Tasks at once (`%M`).
+    pub max_parallel: usize,
+}
+
+/// The shortest time limit written (seconds): start-up and output of a
+/// point take a few seconds whatever its estimate.
+const MIN_LIMIT: f64 = 120.0;
+
+/// Writes `out/submit.sbatch` for `sweep` (its file at `sweep_file`) and
+/// returns its path.
+pub fn write(sweep_file: &Path, out: &Path, sweep: &Sweep, job: &Job) -> Result<PathBuf> {
+    let abs = |p: &Path| std::path::absolute(p).with_context(|| format!("{}", p.display()));
+    let (sweep_file, out_abs) = (abs(sweep_file)?, abs(out)?);
+    let exe = std::env::current_exe().context("the path of this program")?;
+    let longest = sweep
+        .points
+        .iter()
+        .map(|p| cost_seconds(&p.scene()))
+        .fold(0.0, f64::max);
+    let limit = (longest * job.time_margin).max(MIN_LIMIT);
+    let n = sweep.points.len();
+    let mut s = String::from("#!/bin/bash\n");
+    s.push_str(&format!(
+        "#SBATCH --job-name=tissue-sweep\n#SBATCH --array=0-{}%{}\n",
+        n - 1,
+        job.max_parallel
+    ));
+    s.push_str("#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=1\n");
+    s.push_str(&format!("#SBATCH --time={}\n", clock(limit)));
+    s.push_str(&format!(
+        "#SBATCH --output={0}/slurm/%A_%a.out\n#SBATCH --error={0}/slurm/%A_%a.err\n",
+        out_abs.display()
+    ));
+    if let Some(p) = &job.partition {
+        s.push_str(&format!("#SBATCH --partition={p}\n"));
+    }
+    s.push_str(&format!(
+        "# {n} points; the costliest is estimated at {} (x {} margin).\n\
+         # Resubmitting runs only the points that are not complete.\n\
+         export RAYON_NUM_THREADS=1\n\
+         exec '{}' sweep run '{}' --out '{}' --index \"$SLURM_ARRAY_TASK_ID\"\n",
+        clock(longest),
+        job.time_margin,
+        exe.display(),
+        sweep_file.display(),
+        out_abs.display()
+    ));
+    let path = out.join("submit.sbatch");
+    write_atomic(&path, s.as_bytes())?;
+    Ok(path)
+}
