@@ -88,6 +88,8 @@ enum Figure<'a> {
     Lines(&'a Plot),
     Arrows(&'a ArrowPlot),
     Heat(&'a HeatMap),
+    /// Heat maps side by side, one panel each.
+    Panels(&'a [HeatMap]),
 }
 
 impl Figure<'_> {
@@ -96,6 +98,15 @@ impl Figure<'_> {
             Figure::Lines(p) => &p.title,
             Figure::Arrows(p) => &p.title,
             Figure::Heat(p) => &p.title,
+            Figure::Panels(p) => p.first().map_or("", |m| m.title.as_str()),
+        }
+    }
+
+    /// Pixel size: 800 x 560, wider for panels.
+    fn size(&self) -> (u32, u32) {
+        match self {
+            Figure::Panels(p) => (640 * p.len().max(1) as u32, 560),
+            _ => (800, 560),
         }
     }
 }
@@ -115,21 +126,30 @@ pub fn write_heatmap(stem: &Path, map: &HeatMap) -> Result<()> {
     write_figure(stem, &Figure::Heat(map))
 }
 
+/// Writes heat maps side by side (one panel each, in order) as `stem.png`
+/// and `stem.svg`.
+pub fn write_heatmaps(stem: &Path, maps: &[HeatMap]) -> Result<()> {
+    write_figure(stem, &Figure::Panels(maps))
+}
+
 fn write_figure(stem: &Path, figure: &Figure) -> Result<()> {
     register_font();
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
-    // Temporary names keep the extension: the bitmap encoder picks the
-    // format from it.
-    let png_partial = stem.with_extension("partial.png");
-    let svg_partial = stem.with_extension("partial.svg");
+    // Names are `stem` plus an extension, never a replaced one (a stem may
+    // hold a dot: `msd_family-v0=0.02`). Temporary names keep the
+    // extension: the bitmap encoder picks the format from it.
+    let name = stem
+        .file_name()
+        .map_or(String::new(), |n| n.to_string_lossy().to_string());
+    let with = |ext: &str| stem.with_file_name(format!("{name}.{ext}"));
+    let (png, svg) = (with("png"), with("svg"));
+    let (png_partial, svg_partial) = (with("partial.png"), with("partial.svg"));
     {
-        let root = BitMapBackend::new(&png_partial, (800, 560)).into_drawing_area();
+        let root = BitMapBackend::new(&png_partial, figure.size()).into_drawing_area();
         draw(&root, figure)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     {
-        let root = SVGBackend::new(&svg_partial, (800, 560)).into_drawing_area();
+        let root = SVGBackend::new(&svg_partial, figure.size()).into_drawing_area();
         draw(&root, figure)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
@@ -161,6 +181,12 @@ where
         Figure::Lines(plot) => plot,
         Figure::Arrows(map) => return draw_arrows(root, map),
         Figure::Heat(map) => return draw_heat(root, map),
+        Figure::Panels(maps) => {
+            for (area, map) in root.split_evenly((1, maps.len().max(1))).iter().zip(*maps) {
+                draw_heat(area, map)?;
+            }
+            return Ok(());
+        }
     };
     let data = plot
         .series

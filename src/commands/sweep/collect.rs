@@ -11,7 +11,7 @@
 //! which Q stayed above 1/e.
 
 use super::execute::{point_dir, status_of, Manifest, PointStatus};
-use crate::io::plot::{write_heatmap, write_plot, HeatMap, Plot, Series};
+use crate::io::plot::{write_heatmap, write_heatmaps, write_plot, HeatMap, Plot, Series};
 use crate::io::run_dir::{read_npy, write_atomic, write_json};
 use crate::stats::{mean_se, MeanSe};
 use anyhow::{bail, Context, Result};
@@ -438,7 +438,12 @@ pub fn collect(dir: &Path) -> Result<String> {
         )?;
     }
     write_atomic(&dir.join("points.csv"), p.as_bytes())?;
+    // The figures are collect's own: made anew, none left from an earlier
+    // collect of fewer points.
     let plots = dir.join("plots");
+    if plots.exists() {
+        std::fs::remove_dir_all(&plots)?;
+    }
     std::fs::create_dir_all(&plots)?;
     write_maps(&plots, &m.keys, &points)?;
     write_families(&plots, &m.keys, &points)?;
@@ -524,7 +529,9 @@ fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<()> 
     let Some((ix, iy)) = map_axes(points) else {
         return Ok(());
     };
-    for (label, group) in slices(keys, points, &[ix, iy]) {
+    let groups = slices(keys, points, &[ix, iy]);
+    let (mut tau_maps, mut alpha_maps) = (Vec::new(), Vec::new());
+    for (label, group) in &groups {
         let mut xs: Vec<f64> = group.iter().map(|p| p.numbers[ix]).collect();
         let mut ys: Vec<f64> = group.iter().map(|p| p.numbers[iy]).collect();
         for v in [&mut xs, &mut ys] {
@@ -557,31 +564,46 @@ fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<()> 
                 );
             }
         }
-        let (xl, yl) = (keys[ix].clone(), keys[iy].clone());
-        write_heatmap(
-            &plots.join(format!("tau_alpha_map{label}")),
-            &HeatMap {
-                title: format!("log10 tau_alpha{label} (x: not resolved, colour: lower bound)"),
-                x_label: xl.clone(),
-                y_label: yl.clone(),
-                xs: xs.clone(),
-                ys: ys.clone(),
-                values: tau,
-                marks: marks.clone(),
-            },
-        )?;
-        write_heatmap(
-            &plots.join(format!("alpha_map{label}")),
-            &HeatMap {
-                title: format!("long-time MSD exponent{label} (blank: tau_alpha not resolved)"),
-                x_label: xl,
-                y_label: yl,
-                xs,
-                ys,
-                values: alpha,
-                marks: vec![false; marks.len()],
-            },
-        )?;
+        // An axis spanning more than a decade of positive values is drawn in
+        // log10 (a logspace axis).
+        let logged = |v: &mut Vec<f64>, key: &String| {
+            let (lo, hi) = (v[0], v[v.len() - 1]);
+            if lo > 0.0 && hi / lo > 10.0 {
+                v.iter_mut().for_each(|x| *x = x.log10());
+                format!("log10 {key}")
+            } else {
+                key.clone()
+            }
+        };
+        let (xl, yl) = (logged(&mut xs, &keys[ix]), logged(&mut ys, &keys[iy]));
+        let tau_map = HeatMap {
+            title: format!("log10 tau_alpha{label} (x: not resolved, colour: lower bound)"),
+            x_label: xl.clone(),
+            y_label: yl.clone(),
+            xs: xs.clone(),
+            ys: ys.clone(),
+            values: tau,
+            marks: marks.clone(),
+        };
+        let alpha_map = HeatMap {
+            title: format!("long-time MSD exponent{label} (blank: tau_alpha not resolved)"),
+            x_label: xl,
+            y_label: yl,
+            xs,
+            ys,
+            values: alpha,
+            marks: vec![false; marks.len()],
+        };
+        write_heatmap(&plots.join(format!("tau_alpha_map{label}")), &tau_map)?;
+        write_heatmap(&plots.join(format!("alpha_map{label}")), &alpha_map)?;
+        tau_maps.push(tau_map);
+        alpha_maps.push(alpha_map);
+    }
+    // The slices side by side (for example the AVM beside the SPV on a
+    // model.kind axis), when there are a few.
+    if (2..=4).contains(&groups.len()) {
+        write_heatmaps(&plots.join("tau_alpha_maps"), &tau_maps)?;
+        write_heatmaps(&plots.join("alpha_maps"), &alpha_maps)?;
     }
     Ok(())
 }
