@@ -43,7 +43,7 @@ impl Trigger {
     pub fn fires(self, step: u64) -> bool {
         match self {
             Trigger::Never => false,
-            Trigger::Steps(n) => step % n == 0,
+            Trigger::Steps(n) => step.is_multiple_of(n),
         }
     }
 

@@ -130,7 +130,7 @@ impl DynamicsAccumulator {
         }
         let n_lags = self.lags.len();
         self.origins.retain(|o| o.next_lag < n_lags);
-        if s % self.origin_every == 0 {
+        if s.is_multiple_of(self.origin_every) {
             self.origins.push(Origin {
                 sample: s,
                 positions: positions.to_vec(),

@@ -293,7 +293,7 @@ fn progress_bar(total: u64) -> ProgressBar {
 }
 
 fn tick(bar: &ProgressBar, step: u64, quiet: bool) {
-    if quiet || step % 256 != 0 {
+    if quiet || !step.is_multiple_of(256) {
         return;
     }
     if bar.is_hidden() && bar.elapsed() > Duration::from_secs(2) && std::io::stderr().is_terminal()

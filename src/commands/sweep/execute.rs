@@ -6,7 +6,7 @@
 //! hash; written by whichever process comes first, atomically, and then
 //! only by `sweep run` without `--index`, which refreshes the statuses) and
 //! `DIR/points/NAME/` (an ordinary run directory per point, written by the
-//! one process that runs the point). A point's status is its own
+//! one process that holds `DIR/locks/NAME.lock`). A point's status is its own
 //! `summary.json`; the manifest's copy is a convenience.
 
 use super::file::{Point, Sweep};
@@ -98,6 +98,7 @@ pub fn prepare(dir: &Path, sweep: &Sweep) -> Result<Manifest, String> {
         let n = e.file_name().to_string_lossy().to_string();
         !(n == "points"
             || n == "slurm"
+            || n == "locks"
             || n == "manifest.json"
             || n.starts_with("manifest.json.partial"))
     };
@@ -127,6 +128,7 @@ pub fn prepare(dir: &Path, sweep: &Sweep) -> Result<Manifest, String> {
     };
     std::fs::create_dir_all(dir.join("points"))
         .and_then(|()| std::fs::create_dir_all(dir.join("slurm")))
+        .and_then(|()| std::fs::create_dir_all(dir.join("locks")))
         .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     // Two tasks that both got here write the same text; the rename of
     // either leaves a whole manifest.
@@ -184,6 +186,14 @@ pub fn refresh(dir: &Path, mut m: Manifest) -> Result<Manifest> {
 /// and a fresh run otherwise. Returns its status afterwards.
 pub fn run_point(dir: &Path, p: &Point, retry: bool) -> Result<PointStatus> {
     let run = point_dir(dir, p);
+    // One process at a time per point: a second task on the same index (a
+    // resubmitted array task, or a worker orphaned by a killed `sweep run`
+    // still checkpointing) waits here for the first to finish.
+    let lock_path = dir.join("locks").join(format!("{}.lock", p.name));
+    let lock = std::fs::File::create(&lock_path)
+        .with_context(|| format!("cannot create {}", lock_path.display()))?;
+    lock.lock()
+        .with_context(|| format!("cannot lock {}", lock_path.display()))?;
     let options = RunOptions {
         threads: Some(1),
         quiet: true,
@@ -237,10 +247,49 @@ pub struct Outcome {
     pub unfinished: usize,
 }
 
+/// Set for a worker process to the pid of the `sweep run` that started it.
+pub const PARENT_VAR: &str = "TISSUE_SWEEP_PARENT";
+
+/// In a worker process: stops the point (checkpointed, as on SIGTERM) when
+/// the `sweep run` that started it is gone, so that a killed sweep leaves
+/// no orphan running.
+pub fn watch_parent() {
+    #[cfg(unix)]
+    if let Some(parent) = std::env::var(PARENT_VAR)
+        .ok()
+        .and_then(|v| v.parse::<u32>().ok())
+    {
+        std::thread::spawn(move || loop {
+            if std::os::unix::process::parent_id() != parent {
+                INTERRUPTED.store(true, Ordering::Relaxed);
+                return;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        });
+    }
+}
+
+/// How the points of `run_all` are run.
+pub enum Workers<'a> {
+    /// One after the other in this process.
+    InProcess,
+    /// In `jobs` child processes at a time, each `tissue sweep run SWEEP
+    /// --out DIR --index K` (what an array task runs). Processes, not
+    /// threads: measured on this 2-core machine kind, two threads of one
+    /// process running one point each shared one core (48% each), while
+    /// two processes took a core each.
+    Processes {
+        /// The sweep file, for the children.
+        sweep: &'a Path,
+        /// Children at a time.
+        jobs: usize,
+    },
+}
+
 /// Runs every point of the sweep in `dir` that is not complete (nor
-/// failed, unless `retry`) on `jobs` worker threads, with one progress bar
-/// over points, then refreshes the manifest.
-pub fn run_all(dir: &Path, manifest: Manifest, jobs: usize, retry: bool) -> Result<Outcome> {
+/// failed, unless `retry`) with `workers`, with one progress bar over
+/// points, then refreshes the manifest.
+pub fn run_all(dir: &Path, manifest: Manifest, workers: Workers, retry: bool) -> Result<Outcome> {
     let todo: Vec<Point> = manifest
         .points
         .iter()
@@ -255,15 +304,47 @@ pub fn run_all(dir: &Path, manifest: Manifest, jobs: usize, retry: bool) -> Resu
     let bar = points_bar(todo.len() as u64);
     let next = AtomicUsize::new(0);
     let errors: Mutex<Vec<anyhow::Error>> = Mutex::new(Vec::new());
+    let jobs = match workers {
+        Workers::InProcess => 1,
+        Workers::Processes { jobs, .. } => jobs.max(1),
+    };
+    let run = |p: &Point| -> Result<()> {
+        let Workers::Processes { sweep, .. } = workers else {
+            return run_point(dir, p, retry).map(|_| ());
+        };
+        let exe = std::env::current_exe().context("the path of this program")?;
+        let mut cmd = std::process::Command::new(exe);
+        cmd.arg("sweep").arg("run").arg(sweep).arg("--out").arg(dir);
+        cmd.arg("--index").arg(p.index.to_string());
+        if retry {
+            cmd.arg("--retry-failed");
+        }
+        let out = cmd
+            .env("RAYON_NUM_THREADS", "1")
+            .env(PARENT_VAR, std::process::id().to_string())
+            .stdout(std::process::Stdio::null())
+            .output()
+            .context("cannot start a worker process")?;
+        // Exit 1 is a failed point (recorded in its own directory), 130 an
+        // interrupted one; anything else is the sweep's error.
+        match out.status.code() {
+            Some(0 | 1 | 130) => Ok(()),
+            _ => anyhow::bail!(
+                "worker for point {}: {}",
+                p.index,
+                String::from_utf8_lossy(&out.stderr).trim()
+            ),
+        }
+    };
     std::thread::scope(|s| {
-        for _ in 0..jobs.max(1) {
+        for _ in 0..jobs {
             s.spawn(|| loop {
                 if INTERRUPTED.load(Ordering::Relaxed) {
                     break;
                 }
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(p) = todo.get(k) else { break };
-                if let Err(e) = run_point(dir, p, retry) {
+                if let Err(e) = run(p) {
                     errors.lock().unwrap_or_else(|e| e.into_inner()).push(e);
                 }
                 bar.inc(1);

@@ -11,7 +11,7 @@ mod slurm;
 
 use super::{failure, input_error};
 use crate::scene::{ModelKind, MotilityRule, Scene};
-use execute::{prepare, run_all, run_point, PointStatus};
+use execute::{prepare, run_all, run_point, PointStatus, Workers};
 pub use file::{Point, Sweep, SweepFile};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -38,8 +38,8 @@ enum Action {
         /// Sweep directory (made by this sweep, or new).
         #[arg(long)]
         out: PathBuf,
-        /// Worker threads, each running one point single-threaded (default:
-        /// the cores).
+        /// Worker processes, each running one point single-threaded
+        /// (default: the cores).
         #[arg(long)]
         jobs: Option<usize>,
         /// Run point K alone (what one Slurm array task runs).
@@ -138,6 +138,7 @@ pub fn main(args: Args) -> ExitCode {
                 Err(e) => return input_error(e),
             };
             if let Some(k) = index {
+                execute::watch_parent();
                 return match run_point(&out, &s.points[k], retry_failed) {
                     Ok(PointStatus::Failed) => {
                         eprintln!(
@@ -155,7 +156,15 @@ pub fn main(args: Args) -> ExitCode {
             }
             let jobs =
                 jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            match run_all(&out, manifest, jobs, retry_failed) {
+            let workers = if jobs > 1 {
+                Workers::Processes {
+                    sweep: &sweep,
+                    jobs,
+                }
+            } else {
+                Workers::InProcess
+            };
+            match run_all(&out, manifest, workers, retry_failed) {
                 Ok(o) => {
                     println!(
                         "{} points: {} run now, {} already complete, {} failed, {} unfinished; results in {}",
