@@ -1,5 +1,5 @@
 //! `tissue sweep plan|run|slurm|collect SWEEP`: many runs of one scene over
-//! axes of its parameters, on this machine (worker threads) or on a Slurm
+//! axes of its parameters, on this machine (worker processes) or on a Slurm
 //! cluster (a job array whose tasks each run one point), and their tables
 //! and figures. A sweep directory is a manifest plus one ordinary run
 //! directory per point, the same whichever machine ran it.
