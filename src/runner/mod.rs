@@ -11,7 +11,7 @@ pub mod replicas;
 mod summary;
 
 use summary::summarise;
-pub use summary::{Status, Summary};
+pub use summary::{read_summary, status_in, Status, Summary};
 use tissue_models::Tissue;
 
 use crate::dynamics::{Control, Outcome, Simulation, State};
@@ -94,11 +94,7 @@ pub fn run_scene_with(
 
 /// Continues the run in `run_dir` from its `checkpoint.json`.
 pub fn resume_run(run_dir: &Path, options: RunOptions) -> Result<(Summary, Observables)> {
-    let status = std::fs::read_to_string(run_dir.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| serde_json::from_value::<Status>(v["status"].clone()).ok());
-    match status {
+    match read_summary(run_dir).as_ref().and_then(status_in) {
         Some(s) if s.resumable() => {}
         Some(other) => bail!(
             "{}: the run is {other}, there is nothing to resume",

@@ -9,6 +9,18 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 use tissue_models::Tissue;
 
+/// The `summary.json` of the run directory `run`, if it has a readable one
+/// (any run: single, replicated, or a sweep point's).
+pub fn read_summary(run: &std::path::Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(run.join("summary.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The status a `summary.json` records, if it records one.
+pub fn status_in(summary: &serde_json::Value) -> Option<Status> {
+    serde_json::from_value(summary["status"].clone()).ok()
+}
+
 /// How a run ended (`summary.json`'s `status`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -13,6 +13,7 @@
 use super::execute::{point_dir, status_of, Manifest, PointStatus};
 use crate::io::plot::{write_heatmap, write_heatmaps, write_plot, HeatMap, Plot, Series};
 use crate::io::run_dir::{read_npy, write_atomic, write_json};
+use crate::runner::read_summary;
 use crate::stats::{mean_se, MeanSe};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
@@ -96,10 +97,7 @@ fn read_run(dir: &Path, m: &Manifest, k: usize) -> RunRow {
     if status != PointStatus::Complete {
         return r;
     }
-    let Some(s) = std::fs::read_to_string(run.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-    else {
+    let Some(s) = read_summary(&run) else {
         return r;
     };
     let f = |v: &serde_json::Value| v.as_f64();

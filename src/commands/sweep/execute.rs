@@ -12,7 +12,10 @@
 use super::file::{Point, Sweep};
 use crate::dynamics::Simulation;
 use crate::io::run_dir::{write_atomic, write_json};
-use crate::runner::{continue_from_checkpoint, run_scene_with, RunOptions, Status, INTERRUPTED};
+use crate::runner::{
+    continue_from_checkpoint, read_summary, run_scene_with, status_in, RunOptions, Status,
+    INTERRUPTED,
+};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
@@ -69,15 +72,12 @@ pub fn point_dir(dir: &Path, p: &Point) -> PathBuf {
 
 /// The status (and error) of the point whose run directory is `run`.
 pub fn status_of(run: &Path) -> (PointStatus, Option<String>) {
-    let summary = std::fs::read_to_string(run.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-    match summary {
+    match read_summary(run) {
         None if run.exists() => (PointStatus::Unfinished, None),
         None => (PointStatus::Pending, None),
-        Some(v) => match serde_json::from_value::<Status>(v["status"].clone()) {
-            Ok(Status::Complete) => (PointStatus::Complete, None),
-            Ok(Status::Failed) => (PointStatus::Failed, v["error"].as_str().map(str::to_string)),
+        Some(v) => match status_in(&v) {
+            Some(Status::Complete) => (PointStatus::Complete, None),
+            Some(Status::Failed) => (PointStatus::Failed, v["error"].as_str().map(str::to_string)),
             _ => (PointStatus::Unfinished, None),
         },
     }
