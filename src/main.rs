@@ -38,6 +38,12 @@ enum Command {
     Events(commands::events::Args),
     /// Recompute the dynamics observables of a run from its trajectory.
     Analyze(commands::analyze::Args),
+    /// Pictures of a run's trajectory: a PNG per frame and an animated GIF,
+    /// coloured by shape, area, tracer, neighbours or displacement.
+    Render(commands::render::Args),
+    /// Export a run's trajectory for other programs: ParaView (.vtp frames
+    /// and a .pvd time series).
+    Export(commands::export::Args),
     /// Validate a scene and build its initial state; run nothing, write nothing.
     Check(commands::check::Args),
     /// Many runs over axes of scene parameters, here or on a Slurm cluster:
@@ -55,6 +61,8 @@ fn main() -> ExitCode {
         Command::Stability(a) => commands::stability::main(a),
         Command::Events(a) => commands::events::main(a),
         Command::Analyze(a) => commands::analyze::main(a),
+        Command::Render(a) => commands::render::main(a),
+        Command::Export(a) => commands::export::main(a),
         Command::Check(a) => commands::check::main(a),
         Command::Sweep(a) => commands::sweep::main(a),
     }

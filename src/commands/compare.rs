@@ -1,14 +1,15 @@
 //! `tissue compare SCENE...`: several scenes (typically the same tissue in
 //! different models) run one after the other, each single-threaded so that
 //! their speeds compare, into `OUT/NN-<scene name>/`, then one table
-//! (`compare.json`, `compare.md`) and overlaid drift-removed MSD and Q(t)
-//! plots. A scene without `[observe.dynamics]` gets the default one: the
+//! (`compare.json`, `compare.md`), overlaid drift-removed MSD and Q(t)
+//! plots, and the runs' final states side by side (`plots/tissues.png`). A scene without `[observe.dynamics]` gets the default one: the
 //! table is about those observables.
 
 use super::{failure, fresh_out, input_error};
 use crate::dynamics::Simulation;
-use crate::io::plot::{write_plot, Plot, Series};
+use crate::io::plot::{write_pictures, write_plot, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
+use crate::io::snapshot::{run_last_frame, snapshot_picture};
 use crate::observe::write::log10_points;
 use crate::runner::{run_scene_with, RunOptions, Status};
 use crate::scene::{DynamicsSection, Scene};
@@ -53,6 +54,7 @@ pub fn with_dynamics(mut scene: Scene) -> Scene {
 pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<Vec<Row>> {
     create_run_dir(out)?;
     let mut rows = Vec::new();
+    let mut finals = Vec::new();
     let mut msd = Vec::new();
     let mut overlap = Vec::new();
     for (i, (name, scene, sim)) in scenes.into_iter().enumerate() {
@@ -67,6 +69,9 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
                 ..Default::default()
             },
         )?;
+        if let Some(frame) = run_last_frame(&out.join(&dir), &scene)? {
+            finals.push((scene.clone(), frame));
+        }
         let fit = s.observables.diffusion_fit.as_ref();
         let label = format!("{} ({})", name, s.model);
         if let Some(c) = &obs.dynamics {
@@ -115,6 +120,15 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
             series: overlap,
         },
     )?;
+    // The runs' last states side by side, each coloured by shape index on
+    // the same fixed bar.
+    let pictures: Vec<_> = finals
+        .iter()
+        .map(|(scene, frame)| snapshot_picture(scene, frame))
+        .collect();
+    if !pictures.is_empty() {
+        write_pictures(&plots.join("tissues"), &pictures)?;
+    }
     Ok(rows)
 }
 

@@ -8,6 +8,8 @@ pub mod analyze;
 pub mod check;
 pub mod compare;
 pub mod events;
+pub mod export;
+pub mod render;
 pub mod run;
 pub mod stability;
 pub mod sweep;

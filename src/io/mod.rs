@@ -1,7 +1,12 @@
 //! What a run leaves on disk: the run directory and its arrays, the
-//! trajectory, plots.
+//! trajectory, plots, pictures of the tissue and ParaView exports.
 
+pub mod frames;
 pub mod meta;
+pub mod movie;
+pub mod picture;
 pub mod plot;
 pub mod run_dir;
+pub mod snapshot;
 pub mod trajectory;
+pub mod vtk;

@@ -4,12 +4,14 @@
 //! Axes marked "log10" are plotted in log10 coordinates, which keeps one
 //! simple coordinate system for every plot.
 
+use crate::io::picture::{clip_segment, draw_panels, panels_size, Picture};
 use anyhow::{anyhow, Result};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
+use tissue_models::Vec2;
 
 /// One curve: legend label and points.
 pub struct Series {
@@ -35,7 +37,8 @@ pub struct Plot {
 
 static FONT: Once = Once::new();
 
-fn register_font() {
+/// Registers the embedded font as "sans-serif" (once).
+pub(crate) fn register_font() {
     FONT.call_once(|| {
         // The embedded font always parses; a failure would only lose text.
         let _ = plotters::style::register_font(
@@ -90,6 +93,8 @@ enum Figure<'a> {
     Heat(&'a HeatMap),
     /// Heat maps side by side, one panel each.
     Panels(&'a [HeatMap]),
+    /// Tissue pictures side by side.
+    Pictures(&'a [Picture<'a>]),
 }
 
 impl Figure<'_> {
@@ -99,6 +104,7 @@ impl Figure<'_> {
             Figure::Arrows(p) => &p.title,
             Figure::Heat(p) => &p.title,
             Figure::Panels(p) => p.first().map_or("", |m| m.title.as_str()),
+            Figure::Pictures(p) => p.first().map_or("", |m| m.title.as_str()),
         }
     }
 
@@ -106,6 +112,7 @@ impl Figure<'_> {
     fn size(&self) -> (u32, u32) {
         match self {
             Figure::Panels(p) => (640 * p.len().max(1) as u32, 560),
+            Figure::Pictures(p) => panels_size(p),
             _ => (800, 560),
         }
     }
@@ -130,6 +137,12 @@ pub fn write_heatmap(stem: &Path, map: &HeatMap) -> Result<()> {
 /// and `stem.svg`.
 pub fn write_heatmaps(stem: &Path, maps: &[HeatMap]) -> Result<()> {
     write_figure(stem, &Figure::Panels(maps))
+}
+
+/// Writes tissue pictures side by side (one is a snapshot) as `stem.png`
+/// and `stem.svg`.
+pub fn write_pictures(stem: &Path, pictures: &[Picture]) -> Result<()> {
+    write_figure(stem, &Figure::Pictures(pictures))
 }
 
 fn write_figure(stem: &Path, figure: &Figure) -> Result<()> {
@@ -181,6 +194,7 @@ where
         Figure::Lines(plot) => plot,
         Figure::Arrows(map) => return draw_arrows(root, map),
         Figure::Heat(map) => return draw_heat(root, map),
+        Figure::Pictures(pictures) => return draw_panels(root, pictures),
         Figure::Panels(maps) => {
             for (area, map) in root.split_evenly((1, maps.len().max(1))).iter().zip(*maps) {
                 draw_heat(area, map)?;
@@ -195,6 +209,7 @@ where
         .flat_map(|s| s.points.iter());
     let (x0, x1) = range(data.clone().map(|p| p.0));
     let (y0, y1) = range(data.map(|p| p.1));
+    let (corner, y1) = legend_place(&plot.series, [x0, x1], [y0, y1]);
     let mut chart = axes(
         root,
         plot.title.as_str(),
@@ -222,12 +237,67 @@ where
     }
     chart
         .configure_series_labels()
+        .position(corner)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .label_font(("sans-serif", 15))
         .draw()
         .map_err(err)?;
     Ok(())
+}
+
+/// Where the legend of a line plot goes: the first corner (upper right,
+/// upper left, lower right, lower left) whose legend box no curve crosses;
+/// when every corner is crossed, the upper right with the y range raised so
+/// that the band the legend takes holds no data. Returns the corner and the
+/// (possibly raised) top of the y range. The legend's size is estimated
+/// from the labels in the plot's pixels (about 712 x 460 for 800 x 560:
+/// 8 px per character at 15 px, 20 px per row).
+fn legend_place(series: &[Series], x: [f64; 2], y: [f64; 2]) -> (SeriesLabelPosition, f64) {
+    let chars = series
+        .iter()
+        .map(|s| s.label.chars().count())
+        .max()
+        .unwrap_or(0);
+    let w = ((8 * chars + 50) as f64 / 712.0).min(0.9);
+    let h = ((20 * series.len() + 20) as f64 / 460.0).min(0.9);
+    // Corner boxes in coordinates scaled to [0, 1]^2.
+    let corners = [
+        (
+            SeriesLabelPosition::UpperRight,
+            [1.0 - w, 1.0 - h, 1.0, 1.0],
+        ),
+        (SeriesLabelPosition::UpperLeft, [0.0, 1.0 - h, w, 1.0]),
+        (SeriesLabelPosition::LowerRight, [1.0 - w, 0.0, 1.0, h]),
+        (SeriesLabelPosition::LowerLeft, [0.0, 0.0, w, h]),
+    ];
+    let scale = |p: &(f64, f64)| ((p.0 - x[0]) / (x[1] - x[0]), (p.1 - y[0]) / (y[1] - y[0]));
+    let crossed = |b: [f64; 4]| {
+        series.iter().any(|s| {
+            let pts: Vec<(f64, f64)> = s.points.iter().map(scale).collect();
+            pts.iter().any(|p| inside(*p, b))
+                || pts.windows(2).any(|w| segment_meets_box(w[0], w[1], b))
+        })
+    };
+    for (corner, b) in corners {
+        if !crossed(b) {
+            return (corner, y[1]);
+        }
+    }
+    // Raise the top so that the data end below the band of height h.
+    (
+        SeriesLabelPosition::UpperRight,
+        y[1] + (y[1] - y[0]) * h / (1.0 - h),
+    )
+}
+
+fn inside((px, py): (f64, f64), [x0, y0, x1, y1]: [f64; 4]) -> bool {
+    px >= x0 && px <= x1 && py >= y0 && py <= y1
+}
+
+/// True when the segment from `a` to `b` meets the box `[x0, y0, x1, y1]`.
+fn segment_meets_box(a: (f64, f64), b: (f64, f64), rect: [f64; 4]) -> bool {
+    clip_segment([Vec2::new(a.0, a.1), Vec2::new(b.0, b.1)], rect).is_some()
 }
 
 /// The titled, labelled axes every figure draws on.
@@ -374,4 +444,54 @@ where
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(points: Vec<(f64, f64)>) -> Series {
+        Series {
+            label: "curve".into(),
+            points,
+            guide: false,
+        }
+    }
+
+    #[test]
+    fn the_legend_takes_a_free_corner() {
+        // A curve falling from the upper left to the lower right leaves the
+        // upper right free.
+        let s = [line(vec![(0.0, 1.0), (0.5, 0.5), (1.0, 0.0)])];
+        let (corner, top) = legend_place(&s, [0.0, 1.0], [0.0, 1.0]);
+        assert!(matches!(corner, SeriesLabelPosition::UpperRight));
+        assert_eq!(top, 1.0);
+        // Rising: the upper right is crossed, the upper left is free.
+        let s = [line(vec![(0.0, 0.0), (1.0, 1.0)])];
+        let (corner, _) = legend_place(&s, [0.0, 1.0], [0.0, 1.0]);
+        assert!(matches!(corner, SeriesLabelPosition::UpperLeft));
+    }
+
+    #[test]
+    fn with_no_free_corner_the_top_is_raised_above_the_data() {
+        // Two segments through all four corners.
+        let s = [
+            line(vec![(0.0, 0.0), (1.0, 1.0)]),
+            line(vec![(0.0, 1.0), (1.0, 0.0)]),
+        ];
+        let (corner, top) = legend_place(&s, [0.0, 1.0], [0.0, 1.0]);
+        assert!(matches!(corner, SeriesLabelPosition::UpperRight));
+        // In the raised range the data's top (1) sits at or below 1 - h.
+        let h = (20.0 * 2.0 + 20.0) / 460.0;
+        assert!((1.0 / top - (1.0 - h)).abs() < 1e-12, "{top}");
+        let s2: Vec<Series> = s
+            .iter()
+            .map(|c| line(c.points.iter().map(|&(x, y)| (x, y / top)).collect()))
+            .collect();
+        let band = [0.0, 1.0 - h + 1e-9, 1.0, 1.0];
+        assert!(!s2.iter().any(|c| c
+            .points
+            .windows(2)
+            .any(|w| segment_meets_box(w[0], w[1], band))));
+    }
 }

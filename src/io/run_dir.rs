@@ -38,6 +38,50 @@ pub fn create_run_dir(dir: &Path) -> Result<()> {
         .with_context(|| format!("cannot create output directory {}", dir.display()))
 }
 
+/// An output directory assembled under a hidden name beside it
+/// (`.NAME.partial.PID`) and renamed to its name when complete, so a reader
+/// (or a user after a failure) never finds half of it.
+pub struct PartialDir {
+    work: PathBuf,
+    out: PathBuf,
+}
+
+impl PartialDir {
+    /// Starts `out`, which must be fresh (see [`check_fresh_run_dir`]).
+    pub fn new(out: &Path) -> Result<Self> {
+        check_fresh_run_dir(out).map_err(anyhow::Error::msg)?;
+        let name = out
+            .file_name()
+            .map_or("out".into(), |n| n.to_string_lossy().to_string());
+        let work = out.with_file_name(format!(".{name}.partial.{}", std::process::id()));
+        if work.exists() {
+            std::fs::remove_dir_all(&work)?;
+        }
+        std::fs::create_dir_all(&work)
+            .with_context(|| format!("cannot create {}", work.display()))?;
+        Ok(Self {
+            work,
+            out: out.to_path_buf(),
+        })
+    }
+
+    /// Where the files go until [`PartialDir::finish`].
+    pub fn path(&self) -> &Path {
+        &self.work
+    }
+
+    /// Renames the directory to its name.
+    pub fn finish(self) -> Result<()> {
+        if self.out.exists() {
+            // Checked empty when started.
+            std::fs::remove_dir(&self.out)
+                .with_context(|| format!("cannot replace {}", self.out.display()))?;
+        }
+        std::fs::rename(&self.work, &self.out)
+            .with_context(|| format!("cannot create {}", self.out.display()))
+    }
+}
+
 /// Writes `bytes` to `path` atomically (temporary file + rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = tmp_name(path);

@@ -211,3 +211,76 @@ pub fn read_chunk(chunk: &Path) -> Result<Vec<Frame>> {
         })
         .collect())
 }
+
+/// One frame with its geometry, as pictures and exports read it.
+pub struct ShapeFrame {
+    /// Time.
+    pub time: f64,
+    /// The cells' polygons, centres and tags.
+    pub snapshot: tissue_models::Snapshot,
+    /// Polarity angles (active models only).
+    pub polarity: Option<Vec<f64>>,
+    /// Box sides.
+    pub box_sides: [f64; 2],
+}
+
+/// Reads the frames of one chunk with their polygons. Errors name the chunk
+/// when its arrays do not fit together.
+pub fn read_chunk_shapes(chunk: &Path) -> Result<Vec<ShapeFrame>> {
+    let bad = || format!("{}: inconsistent array lengths", chunk.display());
+    let frames = read_chunk(chunk)?;
+    let f64s = |n: &str| read_npy::<f64>(&chunk.join(format!("{n}.npy"))).map(|r| r.1);
+    let u64s = |n: &str| read_npy::<u64>(&chunk.join(format!("{n}.npy"))).map(|r| r.1);
+    let frame_vertices = u64s("frame_vertices")?;
+    let vertices = f64s("vertices")?;
+    let cell_offsets = u64s("cell_offsets")?;
+    let cell_vertices = u64s("cell_vertices")?;
+    let box_sides = f64s("box")?;
+    let polarity = chunk
+        .join("polarity.npy")
+        .exists()
+        .then(|| f64s("polarity"))
+        .transpose()?;
+    let n_cells: usize = frames.iter().map(|f| f.tags.len()).sum();
+    if frame_vertices.len() != frames.len() + 1
+        || cell_offsets.len() != n_cells + 1
+        || box_sides.len() != 2
+        || 2 * frame_vertices.last().copied().unwrap_or(0) as usize != vertices.len()
+        || polarity.as_ref().is_some_and(|p| p.len() != n_cells)
+    {
+        anyhow::bail!(bad());
+    }
+    let mut first_cell = 0;
+    let mut out = Vec::with_capacity(frames.len());
+    for (f, frame) in frames.into_iter().enumerate() {
+        let n = frame.tags.len();
+        let (v0, v1) = (frame_vertices[f] as usize, frame_vertices[f + 1] as usize);
+        let offsets = &cell_offsets[first_cell..=first_cell + n];
+        let (c0, c1) = (offsets[0] as usize, offsets[n] as usize);
+        let corners = cell_vertices.get(c0..c1).with_context(bad)?;
+        let verts = vertices.get(2 * v0..2 * v1).with_context(bad)?;
+        let snapshot = tissue_models::Snapshot {
+            vertices: verts
+                .chunks_exact(2)
+                .map(|c| Vec2::new(c[0], c[1]))
+                .collect(),
+            cell_offsets: offsets
+                .iter()
+                .map(|o| o.saturating_sub(offsets[0]))
+                .collect(),
+            cell_vertices: corners.to_vec(),
+            centres: frame.centres,
+            tags: frame.tags,
+        };
+        out.push(ShapeFrame {
+            time: frame.time,
+            snapshot,
+            polarity: polarity
+                .as_ref()
+                .map(|p| p[first_cell..first_cell + n].to_vec()),
+            box_sides: [box_sides[0], box_sides[1]],
+        });
+        first_cell += n;
+    }
+    Ok(out)
+}

@@ -17,6 +17,7 @@ use tissue_models::Tissue;
 use crate::dynamics::{Control, Outcome, Simulation, State};
 use crate::io::meta::write_meta;
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy, write_state};
+use crate::io::snapshot::write_snapshot;
 use crate::io::trajectory::TrajectoryWriter;
 use crate::observe::write::write_observables;
 use crate::observe::Observables;
@@ -250,6 +251,9 @@ fn run_loop(
         if let Some(c) = sim.cycling() {
             c.write_log(out)
                 .with_context(|| format!("cannot write {}", out.join("events.csv").display()))?;
+        }
+        if scene.output.snapshot {
+            write_snapshot(out, scene)?;
         }
         observables
     };

@@ -92,3 +92,7 @@ pub fn division_distance() -> f64 {
 pub fn correlator_m() -> u32 {
     2
 }
+
+pub fn yes() -> bool {
+    true
+}

@@ -148,6 +148,34 @@ pub struct Scene {
     /// `[cycling]`: cell division and death (none by default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cycling: Option<CyclingSection>,
+    /// `[output]`: what the run directory gets besides the arrays.
+    #[serde(default, skip_serializing_if = "OutputSection::is_default")]
+    pub output: OutputSection,
+}
+
+/// `[output]`: optional outputs of a run. Written out only when it differs
+/// from the default, so scene files (and their hashes) of runs that leave it
+/// out stay as they were.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// `plots/tissue.png` and `.svg`: a picture of the final state (of
+    /// `last_valid/` for a failed run), drawn once the run has ended
+    /// (default true).
+    #[serde(default = "defaults::yes")]
+    pub snapshot: bool,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self { snapshot: true }
+    }
+}
+
+impl OutputSection {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 /// `[cycling]`: the mitosis/apoptosis protocol (see `tissue::cycling`).

@@ -1,0 +1,728 @@
+//! Pictures of the tissue itself: every cell of a [`TissueFrame`] drawn
+//! whole across the periodic box (a cell across an edge appears in pieces
+//! on both sides, clipped to the box, so the box is tiled exactly), filled
+//! by a per-cell colour, with a colour bar or swatch legend beside it.
+//! Tracers are outlined thick, dying cells hatched, events marked, and
+//! displacement arrows drawn when given.
+//!
+//! The same drawing goes to PNG and SVG ([`crate::io::plot::write_pictures`])
+//! and to an RGB buffer ([`render_rgb`]) for movie frames. Clipping is done
+//! here in box coordinates (plotters draws what it is given, also outside
+//! the axes).
+
+use crate::io::frames::{MarkedEvent, TissueFrame};
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use tissue_models::Vec2;
+
+/// Pixels of the longer box side at scale 1.
+pub const BOX_PIXELS: u32 = 600;
+const TITLE: u32 = 40;
+const MARGIN: u32 = 12;
+const X_LABELS: u32 = 32;
+const Y_LABELS: u32 = 44;
+const LEGEND: u32 = 150;
+/// Colour of the box where no cell is (a torn or partial tissue).
+pub const BACKGROUND: RGBColor = WHITE;
+const EDGE: RGBColor = RGBColor(45, 45, 45);
+const NAN_FILL: RGBColor = RGBColor(170, 170, 170);
+
+/// How cells are coloured and what the legend says.
+#[derive(Clone, Debug)]
+pub enum Legend {
+    /// A colour bar of [`viridis`] from `lo` to `hi`, titled `label`, with an
+    /// optional marked value (the target shape index s0).
+    Bar {
+        /// Smallest value (dark end).
+        lo: f64,
+        /// Largest value (bright end).
+        hi: f64,
+        /// What the colours are.
+        label: String,
+        /// A value marked on the bar, with its name.
+        mark: Option<(f64, String)>,
+    },
+    /// Named swatches.
+    Swatches(Vec<(String, RGBColor)>),
+}
+
+/// One picture: a frame, its cells' colours, and what is drawn on top.
+pub struct Picture<'a> {
+    /// The tissue.
+    pub frame: &'a TissueFrame,
+    /// Title line.
+    pub title: String,
+    /// Fill colour of each cell (frame order).
+    pub fills: Vec<RGBColor>,
+    /// Legend of the fills.
+    pub legend: Legend,
+    /// Events to mark (division, apoptosis, removal).
+    pub events: Vec<MarkedEvent>,
+    /// Arrows `(x, y, dx, dy)` ending at `(x, y)` (box coordinates).
+    pub arrows: Vec<[f64; 4]>,
+    /// Pixels of the longer box side.
+    pub box_pixels: u32,
+}
+
+/// The viridis colour map at `f` in [0, 1] (clamped), from matplotlib's
+/// table at nine points, linearly interpolated.
+pub fn viridis(f: f64) -> RGBColor {
+    const TABLE: [(u8, u8, u8); 9] = [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ];
+    let f = if f.is_finite() {
+        f.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = f * 8.0;
+    let i = (x.floor() as usize).min(7);
+    let t = x - i as f64;
+    let mix = |a: u8, b: u8| (a as f64 + t * (b as f64 - a as f64)).round() as u8;
+    let (a, b) = (TABLE[i], TABLE[i + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// The colour of `value` on a bar from `lo` to `hi` (grey for NaN).
+pub fn bar_colour(value: f64, lo: f64, hi: f64) -> RGBColor {
+    if value.is_finite() {
+        viridis((value - lo) / (hi - lo))
+    } else {
+        NAN_FILL
+    }
+}
+
+/// Fills and legend for per-cell `values` on a bar from `lo` to `hi`.
+pub fn bar_fills(
+    values: &[f64],
+    lo: f64,
+    hi: f64,
+    label: &str,
+    mark: Option<(f64, String)>,
+) -> (Vec<RGBColor>, Legend) {
+    (
+        values.iter().map(|&v| bar_colour(v, lo, hi)).collect(),
+        Legend::Bar {
+            lo,
+            hi,
+            label: label.to_string(),
+            mark,
+        },
+    )
+}
+
+/// The shape index's bar: 3.7 (just below the regular hexagon's 3.722, the
+/// least a hexagon can have) to 4.3 (the shapes of a fluid tissue lie
+/// between; squares are 4, triangles 4.56 and clamp to the top), fixed so
+/// that pictures of different runs and frames compare; s0 marked.
+pub const SHAPE_RANGE: (f64, f64) = (3.7, 4.3);
+
+/// Fills by shape index p = P / sqrt(A), with s0 marked.
+pub fn shape_fills(frame: &TissueFrame, s0: f64) -> (Vec<RGBColor>, Legend) {
+    let p: Vec<f64> = frame.cells.iter().map(|c| c.shape_index()).collect();
+    bar_fills(
+        &p,
+        SHAPE_RANGE.0,
+        SHAPE_RANGE.1,
+        "shape index P/\u{221a}A",
+        Some((s0, format!("s0 {s0}"))),
+    )
+}
+
+/// Fills by area on a bar from 0 to twice the mean area.
+pub fn area_fills(frame: &TissueFrame) -> (Vec<RGBColor>, Legend) {
+    let a: Vec<f64> = frame.cells.iter().map(|c| c.area()).collect();
+    let mean = frame.box_sides[0] * frame.box_sides[1] / a.len().max(1) as f64;
+    bar_fills(&a, 0.0, 2.0 * mean, "area", None)
+}
+
+/// Tracers in orange; every other cell a pale tint fixed by its tag, so a
+/// cell keeps its colour from frame to frame and the flow shows.
+pub fn tracer_fills(frame: &TissueFrame) -> (Vec<RGBColor>, Legend) {
+    const TRACER: RGBColor = RGBColor(230, 110, 20);
+    const TINTS: [RGBColor; 5] = [
+        RGBColor(200, 215, 235),
+        RGBColor(215, 235, 205),
+        RGBColor(235, 220, 235),
+        RGBColor(240, 235, 200),
+        RGBColor(210, 230, 230),
+    ];
+    let fills = frame
+        .cells
+        .iter()
+        .map(|c| {
+            if c.tracer {
+                TRACER
+            } else {
+                // A multiplicative hash spreads neighbouring tags.
+                TINTS[(c.tag.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 61) as usize % TINTS.len()]
+            }
+        })
+        .collect();
+    let legend = Legend::Swatches(vec![
+        ("tracer".into(), TRACER),
+        ("other (by tag)".into(), TINTS[0]),
+    ]);
+    (fills, legend)
+}
+
+/// Fills by number of neighbours (polygon sides): 4 or fewer, 5, 6, 7, 8 or
+/// more.
+pub fn neighbour_fills(frame: &TissueFrame) -> (Vec<RGBColor>, Legend) {
+    let classes: [(&str, RGBColor); 5] = [
+        ("\u{2264}4", RGBColor(120, 40, 140)),
+        ("5", RGBColor(220, 60, 50)),
+        ("6", RGBColor(235, 235, 235)),
+        ("7", RGBColor(60, 110, 220)),
+        ("\u{2265}8", RGBColor(30, 160, 80)),
+    ];
+    let fills = frame
+        .cells
+        .iter()
+        .map(|c| classes[c.corners.len().clamp(4, 8) - 4].1)
+        .collect();
+    let legend = Legend::Swatches(
+        classes
+            .iter()
+            .map(|(n, c)| (format!("{n} sides"), *c))
+            .collect(),
+    );
+    (fills, legend)
+}
+
+/// Pixel geometry of a picture: the whole image and where the box sits.
+#[derive(Clone, Copy, Debug)]
+pub struct Layout {
+    /// Image width and height.
+    pub size: (u32, u32),
+    /// Left, top, right, bottom pixel of the box (right and bottom
+    /// exclusive).
+    pub box_px: [i32; 4],
+    /// Box sides.
+    pub box_sides: [f64; 2],
+}
+
+impl Layout {
+    /// The layout of a frame with box `box_sides` drawn `box_pixels` wide on
+    /// its longer side.
+    pub fn new(box_sides: [f64; 2], box_pixels: u32) -> Self {
+        let longer = box_sides[0].max(box_sides[1]);
+        let w = ((box_pixels as f64 * box_sides[0] / longer).round() as u32).max(1);
+        let h = ((box_pixels as f64 * box_sides[1] / longer).round() as u32).max(1);
+        let left = (MARGIN + Y_LABELS) as i32;
+        let top = (TITLE + MARGIN) as i32;
+        Self {
+            size: (
+                w + 2 * MARGIN + Y_LABELS + LEGEND,
+                h + TITLE + 2 * MARGIN + X_LABELS,
+            ),
+            box_px: [left, top, left + w as i32, top + h as i32],
+            box_sides,
+        }
+    }
+
+    /// The pixel of box point `(x, y)` (y up).
+    pub fn pixel(&self, x: f64, y: f64) -> (i32, i32) {
+        let [l, t, r, b] = self.box_px;
+        let px = l as f64 + x / self.box_sides[0] * (r - l) as f64;
+        let py = b as f64 - y / self.box_sides[1] * (b - t) as f64;
+        (px.floor() as i32, py.floor() as i32)
+    }
+
+    fn point(&self, p: Vec2) -> (i32, i32) {
+        self.pixel(p.x, p.y)
+    }
+}
+
+/// Draws pictures side by side into `root` (sized by [`panels_size`]).
+pub fn draw_panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    pictures: &[Picture],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow!("picture: {e}"))?;
+    let mut x = 0;
+    for p in pictures {
+        let layout = Layout::new(p.frame.box_sides, p.box_pixels);
+        let area = root.clone().shrink((x, 0), layout.size);
+        draw(&area, p, &layout)?;
+        x += layout.size.0 as i32;
+    }
+    Ok(())
+}
+
+/// Width and height of pictures side by side.
+pub fn panels_size(pictures: &[Picture]) -> (u32, u32) {
+    pictures.iter().fold((0, 0), |(w, h), p| {
+        let s = Layout::new(p.frame.box_sides, p.box_pixels).size;
+        (w + s.0, h.max(s.1))
+    })
+}
+
+/// One picture as RGB bytes (row-major, 3 per pixel) with its layout.
+pub fn render_rgb(picture: &Picture) -> Result<(Layout, Vec<u8>)> {
+    let layout = Layout::new(picture.frame.box_sides, picture.box_pixels);
+    let (w, h) = layout.size;
+    let mut buffer = vec![255u8; 3 * (w * h) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, (w, h)).into_drawing_area();
+        draw(&root, picture, &layout)?;
+        root.present().map_err(|e| anyhow!("picture: {e}"))?;
+    }
+    Ok((layout, buffer))
+}
+
+/// Draws one picture into `area` (pixel coordinates from its top left).
+fn draw<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Picture,
+    layout: &Layout,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("picture {}: {e}", p.title);
+    crate::io::plot::register_font();
+    area.fill(&WHITE).map_err(err)?;
+    let [l, t, r, b] = layout.box_px;
+    let [lx, ly] = p.frame.box_sides;
+    area.draw_text(
+        &p.title,
+        &("sans-serif", 20)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Center, VPos::Center)),
+        ((l + r) / 2, (TITLE / 2) as i32 + 4),
+    )
+    .map_err(err)?;
+    area.draw(&Rectangle::new([(l, t), (r, b)], BACKGROUND.filled()))
+        .map_err(err)?;
+    let cells = &p.frame.cells;
+    let images: Vec<Vec<Vec<Vec2>>> = cells
+        .iter()
+        .map(|c| box_images(&c.corners, [lx, ly]))
+        .collect();
+    for (pieces, fill) in images.iter().zip(&p.fills) {
+        for piece in pieces {
+            let px: Vec<(i32, i32)> = piece.iter().map(|&q| layout.point(q)).collect();
+            area.draw(&Polygon::new(px, fill.filled())).map_err(err)?;
+        }
+    }
+    let spacing = 0.15 * (lx * ly / cells.len().max(1) as f64).sqrt();
+    for (c, pieces) in cells.iter().zip(&images) {
+        if c.dying {
+            for piece in pieces {
+                for [a, q] in hatch(piece, spacing) {
+                    let s = vec![layout.point(a), layout.point(q)];
+                    area.draw(&PathElement::new(s, RGBColor(200, 0, 0).stroke_width(1)))
+                        .map_err(err)?;
+                }
+            }
+        }
+    }
+    // Edges: thin for every cell, then thick for tracers on top.
+    for pass in [false, true] {
+        for c in cells.iter().filter(|c| !pass || c.tracer) {
+            let style = if pass {
+                BLACK.stroke_width(3)
+            } else {
+                EDGE.stroke_width(1)
+            };
+            for seg in clipped_edges(&c.corners, [lx, ly]) {
+                let s = vec![layout.point(seg[0]), layout.point(seg[1])];
+                area.draw(&PathElement::new(s, style)).map_err(err)?;
+            }
+        }
+    }
+    for a in &p.arrows {
+        let tip = Vec2::new(a[0], a[1]);
+        let d = Vec2::new(a[2], a[3]);
+        let tail = tip - d;
+        let barb = |sign: f64| tip - 0.3 * d + 0.15 * sign * Vec2::new(-d.y, d.x);
+        let style = RGBColor(200, 20, 20).stroke_width(2);
+        for seg in [[tail, tip], [barb(1.0), tip], [barb(-1.0), tip]] {
+            if let Some([u, v]) = clip_segment(seg, [0.0, 0.0, lx, ly]) {
+                let s = vec![layout.point(u), layout.point(v)];
+                area.draw(&PathElement::new(s, style)).map_err(err)?;
+            }
+        }
+    }
+    for e in &p.events {
+        let at = layout.point(e.position);
+        match e.kind.as_str() {
+            "division" => area
+                .draw(&Circle::new(at, 6, RGBColor(0, 170, 60).filled()))
+                .and_then(|()| area.draw(&Circle::new(at, 6, BLACK.stroke_width(1)))),
+            "removal" => area.draw(&Cross::new(at, 6, RGBColor(210, 0, 0).stroke_width(3))),
+            _ => area.draw(&TriangleMarker::new(at, 6, RGBColor(210, 0, 0).filled())),
+        }
+        .map_err(err)?;
+    }
+    area.draw(&Rectangle::new([(l, t), (r, b)], BLACK.stroke_width(1)))
+        .map_err(err)?;
+    draw_axes(area, layout).map_err(err)?;
+    draw_legend(area, p, layout).map_err(err)?;
+    Ok(())
+}
+
+/// Tick labels along the box's bottom and left sides.
+fn draw_axes<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    layout: &Layout,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let [l, _, _, b] = layout.box_px;
+    let [lx, ly] = layout.box_sides;
+    let step = nice_step(lx.max(ly) / 4.0);
+    let font = ("sans-serif", 14).into_font().color(&BLACK);
+    let mut x = 0.0;
+    while x <= lx + 1e-9 {
+        let (px, _) = layout.pixel(x, 0.0);
+        area.draw(&PathElement::new(vec![(px, b), (px, b + 5)], BLACK))?;
+        area.draw_text(
+            &tick(x),
+            &font.pos(Pos::new(HPos::Center, VPos::Top)),
+            (px, b + 7),
+        )?;
+        x += step;
+    }
+    let mut y = 0.0;
+    while y <= ly + 1e-9 {
+        let (_, py) = layout.pixel(0.0, y);
+        area.draw(&PathElement::new(vec![(l - 5, py), (l, py)], BLACK))?;
+        area.draw_text(
+            &tick(y),
+            &font.pos(Pos::new(HPos::Right, VPos::Center)),
+            (l - 7, py),
+        )?;
+        y += step;
+    }
+    Ok(())
+}
+
+/// The colour bar (or swatches) right of the box, and the event markers'
+/// key below it when there are events.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Picture,
+    layout: &Layout,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let [_, t, r, b] = layout.box_px;
+    let x0 = r + 22;
+    let font = ("sans-serif", 14).into_font().color(&BLACK);
+    let left = font.pos(Pos::new(HPos::Left, VPos::Center));
+    // The event key takes the bottom of the column when there are events.
+    let key_height = if p.events.is_empty() { 0 } else { 80 };
+    match &p.legend {
+        Legend::Bar {
+            lo,
+            hi,
+            label,
+            mark,
+        } => {
+            // The label on one or two lines above the bar (split at " (").
+            let lines: Vec<&str> = match label.split_once(" (") {
+                Some((a, _)) => vec![a, &label[a.len() + 1..]],
+                None => vec![label],
+            };
+            for (k, line) in lines.iter().enumerate() {
+                let y = t + 2 + 16 * k as i32;
+                area.draw_text(line, &font.pos(Pos::new(HPos::Left, VPos::Top)), (r + 8, y))?;
+            }
+            let (top, bot) = (t + 10 + 16 * lines.len() as i32, b - key_height);
+            let rows = (bot - top).max(1);
+            for k in 0..rows {
+                let f = 1.0 - (k as f64 + 0.5) / rows as f64;
+                area.draw(&Rectangle::new(
+                    [(x0, top + k), (x0 + 22, top + k + 1)],
+                    viridis(f).filled(),
+                ))?;
+            }
+            area.draw(&Rectangle::new(
+                [(x0, top), (x0 + 22, bot)],
+                BLACK.stroke_width(1),
+            ))?;
+            let at = |v: f64| bot - ((v - lo) / (hi - lo) * rows as f64).round() as i32;
+            let step = nice_step((hi - lo) / 5.0);
+            let mut v = (lo / step).ceil() * step;
+            while v <= hi + 1e-9 * step {
+                let y = at(v);
+                area.draw(&PathElement::new(vec![(x0 + 22, y), (x0 + 27, y)], BLACK))?;
+                area.draw_text(&tick(v), &left, (x0 + 30, y))?;
+                v += step;
+            }
+            if let Some((m, name)) = mark.as_ref().filter(|(m, _)| *m >= *lo && *m <= *hi) {
+                let y = at(*m);
+                area.draw(&PathElement::new(
+                    vec![(x0 - 6, y), (x0 + 28, y)],
+                    RGBColor(220, 0, 0).stroke_width(2),
+                ))?;
+                area.draw_text(
+                    name,
+                    &("sans-serif", 14)
+                        .into_font()
+                        .color(&RGBColor(200, 0, 0))
+                        .pos(Pos::new(HPos::Left, VPos::Top)),
+                    (x0 + 30, y + 2),
+                )?;
+            }
+        }
+        Legend::Swatches(entries) => {
+            for (k, (name, colour)) in entries.iter().enumerate() {
+                let y = t + 10 + 24 * k as i32;
+                area.draw(&Rectangle::new(
+                    [(r + 12, y - 8), (r + 28, y + 8)],
+                    colour.filled(),
+                ))?;
+                area.draw(&Rectangle::new(
+                    [(r + 12, y - 8), (r + 28, y + 8)],
+                    BLACK.stroke_width(1),
+                ))?;
+                area.draw_text(name, &left, (r + 34, y))?;
+            }
+        }
+    }
+    if p.events.is_empty() {
+        return Ok(());
+    }
+    let kinds = ["division", "apoptosis", "removal"];
+    for (k, kind) in kinds.iter().enumerate() {
+        let y = b - 60 + 22 * k as i32;
+        let at = (r + 20, y);
+        match *kind {
+            "division" => area.draw(&Circle::new(at, 6, RGBColor(0, 170, 60).filled()))?,
+            "removal" => area.draw(&Cross::new(at, 6, RGBColor(210, 0, 0).stroke_width(3)))?,
+            _ => area.draw(&TriangleMarker::new(at, 6, RGBColor(210, 0, 0).filled()))?,
+        }
+        area.draw_text(kind, &left, (r + 34, y))?;
+    }
+    Ok(())
+}
+
+/// 1, 2 or 5 times a power of ten, at least `raw`.
+fn nice_step(raw: f64) -> f64 {
+    if raw <= 0.0 || !raw.is_finite() {
+        return 1.0;
+    }
+    let p = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * p)
+        .find(|&s| s >= raw)
+        .unwrap_or(10.0 * p)
+}
+
+/// A tick label: as few digits as the value needs.
+fn tick(v: f64) -> String {
+    let s = format!("{:.3}", v);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
+/// The pieces of a polygon inside the box `[0, lx] x [0, ly]`: it and its
+/// periodic images, each clipped to the box (empty pieces dropped).
+fn box_images(corners: &[Vec2], [lx, ly]: [f64; 2]) -> Vec<Vec<Vec2>> {
+    let mut pieces = Vec::new();
+    for (i, j) in shifts(corners, [lx, ly]) {
+        let shift = Vec2::new(i as f64 * lx, j as f64 * ly);
+        let moved: Vec<Vec2> = corners.iter().map(|&c| c + shift).collect();
+        let piece = clip_polygon(&moved, [lx, ly]);
+        if piece.len() >= 3 {
+            pieces.push(piece);
+        }
+    }
+    pieces
+}
+
+/// The image shifts `(i, j)` (in box sides) whose bounding box meets the box.
+fn shifts(corners: &[Vec2], [lx, ly]: [f64; 2]) -> Vec<(i32, i32)> {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for c in corners {
+        (x0, x1, y0, y1) = (x0.min(c.x), x1.max(c.x), y0.min(c.y), y1.max(c.y));
+    }
+    let range = |lo: f64, hi: f64, l: f64| {
+        let first = (-hi / l).floor() as i32;
+        let last = ((l - lo) / l).ceil() as i32;
+        (first.max(-2)..=last.min(2))
+            .filter(move |&k| hi + k as f64 * l > 0.0 && lo + k as f64 * l < l)
+    };
+    range(x0, x1, lx)
+        .flat_map(|i| range(y0, y1, ly).map(move |j| (i, j)))
+        .collect()
+}
+
+/// Sutherland-Hodgman clip of a polygon against the box (a convex clip
+/// region, so any polygon clips correctly for filling).
+fn clip_polygon(poly: &[Vec2], [lx, ly]: [f64; 2]) -> Vec<Vec2> {
+    let mut out = poly.to_vec();
+    // (axis, limit, keep below)
+    for (axis, limit, below) in [
+        (0, 0.0, false),
+        (0, lx, true),
+        (1, 0.0, false),
+        (1, ly, true),
+    ] {
+        let inside = |p: &Vec2| {
+            let v = if axis == 0 { p.x } else { p.y };
+            if below {
+                v <= limit
+            } else {
+                v >= limit
+            }
+        };
+        let cut = |a: Vec2, b: Vec2| {
+            let (va, vb) = if axis == 0 { (a.x, b.x) } else { (a.y, b.y) };
+            a + (b - a) * ((limit - va) / (vb - va))
+        };
+        let input = std::mem::take(&mut out);
+        for k in 0..input.len() {
+            let (a, b) = (input[k], input[(k + 1) % input.len()]);
+            match (inside(&a), inside(&b)) {
+                (true, true) => out.push(b),
+                (true, false) => out.push(cut(a, b)),
+                (false, true) => {
+                    out.push(cut(a, b));
+                    out.push(b);
+                }
+                (false, false) => {}
+            }
+        }
+    }
+    out
+}
+
+/// Liang-Barsky clip of the segment `[a, b]` to the rectangle
+/// `[x0, y0, x1, y1]`: the part inside, or None when it misses.
+pub(crate) fn clip_segment([a, b]: [Vec2; 2], [x0, y0, x1, y1]: [f64; 4]) -> Option<[Vec2; 2]> {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-d.x, a.x - x0),
+        (d.x, x1 - a.x),
+        (-d.y, a.y - y0),
+        (d.y, y1 - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then(|| [a + d * t0, a + d * t1])
+}
+
+/// The visible pieces of a cell's edges: each edge of the cell and of its
+/// periodic images, clipped to the box.
+fn clipped_edges(corners: &[Vec2], sides: [f64; 2]) -> Vec<[Vec2; 2]> {
+    let mut segments = Vec::new();
+    for (i, j) in shifts(corners, sides) {
+        let shift = Vec2::new(i as f64 * sides[0], j as f64 * sides[1]);
+        for k in 0..corners.len() {
+            let seg = [corners[k] + shift, corners[(k + 1) % corners.len()] + shift];
+            segments.extend(clip_segment(seg, [0.0, 0.0, sides[0], sides[1]]));
+        }
+    }
+    segments
+}
+
+/// Hatch lines at 45 degrees, `spacing` apart, inside a polygon (even-odd
+/// rule on the lines' crossings with its edges).
+fn hatch(poly: &[Vec2], spacing: f64) -> Vec<[Vec2; 2]> {
+    // Lines x - y = c; along each, crossings sorted by x + y.
+    let key = |p: &Vec2| p.x - p.y;
+    let (lo, hi) = poly.iter().fold((f64::MAX, f64::MIN), |(a, b), p| {
+        (a.min(key(p)), b.max(key(p)))
+    });
+    let mut lines = Vec::new();
+    let mut c = (lo / spacing).ceil() * spacing;
+    while c < hi {
+        let mut hits: Vec<Vec2> = Vec::new();
+        for k in 0..poly.len() {
+            let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+            let (ka, kb) = (key(&a), key(&b));
+            if (ka < c) != (kb < c) {
+                hits.push(a + (b - a) * ((c - ka) / (kb - ka)));
+            }
+        }
+        hits.sort_by(|p, q| (p.x + p.y).total_cmp(&(q.x + q.y)));
+        lines.extend(hits.chunks_exact(2).map(|h| [h[0], h[1]]));
+        c += spacing;
+    }
+    lines
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clipping_keeps_the_area_inside_the_box() {
+        // A unit square centred on the corner of a 4 x 4 box: four quarter
+        // pieces, one at each corner, of total area 1.
+        let sq = [
+            Vec2::new(-0.5, -0.5),
+            Vec2::new(0.5, -0.5),
+            Vec2::new(0.5, 0.5),
+            Vec2::new(-0.5, 0.5),
+        ];
+        let pieces = box_images(&sq, [4.0, 4.0]);
+        assert_eq!(pieces.len(), 4);
+        let total: f64 = pieces.iter().map(|p| tissue_models::polygon::area(p)).sum();
+        assert!((total - 1.0).abs() < 1e-12, "{total}");
+        // Its edges: each quarter shows two half edges.
+        let edges = clipped_edges(&sq, [4.0, 4.0]);
+        let length: f64 = edges.iter().map(|[a, b]| (b - a).norm()).sum();
+        assert!((length - 4.0).abs() < 1e-12, "{length}");
+    }
+
+    #[test]
+    fn hatching_stays_inside() {
+        let sq = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+        ];
+        let lines = hatch(&sq, 0.1);
+        assert!(lines.len() >= 18);
+        for [a, b] in lines {
+            for p in [a, b] {
+                assert!(
+                    (-1e-12..=1.0 + 1e-12).contains(&p.x) && (-1e-12..=1.0 + 1e-12).contains(&p.y)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn steps_and_ticks_are_round() {
+        assert_eq!(nice_step(3.3), 5.0);
+        assert_eq!(nice_step(0.17), 0.2);
+        assert_eq!(tick(4.0), "4");
+        assert_eq!(tick(3.95), "3.95");
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+    }
+}
