@@ -48,6 +48,14 @@ fn the_readme_scene_table_gives_the_code_defaults() {
     let rows = readme_defaults();
     assert!(rows.len() >= 25, "only {} rows read", rows.len());
     for (key, literal) in rows {
+        // A table left out of `scene.toml` at its default (`[output]`): the
+        // README's value set explicitly must give the same scene.
+        if resolved.get(key.split('.').next().unwrap()).is_none() {
+            let set = Scene::from_text("", "set", &[format!("{key}={literal}")])
+                .unwrap_or_else(|e| panic!("README field {key} = {literal}: {e}"));
+            assert_eq!(set, scene, "README gives {key} = {literal}, not the default");
+            continue;
+        }
         let mut v = toml::Value::Table(resolved.clone());
         for part in key.split('.') {
             v = v

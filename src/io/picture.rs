@@ -298,13 +298,25 @@ where
     area.fill(&WHITE).map_err(err)?;
     let [l, t, r, b] = layout.box_px;
     let [lx, ly] = p.frame.box_sides;
+    // The title centred over the whole picture, in a font small enough to fit.
+    let mut size = 20.0;
+    while size > 9.0
+        && area
+            .estimate_text_size(&p.title, &("sans-serif", size).into_font().into())
+            .map_err(err)?
+            .0
+            + 8
+            > layout.size.0
+    {
+        size -= 1.0;
+    }
     area.draw_text(
         &p.title,
-        &("sans-serif", 20)
+        &("sans-serif", size)
             .into_font()
             .color(&BLACK)
             .pos(Pos::new(HPos::Center, VPos::Center)),
-        ((l + r) / 2, (TITLE / 2) as i32 + 4),
+        ((layout.size.0 / 2) as i32, (TITLE / 2) as i32 + 4),
     )
     .map_err(err)?;
     area.draw(&Rectangle::new([(l, t), (r, b)], BACKGROUND.filled()))
@@ -359,16 +371,9 @@ where
             }
         }
     }
+    let marker = (p.box_pixels / 100).clamp(3, 8) as i32;
     for e in &p.events {
-        let at = layout.point(e.position);
-        match e.kind.as_str() {
-            "division" => area
-                .draw(&Circle::new(at, 6, RGBColor(0, 170, 60).filled()))
-                .and_then(|()| area.draw(&Circle::new(at, 6, BLACK.stroke_width(1)))),
-            "removal" => area.draw(&Cross::new(at, 6, RGBColor(210, 0, 0).stroke_width(3))),
-            _ => area.draw(&TriangleMarker::new(at, 6, RGBColor(210, 0, 0).filled())),
-        }
-        .map_err(err)?;
+        draw_marker(area, &e.kind, layout.point(e.position), marker).map_err(err)?;
     }
     area.draw(&Rectangle::new([(l, t), (r, b)], BLACK.stroke_width(1)))
         .map_err(err)?;
@@ -499,15 +504,29 @@ fn draw_legend<DB: DrawingBackend>(
     let kinds = ["division", "apoptosis", "removal"];
     for (k, kind) in kinds.iter().enumerate() {
         let y = b - 60 + 22 * k as i32;
-        let at = (r + 20, y);
-        match *kind {
-            "division" => area.draw(&Circle::new(at, 6, RGBColor(0, 170, 60).filled()))?,
-            "removal" => area.draw(&Cross::new(at, 6, RGBColor(210, 0, 0).stroke_width(3)))?,
-            _ => area.draw(&TriangleMarker::new(at, 6, RGBColor(210, 0, 0).filled()))?,
-        }
+        draw_marker(area, kind, (r + 20, y), 6)?;
         area.draw_text(kind, &left, (r + 34, y))?;
     }
     Ok(())
+}
+
+/// An event's marker of radius `size` pixels: a green dot for a division,
+/// a red cross for a removal, a red triangle for an apoptosis.
+fn draw_marker<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    kind: &str,
+    at: (i32, i32),
+    size: i32,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    const RED: RGBColor = RGBColor(210, 0, 0);
+    match kind {
+        "division" => {
+            area.draw(&Circle::new(at, size, RGBColor(0, 170, 60).filled()))?;
+            area.draw(&Circle::new(at, size, BLACK.stroke_width(1)))
+        }
+        "removal" => area.draw(&Cross::new(at, size, RED.stroke_width(2))),
+        _ => area.draw(&TriangleMarker::new(at, size, RED.filled())),
+    }
 }
 
 /// 1, 2 or 5 times a power of ten, at least `raw`.
