@@ -53,7 +53,10 @@ fn the_readme_scene_table_gives_the_code_defaults() {
         if resolved.get(key.split('.').next().unwrap()).is_none() {
             let set = Scene::from_text("", "set", &[format!("{key}={literal}")])
                 .unwrap_or_else(|e| panic!("README field {key} = {literal}: {e}"));
-            assert_eq!(set, scene, "README gives {key} = {literal}, not the default");
+            assert_eq!(
+                set, scene,
+                "README gives {key} = {literal}, not the default"
+            );
             continue;
         }
         let mut v = toml::Value::Table(resolved.clone());
