@@ -182,56 +182,78 @@ fn existing_output_is_never_overwritten() {
 /// Everything in summary.json except the timing fields.
 #[test]
 fn same_seed_same_results_with_one_or_two_threads() {
+    // Every model, with the cycling protocol on: sanity checks only at the
+    // end, so determinism is tested over every step whether or not the
+    // final state passes (the status must agree too). The sizes make every
+    // parallel loop split: 1200 cells (2400 vertices) for the vertex
+    // models, whose vertex passes take 2048 per task, 600 for the SPV
+    // (1200 triangles, 512 per task).
     let dir = tmp();
-    // Sanity checks only at the end: determinism is tested over every step
-    // whether or not the final mesh passes (the status must agree too).
-    // N = 600 so that the parallel loops really split (chunks of 256 cells).
-    let scene = write(
-        dir.path(),
-        "s.toml",
-        &SHORT
-            .replace("n_cells = 64", "n_cells = 600")
-            .replace("sanity_every = 100", "sanity_every = 0"),
-    );
-    let mut outs = Vec::new();
-    for threads in ["1", "2"] {
-        let out = dir.path().join(format!("t{threads}"));
-        let o = tissue(
-            &[
-                "run",
-                scene.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ],
-            Some(threads),
+    let base = SHORT
+        .replace("sanity_every = 100", "sanity_every = 0\nmax_move = 0.01")
+        .replace("v0 = 0.1", "v0 = 0.1\nkind = \"KIND\"")
+        + "[cycling]\ntau_delta = 100.0\n";
+    for (kind, n) in [("avm", 1200), ("tvm", 1200), ("spv", 600)] {
+        let mut text = base
+            .replace("KIND", kind)
+            .replace("n_cells = 64", &format!("n_cells = {n}"));
+        if kind == "tvm" {
+            text = text.replace("v0 = 0.1", "v0 = 0.0\ntemperature = 1e-3");
+        }
+        if kind == "spv" {
+            // Dying Voronoi cells need the displacement cap's sub-steps:
+            // fewer events and a shorter run keep the test short.
+            text = text
+                .replace("[t1]\ninterval = 0.01\n", "")
+                .replace("duration = 5.0", "duration = 2.0")
+                .replace("tau_delta = 100.0", "tau_delta = 200.0");
+        }
+        let scene = write(dir.path(), &format!("{kind}.toml"), &text);
+        let mut outs = Vec::new();
+        for threads in ["1", "2"] {
+            let out = dir.path().join(format!("{kind}-t{threads}"));
+            let o = tissue(
+                &[
+                    "run",
+                    scene.to_str().unwrap(),
+                    "--out",
+                    out.to_str().unwrap(),
+                ],
+                Some(threads),
+            );
+            assert!(
+                matches!(o.status.code(), Some(0 | 1)),
+                "{kind}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            outs.push(out);
+        }
+        let (a, b) = (
+            summary_without_timings(&outs[0]),
+            summary_without_timings(&outs[1]),
         );
-        assert!(
-            matches!(o.status.code(), Some(0 | 1)),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        outs.push(out);
-    }
-    let (a, b) = (
-        summary_without_timings(&outs[0]),
-        summary_without_timings(&outs[1]),
-    );
-    assert_eq!(a, b);
-    assert!(
-        a["t1_count"].as_u64().unwrap() > 0,
-        "the run should include T1s"
-    );
-    for f in [
-        "vertices.npy",
-        "cell_offsets.npy",
-        "cell_vertices.npy",
-        "centres.npy",
-        "polarity.npy",
-        "tags.npy",
-    ] {
-        let x = std::fs::read(outs[0].join("final").join(f)).unwrap();
-        let y = std::fs::read(outs[1].join("final").join(f)).unwrap();
-        assert!(x == y, "final/{f} differs between 1 and 2 threads");
+        assert_eq!(a, b, "{kind}");
+        let events = a["cycling"]["divisions"].as_u64().unwrap_or(0);
+        assert!(events > 0, "{kind}: the run should include divisions: {a}");
+        if kind != "spv" {
+            assert!(a["t1_count"].as_u64().unwrap() > 0, "{kind}: no T1");
+        }
+        let mut files = vec![
+            "final/vertices.npy",
+            "final/cell_offsets.npy",
+            "final/cell_vertices.npy",
+            "final/centres.npy",
+            "final/tags.npy",
+            "events.csv",
+        ];
+        if kind != "tvm" {
+            files.push("final/polarity.npy");
+        }
+        for f in files {
+            let x = std::fs::read(outs[0].join(f)).unwrap();
+            let y = std::fs::read(outs[1].join(f)).unwrap();
+            assert!(x == y, "{kind}: {f} differs between 1 and 2 threads");
+        }
     }
 }
 

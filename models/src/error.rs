@@ -4,6 +4,7 @@
 //! refused with the state unchanged ([`CyclingRefusal`]).
 
 use crate::Vec2;
+use rayon::prelude::*;
 use thiserror::Error;
 
 /// A broken invariant, naming the vertex, edge, cell or triangle. The
@@ -107,13 +108,15 @@ pub enum ModelError {
 /// is not finite (from `positions`), if any: every model's `displace` checks
 /// this before it moves anything.
 pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<(), ModelError> {
+    // The first non-finite one (a parallel search that returns what a
+    // serial scan would).
     match displacement
-        .iter()
-        .enumerate()
-        .find(|(_, d)| !(d.x.is_finite() && d.y.is_finite()))
+        .par_iter()
+        .with_min_len(4096)
+        .position_first(|d| !(d.x.is_finite() && d.y.is_finite()))
     {
-        Some((index, d)) => {
-            let r = positions[index] + d;
+        Some(index) => {
+            let r = positions[index] + displacement[index];
             Err(ModelError::NonFinite {
                 index,
                 x: r.x,

@@ -1,6 +1,7 @@
 //! The periodic rectangular box `[0, lx) x [0, ly)`.
 
 use crate::Vec2;
+use rayon::prelude::*;
 
 /// A periodic rectangular box with sides `lx` and `ly` (lengths in units of
 /// `1/sqrt(density)`), lower-left corner at the origin.
@@ -57,6 +58,17 @@ impl PeriodicBox {
     #[inline]
     pub fn wrap(&self, r: Vec2) -> Vec2 {
         Vec2::new(wrap1(r.x, self.lx), wrap1(r.y, self.ly))
+    }
+
+    /// Moves every point by its displacement and wraps it into the box (in
+    /// parallel: each point alone, so the result is the serial one).
+    pub fn displace_wrapped(&self, points: &mut [Vec2], displacement: &[Vec2]) {
+        let bx = *self;
+        points
+            .par_iter_mut()
+            .zip(displacement)
+            .with_min_len(2048)
+            .for_each(|(r, d)| *r = bx.wrap(*r + d));
     }
 
     /// True when `r` lies in `[0, lx) x [0, ly)`.

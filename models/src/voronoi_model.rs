@@ -14,12 +14,16 @@
 //! rebuilt through spade with ghost images instead (`delaunay_rebuilds`, the
 //! rescue). Either way it is exactly Delaunay after every step.
 
-use crate::delaunay::PeriodicDelaunay;
+use crate::delaunay::{PeriodicDelaunay, TRIANGLE_CHUNK};
 use crate::error::{check_finite, CyclingRefusal, MeshError, ModelError};
 use crate::polygon::{self, area_gradient, perimeter_gradient};
 use crate::shape::{ShapeParams, Targets};
 use crate::tissue::{Division, Snapshot, Tissue};
 use crate::{PeriodicBox, Vec2};
+use rayon::prelude::*;
+
+/// Cells per parallel task of the per-cell passes.
+const CELL_CHUNK: usize = 256;
 
 /// `dh/db` and `dh/dc` (row-major 2 x 2: `m[r][c] = d h_r / d x_c`) of the
 /// circumcentre `h` of the triangle `(0, b, c)`.
@@ -73,9 +77,9 @@ pub struct VoronoiModel {
     de_dh: Vec<Vec2>,
     #[serde(skip)]
     jacobians: Vec<[[[f64; 2]; 2]; 3]>,
-    /// Scratch for one cell's polygon (no allocation in the step loop).
+    /// Per cell: `2 kA (A - A0)` and `2 kP (P - P0)`.
     #[serde(skip)]
-    poly: Vec<Vec2>,
+    terms: Vec<(f64, f64)>,
 }
 
 impl VoronoiModel {
@@ -106,7 +110,7 @@ impl VoronoiModel {
             division_distance,
             de_dh: Vec::new(),
             jacobians: Vec::new(),
-            poly: Vec::new(),
+            terms: Vec::new(),
         };
         model.rings = model
             .delaunay
@@ -210,52 +214,98 @@ impl Tissue for VoronoiModel {
     }
 
     fn velocities(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
+        // Three parallel passes, each element written by one task, so the
+        // result does not depend on the thread count: (1) each cell's
+        // pressure and tension from its polygon; (2) per triangle, the
+        // Jacobians of its circumcentre and dE/dh summed over its corners in
+        // ascending cell order (the order of a serial loop over cells);
+        // (3) per cell, the force through its triangles.
         let nt = self.delaunay.triangles.len();
-        self.de_dh.clear();
+        let n = self.points.len();
+        self.terms.resize(n, (0.0, 0.0));
         self.de_dh.resize(nt, Vec2::zeros());
-        self.jacobians.clear();
-        for t in 0..nt {
-            let [p0, p1, p2] = self.delaunay.corners_of(&self.points, t);
-            let [jb, jc] = circumcentre_jacobians(p1 - p0, p2 - p0);
-            let mut ja = [[0.0; 2]; 2];
-            for r in 0..2 {
-                for c in 0..2 {
-                    ja[r][c] = f64::from(u8::from(r == c)) - jb[r][c] - jc[r][c];
+        self.jacobians.resize(nt, [[[0.0; 2]; 2]; 3]);
+        let (bx, points, rings, delaunay) =
+            (self.periodic_box, &self.points, &self.rings, &self.delaunay);
+        let (shape, targets) = (self.shape, &self.targets);
+        self.terms
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(CELL_CHUNK)
+            .for_each(|(a, term)| {
+                let mut stack = [Vec2::zeros(); 32];
+                let mut heap = Vec::new();
+                let ring = &rings[a];
+                let poly: &mut [Vec2] = if ring.len() <= stack.len() {
+                    &mut stack[..ring.len()]
+                } else {
+                    heap.resize(ring.len(), Vec2::zeros());
+                    &mut heap
+                };
+                for (v, &(t, _)) in poly.iter_mut().zip(ring) {
+                    *v = bx.delta(points[a], delaunay.triangles[t as usize].circumcentre);
                 }
-            }
-            self.jacobians.push([ja, jb, jc]);
-        }
-        let mut poly = std::mem::take(&mut self.poly);
-        for a in 0..self.points.len() {
-            self.polygon(a, &mut poly);
-            let n = poly.len();
-            let area = polygon::area(&poly);
-            let perimeter = polygon::perimeter(&poly);
-            let ta = 2.0 * self.shape.ka * (area - self.targets.a0[a]);
-            let tp = 2.0 * self.shape.kp * (perimeter - self.targets.p0[a]);
-            for (m, &(t, _)) in self.rings[a].iter().enumerate() {
-                let (prev, cur, next) = (poly[(m + n - 1) % n], poly[m], poly[(m + 1) % n]);
-                self.de_dh[t as usize] +=
-                    ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, cur, next);
-            }
-        }
-        self.poly = poly;
-        for (a, v) in out.iter_mut().enumerate() {
-            let mut f = Vec2::zeros();
-            for &(t, k) in &self.rings[a] {
-                let g = self.de_dh[t as usize];
-                let j = self.jacobians[t as usize][k as usize];
-                f -= Vec2::new(j[0][0] * g.x + j[1][0] * g.y, j[0][1] * g.x + j[1][1] * g.y);
-            }
-            *v = f + propulsion.map_or(Vec2::zeros(), |p| p[a]);
-        }
+                let area = polygon::area(poly);
+                let perimeter = polygon::perimeter(poly);
+                *term = (
+                    2.0 * shape.ka * (area - targets.a0[a]),
+                    2.0 * shape.kp * (perimeter - targets.p0[a]),
+                );
+            });
+        let terms = &self.terms;
+        self.de_dh
+            .par_iter_mut()
+            .zip(self.jacobians.par_iter_mut())
+            .enumerate()
+            .with_min_len(TRIANGLE_CHUNK)
+            .for_each(|(t, (g, jac))| {
+                let [p0, p1, p2] = delaunay.corners_of(points, t);
+                let [jb, jc] = circumcentre_jacobians(p1 - p0, p2 - p0);
+                let mut ja = [[0.0; 2]; 2];
+                for r in 0..2 {
+                    for c in 0..2 {
+                        ja[r][c] = f64::from(u8::from(r == c)) - jb[r][c] - jc[r][c];
+                    }
+                }
+                *jac = [ja, jb, jc];
+                let tri = &delaunay.triangles[t];
+                let h = |u: u32| delaunay.triangles[u as usize].circumcentre;
+                let mut order = [0usize, 1, 2];
+                order.sort_by_key(|&k| tri.corners[k]);
+                let mut sum = Vec2::zeros();
+                for k in order {
+                    // Around corner k: the next triangle counter-clockwise is
+                    // across edge k+2, the previous one across edge k.
+                    let a = tri.corners[k] as usize;
+                    let c = points[a];
+                    let prev = bx.delta(c, h(tri.neighbours[k].0));
+                    let cur = bx.delta(c, tri.circumcentre);
+                    let next = bx.delta(c, h(tri.neighbours[(k + 2) % 3].0));
+                    let (ta, tp) = terms[a];
+                    sum +=
+                        ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, cur, next);
+                }
+                *g = sum;
+            });
+        let (de_dh, jacobians) = (&self.de_dh, &self.jacobians);
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(CELL_CHUNK)
+            .for_each(|(a, v)| {
+                let mut f = Vec2::zeros();
+                for &(t, k) in &rings[a] {
+                    let g = de_dh[t as usize];
+                    let j = jacobians[t as usize][k as usize];
+                    f -= Vec2::new(j[0][0] * g.x + j[1][0] * g.y, j[0][1] * g.x + j[1][1] * g.y);
+                }
+                *v = f + propulsion.map_or(Vec2::zeros(), |p| p[a]);
+            });
     }
 
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {
         check_finite(&self.points, displacement)?;
-        for (p, d) in self.points.iter_mut().zip(displacement) {
-            *p = self.periodic_box.wrap(*p + d);
-        }
+        self.periodic_box
+            .displace_wrapped(&mut self.points, displacement);
         // The tessellation follows the centres at once (circumcentres, then
         // Delaunay repair): it is a function of the positions, not an event
         // of a protocol, and forces at an intermediate point (Heun's

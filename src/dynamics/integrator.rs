@@ -15,7 +15,11 @@
 
 use super::bridge::{split, BridgeOf, MAX_SUBSTEPS};
 use super::simulation::Simulation;
+use rayon::prelude::*;
 use tissue_models::{ModelError, Tissue, Vec2};
+
+/// Degrees of freedom per parallel task of the element-wise moves.
+const MOVE_CHUNK: usize = 2048;
 
 /// The time-stepping scheme.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -49,17 +53,22 @@ impl std::fmt::Display for Integrator {
 /// Heun's corrector move from the predicted point: `(v2 - v1) dt / 2`.
 #[inline]
 pub fn heun_correction(v1: &[Vec2], v2: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
-    for ((d, a), b) in displacement.iter_mut().zip(v1).zip(v2) {
-        *d = (b - a) * (0.5 * dt);
-    }
+    displacement
+        .par_iter_mut()
+        .zip(v1)
+        .zip(v2)
+        .with_min_len(MOVE_CHUNK)
+        .for_each(|((d, a), b)| *d = (b - a) * (0.5 * dt));
 }
 
 /// Euler-Maruyama displacement of the deterministic part: `d = v dt`.
 #[inline]
 pub fn euler_displacement(velocity: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
-    for (d, v) in displacement.iter_mut().zip(velocity) {
-        *d = v * dt;
-    }
+    displacement
+        .par_iter_mut()
+        .zip(velocity)
+        .with_min_len(MOVE_CHUNK)
+        .for_each(|(d, v)| *d = v * dt);
 }
 
 /// Scales every displacement longer than `cap` down to length `cap`.

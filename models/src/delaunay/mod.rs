@@ -16,10 +16,12 @@ use crate::{PeriodicBox, Vec2};
 
 mod upkeep;
 
+use rayon::prelude::*;
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
 use std::collections::HashMap;
 use thiserror::Error;
 pub use upkeep::IN_CIRCLE_TOLERANCE;
+pub(crate) use upkeep::TRIANGLE_CHUNK;
 
 /// Failure to build a periodic triangulation.
 #[derive(Debug, Error, PartialEq)]
@@ -206,31 +208,37 @@ impl PeriodicDelaunay {
                 first[tri.corners[k] as usize].get_or_insert((t as u32, k as u8));
             }
         }
-        let mut around = Vec::with_capacity(n);
-        for (p, start) in first.into_iter().enumerate() {
-            let start = start
-                .ok_or_else(|| DelaunayError::Invalid(format!("point {p} is in no triangle")))?;
-            let mut ring = Vec::new();
-            let (mut t, mut k) = start;
-            loop {
-                ring.push((t, k));
-                // Next triangle counter-clockwise around corner k of t: across
-                // the edge from corner k+2 to corner k; in the neighbour that
-                // edge runs from our point, so our point is its start corner.
-                let (nt, ne) = self.triangles[t as usize].neighbours[(k as usize + 2) % 3];
-                (t, k) = (nt, ne);
-                if (t, k) == start {
-                    break;
+        // Each ring is traced alone: in parallel, collected in point order.
+        first
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(256)
+            .map(|(p, start)| {
+                let start = start.ok_or_else(|| {
+                    DelaunayError::Invalid(format!("point {p} is in no triangle"))
+                })?;
+                let mut ring = Vec::with_capacity(8);
+                let (mut t, mut k) = start;
+                loop {
+                    ring.push((t, k));
+                    // Next triangle counter-clockwise around corner k of t:
+                    // across the edge from corner k+2 to corner k; in the
+                    // neighbour that edge runs from our point, so our point
+                    // is its start corner.
+                    let (nt, ne) = self.triangles[t as usize].neighbours[(k as usize + 2) % 3];
+                    (t, k) = (nt, ne);
+                    if (t, k) == start {
+                        break;
+                    }
+                    if ring.len() > 3 * n {
+                        return Err(DelaunayError::Invalid(format!(
+                            "the triangles around point {p} do not close"
+                        )));
+                    }
                 }
-                if ring.len() > 3 * n {
-                    return Err(DelaunayError::Invalid(format!(
-                        "the triangles around point {p} do not close"
-                    )));
-                }
-            }
-            around.push(ring);
-        }
-        Ok(around)
+                Ok(ring)
+            })
+            .collect()
     }
 }
 

@@ -4,8 +4,15 @@
 //! centres, in cell order); the triangulation holds only their indices.
 
 use super::{circumcentre, PeriodicDelaunay};
+use crate::periodic_box::PeriodicBox;
 use crate::polygon;
 use crate::Vec2;
+use rayon::prelude::*;
+
+/// Triangles per parallel task of the per-triangle passes: small enough
+/// that N = 3000 cells (6000 triangles) give both threads work, large
+/// enough that a task costs more than handing it over.
+pub(crate) const TRIANGLE_CHUNK: usize = 512;
 
 /// Relative tolerance of the in-circle test on squared distances: a point
 /// is inside a circumcircle of radius `r` when its squared distance to the
@@ -19,27 +26,23 @@ impl PeriodicDelaunay {
     /// far smaller than half the box).
     #[inline]
     pub fn corners_of(&self, points: &[Vec2], t: usize) -> [Vec2; 3] {
-        let c = self.triangles[t].corners.map(|i| points[i as usize]);
-        let bx = self.periodic_box;
-        [
-            c[0],
-            c[0] + bx.delta(c[0], c[1]),
-            c[0] + bx.delta(c[0], c[2]),
-        ]
+        corners_at(self.periodic_box, points, self.triangles[t].corners)
     }
 
     /// Triangle `t`'s circumcentre from `points`, wrapped.
     #[inline]
     pub fn circumcentre_of(&self, points: &[Vec2], t: usize) -> Vec2 {
-        let [p0, p1, p2] = self.corners_of(points, t);
-        self.periodic_box.wrap(p0 + circumcentre(p1 - p0, p2 - p0))
+        circumcentre_at(self.periodic_box, points, self.triangles[t].corners)
     }
 
-    /// Recomputes every circumcentre from `points`.
+    /// Recomputes every circumcentre from `points` (in parallel; each
+    /// triangle's from its own corners, so the result is the serial one).
     pub fn update_circumcentres(&mut self, points: &[Vec2]) {
-        for t in 0..self.triangles.len() {
-            self.triangles[t].circumcentre = self.circumcentre_of(points, t);
-        }
+        let bx = self.periodic_box;
+        self.triangles
+            .par_iter_mut()
+            .with_min_len(TRIANGLE_CHUNK)
+            .for_each(|tri| tri.circumcentre = circumcentre_at(bx, points, tri.corners));
     }
 
     /// The squared circumradius of triangle `t` (from its stored
@@ -83,17 +86,19 @@ impl PeriodicDelaunay {
 
     /// The first edge whose neighbouring corner lies inside the triangle's
     /// circumcircle, as `(triangle, that corner)`.
+    /// Searched in parallel; the first in triangle order is returned, as a
+    /// serial scan would.
     pub fn first_non_delaunay(&self, points: &[Vec2]) -> Option<(usize, usize)> {
-        for t in 0..self.triangles.len() {
-            let r2 = self.radius2(points, t);
-            for k in 0..3 {
-                let o = self.opposite(t, k);
-                if self.inside(t, r2, points[o]) {
-                    return Some((t, o));
-                }
-            }
-        }
-        None
+        (0..self.triangles.len())
+            .into_par_iter()
+            .with_min_len(TRIANGLE_CHUNK)
+            .find_map_first(|t| {
+                let r2 = self.radius2(points, t);
+                (0..3)
+                    .map(|k| self.opposite(t, k))
+                    .find(|&o| self.inside(t, r2, points[o]))
+                    .map(|o| (t, o))
+            })
     }
 
     /// Twice the signed area of triangle `t` (positive: counter-clockwise).
@@ -110,17 +115,25 @@ impl PeriodicDelaunay {
     /// does not converge.
     pub fn repair_by_flips(&mut self, points: &[Vec2]) -> Option<u64> {
         let nt = self.triangles.len();
-        if (0..nt).any(|t| self.orientation(points, t) <= 0.0) {
+        if (0..nt)
+            .into_par_iter()
+            .with_min_len(TRIANGLE_CHUNK)
+            .any(|t| self.orientation(points, t) <= 0.0)
+        {
             return None;
         }
-        let mut queue: Vec<(u32, u8)> = Vec::new();
-        for t in 0..nt {
-            for k in 0..3 {
-                if self.edge_fails(points, t, k) {
-                    queue.push((t as u32, k as u8));
-                }
-            }
-        }
+        // The failing edges in triangle order (an ordered parallel collect:
+        // the queue, and so the flips, are those of a serial scan).
+        let this = &*self;
+        let mut queue: Vec<(u32, u8)> = (0..nt)
+            .into_par_iter()
+            .with_min_len(TRIANGLE_CHUNK)
+            .flat_map_iter(|t| {
+                (0..3)
+                    .filter(move |&k| this.edge_fails(points, t, k))
+                    .map(move |k| (t as u32, k as u8))
+            })
+            .collect();
         let mut flips = 0;
         while let Some((t, k)) = queue.pop() {
             let (t, k) = (t as usize, k as usize);
@@ -200,4 +213,23 @@ impl PeriodicDelaunay {
         }
         true
     }
+}
+
+/// The corners `corners` of a triangle as one periodic copy: corners 1 and
+/// 2 as minimum images relative to corner 0.
+#[inline]
+fn corners_at(bx: PeriodicBox, points: &[Vec2], corners: [u32; 3]) -> [Vec2; 3] {
+    let c = corners.map(|i| points[i as usize]);
+    [
+        c[0],
+        c[0] + bx.delta(c[0], c[1]),
+        c[0] + bx.delta(c[0], c[2]),
+    ]
+}
+
+/// The circumcentre of the triangle with corners `corners`, wrapped.
+#[inline]
+fn circumcentre_at(bx: PeriodicBox, points: &[Vec2], corners: [u32; 3]) -> Vec2 {
+    let [p0, p1, p2] = corners_at(bx, points, corners);
+    bx.wrap(p0 + circumcentre(p1 - p0, p2 - p0))
 }

@@ -190,10 +190,8 @@ impl VertexMesh {
 
     /// Moves every vertex by `displacement[v]` and wraps it into the box.
     pub fn displace(&mut self, displacement: &[Vec2]) {
-        let bx = self.periodic_box;
-        for (r, d) in self.positions.iter_mut().zip(displacement) {
-            *r = bx.wrap(*r + d);
-        }
+        self.periodic_box
+            .displace_wrapped(&mut self.positions, displacement);
     }
 
     /// Overwrites the vertex positions (wrapped into the box).

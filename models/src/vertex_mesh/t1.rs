@@ -38,6 +38,11 @@ use super::cell_lists::replace;
 use super::sanity::self_intersection;
 use super::VertexMesh;
 use crate::Vec2;
+use rayon::prelude::*;
+
+/// Vertices per parallel task of the searches of the T1 and fold passes
+/// (cells: a quarter of it; a cell's fold test costs several vertex tests).
+const SCAN_CHUNK: usize = 2048;
 
 /// Why a T1 on a given edge was not performed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -90,17 +95,44 @@ impl VertexMesh {
     /// Performs a T1 on every edge shorter than `threshold`, scanning edges in
     /// vertex order; edges sharing a vertex with an edge already flipped in
     /// this pass wait for the next pass.
+    ///
+    /// A vertex without a short edge to a higher neighbour does nothing in
+    /// the scan, so the scan jumps from one vertex that has one to the next,
+    /// each found by a parallel search on the current positions (short
+    /// edges are rare: a few per pass at N = 3000): the pass is the serial
+    /// one, bit for bit.
     pub fn t1_pass(&mut self, threshold: f64, lambda: f64) -> T1Stats {
         let mut pass = Pass::new(self.stride);
-        for i in 0..self.n_vertices() {
+        let mut from = 0;
+        while let Some(i) = self.next_short_edge(from, threshold * threshold) {
             for k in 0..3 {
                 let j = self.vertex_neighbours[i][k] as usize;
                 if j > i {
                     self.pass_edge(i, j, threshold, lambda, &mut pass);
                 }
             }
+            from = i + 1;
         }
         self.finish_pass(pass)
+    }
+
+    /// The first vertex from `from` on with an edge to a higher neighbour
+    /// shorter than `sqrt(t2)` (the test of [`VertexMesh::pass_edge`]).
+    fn next_short_edge(&self, from: usize, t2: f64) -> Option<usize> {
+        (from..self.n_vertices())
+            .into_par_iter()
+            .with_min_len(SCAN_CHUNK)
+            .find_first(|&i| {
+                self.vertex_neighbours[i].iter().any(|&j| {
+                    let j = j as usize;
+                    j > i
+                        && self
+                            .periodic_box
+                            .delta(self.positions[i], self.positions[j])
+                            .norm_squared()
+                            < t2
+                })
+            })
     }
 
     /// [`VertexMesh::t1_pass`] restricted to the edges of `cells` (dying
@@ -163,11 +195,18 @@ impl VertexMesh {
     /// a neighbour exchange that the discrete protocol missed. The repair is
     /// that exchange: a T1 on the middle edge (length factor `lambda`, both
     /// rotation senses tried, refused if it would fold a valid cell).
+    ///
+    /// Cells without a fold are skipped without effect in the loop over
+    /// cells, so the loop jumps from one folded cell to the next, each found
+    /// by a parallel search on the current state: the pass is the serial
+    /// one, bit for bit.
     pub fn fold_repair_pass(&mut self, lambda: f64) -> (u64, u64) {
         let (mut repaired, mut failed) = (0, 0);
         let stride = self.stride;
         let mut poly = Vec::new();
-        for a in 0..self.n_cells() {
+        let mut from = 0;
+        while let Some(a) = self.next_fold(from) {
+            from = a + 1;
             let n = self.cell_len[a] as usize;
             if n < 4 {
                 continue;
@@ -214,6 +253,22 @@ impl VertexMesh {
             self.rebuild_vertex_slots();
         }
         (repaired, failed)
+    }
+
+    /// The first cell from `from` on whose polygon crosses itself (cells of
+    /// three sides cannot).
+    fn next_fold(&self, from: usize) -> Option<usize> {
+        (from..self.n_cells())
+            .into_par_iter()
+            .with_min_len(SCAN_CHUNK / 4)
+            .map_init(Vec::new, |poly, a| {
+                self.cell_len[a] >= 4 && {
+                    self.cell_polygon(a, poly);
+                    self_intersection(poly).is_some()
+                }
+            })
+            .position_first(|folded| folded)
+            .map(|k| from + k)
     }
 
     /// A fold whose two middle edges each need an exchange (a vertex went
