@@ -4,7 +4,6 @@
 //! refused with the state unchanged ([`CyclingRefusal`]).
 
 use crate::Vec2;
-use rayon::prelude::*;
 use thiserror::Error;
 
 /// A broken invariant, naming the vertex, edge, cell or triangle. The
@@ -108,13 +107,12 @@ pub enum ModelError {
 /// is not finite (from `positions`), if any: every model's `displace` checks
 /// this before it moves anything.
 pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<(), ModelError> {
-    // The first non-finite one (a parallel search that returns what a
-    // serial scan would).
-    match displacement
-        .par_iter()
-        .with_min_len(4096)
-        .position_first(|d| !(d.x.is_finite() && d.y.is_finite()))
-    {
+    // The first non-finite one, as a serial scan would find it.
+    let bad = |i: usize| {
+        let d = displacement[i];
+        !(d.x.is_finite() && d.y.is_finite())
+    };
+    match crate::par::first_index(0, displacement.len(), 2048, || (), |_, i| bad(i)) {
         Some(index) => {
             let r = positions[index] + displacement[index];
             Err(ModelError::NonFinite {

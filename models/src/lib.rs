@@ -37,6 +37,7 @@
 pub mod delaunay;
 pub mod error;
 pub mod model;
+mod par;
 pub mod periodic_box;
 pub mod polygon;
 pub mod shape;

@@ -80,6 +80,23 @@ pub struct VoronoiModel {
     /// Per cell: `2 kA (A - A0)` and `2 kP (P - P0)`.
     #[serde(skip)]
     terms: Vec<(f64, f64)>,
+    /// Scratch for one cell's polygon (no allocation in the step loop).
+    #[serde(skip)]
+    poly: Vec<Vec2>,
+}
+
+/// The Jacobians of triangle `t`'s circumcentre with respect to its three
+/// corners (the first from the other two: the three sum to the identity).
+fn corner_jacobians(delaunay: &PeriodicDelaunay, points: &[Vec2], t: usize) -> [[[f64; 2]; 2]; 3] {
+    let [p0, p1, p2] = delaunay.corners_of(points, t);
+    let [jb, jc] = circumcentre_jacobians(p1 - p0, p2 - p0);
+    let mut ja = [[0.0; 2]; 2];
+    for r in 0..2 {
+        for c in 0..2 {
+            ja[r][c] = f64::from(u8::from(r == c)) - jb[r][c] - jc[r][c];
+        }
+    }
+    [ja, jb, jc]
 }
 
 impl VoronoiModel {
@@ -111,6 +128,7 @@ impl VoronoiModel {
             de_dh: Vec::new(),
             jacobians: Vec::new(),
             terms: Vec::new(),
+            poly: Vec::new(),
         };
         model.rings = model
             .delaunay
@@ -152,6 +170,58 @@ impl VoronoiModel {
             Err(_) => return false,
         }
         self.delaunay.first_non_delaunay(&self.points).is_none()
+    }
+
+    /// [`Tissue::velocities`] with one thread: the same sums in the same
+    /// order (so the same bits), dE/dh accumulated by a loop over cells
+    /// from each cell's polygon computed once: fewer instructions than the
+    /// parallel passes, which recompute each corner's neighbouring
+    /// circumcentres per triangle (the whole SPV step 1125 M against 1284 M
+    /// per 100 steps at N = 3000, callgrind).
+    fn velocities_serial(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
+        let nt = self.delaunay.triangles.len();
+        self.de_dh.clear();
+        self.de_dh.resize(nt, Vec2::zeros());
+        self.jacobians.clear();
+        for t in 0..nt {
+            self.jacobians
+                .push(corner_jacobians(&self.delaunay, &self.points, t));
+        }
+        let mut poly = std::mem::take(&mut self.poly);
+        for a in 0..self.points.len() {
+            self.polygon(a, &mut poly);
+            let n = poly.len();
+            let area = polygon::area(&poly);
+            let perimeter = polygon::perimeter(&poly);
+            let ta = 2.0 * self.shape.ka * (area - self.targets.a0[a]);
+            let tp = 2.0 * self.shape.kp * (perimeter - self.targets.p0[a]);
+            for (m, &(t, _)) in self.rings[a].iter().enumerate() {
+                let (prev, cur, next) = (poly[(m + n - 1) % n], poly[m], poly[(m + 1) % n]);
+                self.de_dh[t as usize] +=
+                    ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, cur, next);
+            }
+        }
+        self.poly = poly;
+        self.forces_through_triangles(propulsion, out);
+    }
+
+    /// Each cell's velocity from `de_dh` and the Jacobians of its
+    /// triangles, plus its self-propulsion (in parallel, one cell per
+    /// element).
+    fn forces_through_triangles(&self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
+        let (rings, de_dh, jacobians) = (&self.rings, &self.de_dh, &self.jacobians);
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(CELL_CHUNK)
+            .for_each(|(a, v)| {
+                let mut f = Vec2::zeros();
+                for &(t, k) in &rings[a] {
+                    let g = de_dh[t as usize];
+                    let j = jacobians[t as usize][k as usize];
+                    f -= Vec2::new(j[0][0] * g.x + j[1][0] * g.y, j[0][1] * g.x + j[1][1] * g.y);
+                }
+                *v = f + propulsion.map_or(Vec2::zeros(), |p| p[a]);
+            });
     }
 
     /// Area of cell `a`'s Voronoi polygon.
@@ -214,6 +284,9 @@ impl Tissue for VoronoiModel {
     }
 
     fn velocities(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
+        if rayon::current_num_threads() == 1 {
+            return self.velocities_serial(propulsion, out);
+        }
         // Three parallel passes, each element written by one task, so the
         // result does not depend on the thread count: (1) each cell's
         // pressure and tension from its polygon; (2) per triangle, the
@@ -259,15 +332,7 @@ impl Tissue for VoronoiModel {
             .enumerate()
             .with_min_len(TRIANGLE_CHUNK)
             .for_each(|(t, (g, jac))| {
-                let [p0, p1, p2] = delaunay.corners_of(points, t);
-                let [jb, jc] = circumcentre_jacobians(p1 - p0, p2 - p0);
-                let mut ja = [[0.0; 2]; 2];
-                for r in 0..2 {
-                    for c in 0..2 {
-                        ja[r][c] = f64::from(u8::from(r == c)) - jb[r][c] - jc[r][c];
-                    }
-                }
-                *jac = [ja, jb, jc];
+                *jac = corner_jacobians(delaunay, points, t);
                 let tri = &delaunay.triangles[t];
                 let h = |u: u32| delaunay.triangles[u as usize].circumcentre;
                 let mut order = [0usize, 1, 2];
@@ -287,19 +352,7 @@ impl Tissue for VoronoiModel {
                 }
                 *g = sum;
             });
-        let (de_dh, jacobians) = (&self.de_dh, &self.jacobians);
-        out.par_iter_mut()
-            .enumerate()
-            .with_min_len(CELL_CHUNK)
-            .for_each(|(a, v)| {
-                let mut f = Vec2::zeros();
-                for &(t, k) in &rings[a] {
-                    let g = de_dh[t as usize];
-                    let j = jacobians[t as usize][k as usize];
-                    f -= Vec2::new(j[0][0] * g.x + j[1][0] * g.y, j[0][1] * g.x + j[1][1] * g.y);
-                }
-                *v = f + propulsion.map_or(Vec2::zeros(), |p| p[a]);
-            });
+        self.forces_through_triangles(propulsion, out);
     }
 
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {

@@ -4,6 +4,7 @@
 //! centres, in cell order); the triangulation holds only their indices.
 
 use super::{circumcentre, PeriodicDelaunay};
+use crate::par::{first_index, first_map};
 use crate::periodic_box::PeriodicBox;
 use crate::polygon;
 use crate::Vec2;
@@ -89,16 +90,19 @@ impl PeriodicDelaunay {
     /// Searched in parallel; the first in triangle order is returned, as a
     /// serial scan would.
     pub fn first_non_delaunay(&self, points: &[Vec2]) -> Option<(usize, usize)> {
-        (0..self.triangles.len())
-            .into_par_iter()
-            .with_min_len(TRIANGLE_CHUNK)
-            .find_map_first(|t| {
+        first_map(
+            0,
+            self.triangles.len(),
+            TRIANGLE_CHUNK,
+            || (),
+            |_, t| {
                 let r2 = self.radius2(points, t);
                 (0..3)
                     .map(|k| self.opposite(t, k))
                     .find(|&o| self.inside(t, r2, points[o]))
                     .map(|o| (t, o))
-            })
+            },
+        )
     }
 
     /// Twice the signed area of triangle `t` (positive: counter-clockwise).
@@ -115,25 +119,36 @@ impl PeriodicDelaunay {
     /// does not converge.
     pub fn repair_by_flips(&mut self, points: &[Vec2]) -> Option<u64> {
         let nt = self.triangles.len();
-        if (0..nt)
-            .into_par_iter()
-            .with_min_len(TRIANGLE_CHUNK)
-            .any(|t| self.orientation(points, t) <= 0.0)
+        let chunk = TRIANGLE_CHUNK;
+        if first_index(
+            0,
+            nt,
+            chunk,
+            || (),
+            |_, t| self.orientation(points, t) <= 0.0,
+        )
+        .is_some()
         {
             return None;
         }
-        // The failing edges in triangle order (an ordered parallel collect:
-        // the queue, and so the flips, are those of a serial scan).
+        // The failing edges in triangle order: chunks scanned in parallel,
+        // joined in order, so the queue and the flips are the serial ones.
         let this = &*self;
-        let mut queue: Vec<(u32, u8)> = (0..nt)
+        let parts: Vec<Vec<(u32, u8)>> = (0..nt.div_ceil(chunk))
             .into_par_iter()
-            .with_min_len(TRIANGLE_CHUNK)
-            .flat_map_iter(|t| {
-                (0..3)
-                    .filter(move |&k| this.edge_fails(points, t, k))
-                    .map(move |k| (t as u32, k as u8))
+            .map(|c| {
+                let mut part = Vec::new();
+                for t in c * chunk..((c + 1) * chunk).min(nt) {
+                    for k in 0..3 {
+                        if this.edge_fails(points, t, k) {
+                            part.push((t as u32, k as u8));
+                        }
+                    }
+                }
+                part
             })
             .collect();
+        let mut queue: Vec<(u32, u8)> = parts.concat();
         let mut flips = 0;
         while let Some((t, k)) = queue.pop() {
             let (t, k) = (t as usize, k as usize);

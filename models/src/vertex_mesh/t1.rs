@@ -37,8 +37,8 @@
 use super::cell_lists::replace;
 use super::sanity::self_intersection;
 use super::VertexMesh;
+use crate::par::first_index;
 use crate::Vec2;
-use rayon::prelude::*;
 
 /// Vertices per parallel task of the searches of the T1 and fold passes
 /// (cells: a quarter of it; a cell's fold test costs several vertex tests).
@@ -119,10 +119,12 @@ impl VertexMesh {
     /// The first vertex from `from` on with an edge to a higher neighbour
     /// shorter than `sqrt(t2)` (the test of [`VertexMesh::pass_edge`]).
     fn next_short_edge(&self, from: usize, t2: f64) -> Option<usize> {
-        (from..self.n_vertices())
-            .into_par_iter()
-            .with_min_len(SCAN_CHUNK)
-            .find_first(|&i| {
+        first_index(
+            from,
+            self.n_vertices(),
+            SCAN_CHUNK,
+            || (),
+            |_, i| {
                 self.vertex_neighbours[i].iter().any(|&j| {
                     let j = j as usize;
                     j > i
@@ -132,7 +134,8 @@ impl VertexMesh {
                             .norm_squared()
                             < t2
                 })
-            })
+            },
+        )
     }
 
     /// [`VertexMesh::t1_pass`] restricted to the edges of `cells` (dying
@@ -258,17 +261,12 @@ impl VertexMesh {
     /// The first cell from `from` on whose polygon crosses itself (cells of
     /// three sides cannot).
     fn next_fold(&self, from: usize) -> Option<usize> {
-        (from..self.n_cells())
-            .into_par_iter()
-            .with_min_len(SCAN_CHUNK / 4)
-            .map_init(Vec::new, |poly, a| {
-                self.cell_len[a] >= 4 && {
-                    self.cell_polygon(a, poly);
-                    self_intersection(poly).is_some()
-                }
-            })
-            .position_first(|folded| folded)
-            .map(|k| from + k)
+        first_index(from, self.n_cells(), SCAN_CHUNK / 4, Vec::new, |poly, a| {
+            self.cell_len[a] >= 4 && {
+                self.cell_polygon(a, poly);
+                self_intersection(poly).is_some()
+            }
+        })
     }
 
     /// A fold whose two middle edges each need an exchange (a vertex went
