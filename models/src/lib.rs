@@ -4,6 +4,8 @@
 //! none imports back, and this crate never depends on the shared layer, the
 //! `tissue` crate):
 //!
+//! * `par`: parallel searches for the first index that satisfies a test,
+//!   returning what a serial scan would (imports nothing of this crate).
 //! * [`periodic_box`]: the periodic simulation box and minimum-image vectors.
 //! * [`polygon`]: area, perimeter and centroid of a polygon with their
 //!   analytic gradients.
@@ -30,7 +32,11 @@
 //! or is refused with the mesh unchanged. The force pass computes per-cell
 //! geometry first and gathers the three cells' contributions per vertex
 //! (race-free, as cellGPU does), in parallel chunks whose results do not
-//! depend on the thread count.
+//! depend on the thread count. Every parallel pass has one writer per
+//! element and sums in a fixed order; scans that start topology edits (T1,
+//! fold repair, Delaunay flips) search in parallel and edit serially, in
+//! the serial scan's order, so results are bit-identical for any number of
+//! threads.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
