@@ -90,6 +90,24 @@ pub(crate) fn report_table<T>(
     }
 }
 
+/// A progress bar over `total` items called `unit` (points, frames) with
+/// an ETA, drawn on stderr only when it is a terminal.
+pub(crate) fn count_bar(total: u64, unit: &str) -> indicatif::ProgressBar {
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit} (eta {{eta}})"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        bar.set_draw_target(ProgressDrawTarget::stderr());
+    }
+    bar
+}
+
 /// Bad input: one line, exit status 2.
 pub(crate) fn input_error(e: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");

@@ -11,7 +11,7 @@
 //! drawn). Events of `events.csv` since the previous drawn frame are marked
 //! where they happened.
 
-use super::{failure, input_error};
+use super::{count_bar, failure, input_error};
 use crate::io::frames::{RunTrajectory, TissueFrame};
 use crate::io::movie::{gif_frame, png_bytes};
 use crate::io::picture::{
@@ -21,7 +21,6 @@ use crate::io::picture::{
 use crate::io::run_dir::{check_fresh_run_dir, PartialDir};
 use crate::io::snapshot::title;
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -200,12 +199,7 @@ fn render(run: &RunTrajectory, args: &Args, out: &Path) -> Result<Rendered> {
         .max(1e-9);
     let partial = PartialDir::new(out)?;
     let work = partial.path();
-    let bar = ProgressBar::new(chosen as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} frames (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    let bar = count_bar(chosen as u64, "frames");
     let gif_path = work.join("tissue.gif");
     let mut gif: Option<gif::Encoder<std::io::BufWriter<std::fs::File>>> = None;
     let mut size = (0, 0);

@@ -9,7 +9,7 @@
 //! before t and no `removal` of the same tag at or before t).
 
 use crate::cycling::tracer_tags;
-use crate::io::run_dir::read_npy;
+use crate::io::run_dir::{read_npy, unflatten};
 use crate::io::trajectory::{chunk_dirs, read_chunk_shapes};
 use crate::scene::Scene;
 use anyhow::{bail, Context, Result};
@@ -243,8 +243,6 @@ fn parse_events(text: &str) -> Result<Vec<MarkedEvent>> {
 /// A state directory (`final/`, `last_valid/`) read back: the snapshot, the
 /// box and the polarity when the run had one.
 pub fn read_state(dir: &Path) -> Result<(Snapshot, [f64; 2], Option<Vec<f64>>)> {
-    let pairs =
-        |v: Vec<f64>| -> Vec<Vec2> { v.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect() };
     let read_f = |name: &str| read_npy::<f64>(&dir.join(format!("{name}.npy"))).map(|r| r.1);
     let read_u = |name: &str| read_npy::<u64>(&dir.join(format!("{name}.npy"))).map(|r| r.1);
     let b = read_f("box")?;
@@ -252,10 +250,10 @@ pub fn read_state(dir: &Path) -> Result<(Snapshot, [f64; 2], Option<Vec<f64>>)> 
         bail!("{}: box.npy does not hold two sides", dir.display());
     }
     let snap = Snapshot {
-        vertices: pairs(read_f("vertices")?),
+        vertices: unflatten(&read_f("vertices")?),
         cell_offsets: read_u("cell_offsets")?,
         cell_vertices: read_u("cell_vertices")?,
-        centres: pairs(read_f("centres")?),
+        centres: unflatten(&read_f("centres")?),
         tags: read_u("tags")?,
     };
     let polarity = dir
@@ -267,8 +265,10 @@ pub fn read_state(dir: &Path) -> Result<(Snapshot, [f64; 2], Option<Vec<f64>>)> 
 }
 
 /// The picture-ready last state of a finished run: `final/` when it
-/// completed, `last_valid/` when it failed; with the time of that state.
-pub fn last_frame(run_dir: &Path, scene: &Scene, marks: &RunMarks) -> Result<TissueFrame> {
+/// completed, `last_valid/` when it failed, with the time of that state;
+/// None when it has neither (a run stopped early, or failed before its
+/// first check).
+pub fn last_frame(run_dir: &Path, scene: &Scene, marks: &RunMarks) -> Result<Option<TissueFrame>> {
     let (dir, time) = if run_dir.join("final").is_dir() {
         (run_dir.join("final"), scene.run.duration)
     } else if run_dir.join("last_valid").is_dir() {
@@ -277,13 +277,10 @@ pub fn last_frame(run_dir: &Path, scene: &Scene, marks: &RunMarks) -> Result<Tis
         let step = step.first().copied().unwrap_or(0);
         (dir, step as f64 * scene.run.dt)
     } else {
-        bail!(
-            "{} has neither final/ nor last_valid/ (the run has not ended)",
-            run_dir.display()
-        );
+        return Ok(None);
     };
     let (snap, box_sides, polarity) = read_state(&dir)?;
-    TissueFrame::new(time, box_sides, &snap, polarity.as_deref(), marks)
+    TissueFrame::new(time, box_sides, &snap, polarity.as_deref(), marks).map(Some)
 }
 
 /// A run directory opened for its trajectory: the scene it ran, its marks

@@ -230,6 +230,12 @@ fn flatten(points: &[Vec2]) -> Vec<f64> {
     points.iter().flat_map(|p| [p.x, p.y]).collect()
 }
 
+/// The inverse of the layout of an `(n, 2)` array: consecutive pairs as
+/// points (a trailing odd value is dropped).
+pub fn unflatten(xy: &[f64]) -> Vec<Vec2> {
+    xy.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect()
+}
+
 /// Writes a state into `dir` (created if needed): `vertices.npy` (V x 2),
 /// `cell_offsets.npy` (N + 1), `cell_vertices.npy`, `centres.npy` (N x 2),
 /// `tags.npy` (N), `box.npy` ([Lx, Ly]) and, when given, `polarity.npy` (N).

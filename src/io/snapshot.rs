@@ -49,11 +49,7 @@ pub fn snapshot_picture<'a>(scene: &Scene, frame: &'a TissueFrame) -> Picture<'a
 /// The last frame of the run `scene` ran in `run_dir` (None when it left
 /// no state: a failed run without a checked state).
 pub fn run_last_frame(run_dir: &Path, scene: &Scene) -> Result<Option<TissueFrame>> {
-    if !run_dir.join("final").is_dir() && !run_dir.join("last_valid").is_dir() {
-        return Ok(None);
-    }
-    let marks = RunMarks::of_run(scene, run_dir)?;
-    last_frame(run_dir, scene, &marks).map(Some)
+    last_frame(run_dir, scene, &RunMarks::of_run(scene, run_dir)?)
 }
 
 /// Writes `run_dir/plots/tissue.png` and `.svg` (nothing when the run left

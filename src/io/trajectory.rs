@@ -20,7 +20,7 @@
 //! so a killed run leaves only whole chunks (the frames of the chunk in
 //! progress are lost). The box is in `final/box.npy` and `scene.toml`.
 
-use crate::io::run_dir::{read_npy, write_npy};
+use crate::io::run_dir::{read_npy, unflatten, write_npy};
 use crate::trigger::Trigger;
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
@@ -204,9 +204,7 @@ pub fn read_chunk(chunk: &Path) -> Result<Vec<Frame>> {
             Frame {
                 time: t,
                 tags: tags[a..b].to_vec(),
-                centres: (a..b)
-                    .map(|i| Vec2::new(centres[2 * i], centres[2 * i + 1]))
-                    .collect(),
+                centres: unflatten(&centres[2 * a..2 * b]),
             }
         })
         .collect())
@@ -260,10 +258,7 @@ pub fn read_chunk_shapes(chunk: &Path) -> Result<Vec<ShapeFrame>> {
         let corners = cell_vertices.get(c0..c1).with_context(bad)?;
         let verts = vertices.get(2 * v0..2 * v1).with_context(bad)?;
         let snapshot = tissue_models::Snapshot {
-            vertices: verts
-                .chunks_exact(2)
-                .map(|c| Vec2::new(c[0], c[1]))
-                .collect(),
+            vertices: unflatten(verts),
             cell_offsets: offsets
                 .iter()
                 .map(|o| o.saturating_sub(offsets[0]))

@@ -119,23 +119,22 @@ impl VertexMesh {
     /// The first vertex from `from` on with an edge to a higher neighbour
     /// shorter than `sqrt(t2)` (the test of [`VertexMesh::pass_edge`]).
     fn next_short_edge(&self, from: usize, t2: f64) -> Option<usize> {
-        first_index(
-            from,
-            self.n_vertices(),
-            SCAN_CHUNK,
-            || (),
-            |_, i| {
-                self.vertex_neighbours[i].iter().any(|&j| {
-                    let j = j as usize;
-                    j > i
-                        && self
-                            .periodic_box
-                            .delta(self.positions[i], self.positions[j])
-                            .norm_squared()
-                            < t2
-                })
-            },
-        )
+        let short = |_: &mut (), i: usize| {
+            self.vertex_neighbours[i]
+                .iter()
+                .any(|&j| j as usize > i && self.shorter(i, j as usize, t2))
+        };
+        first_index(from, self.n_vertices(), SCAN_CHUNK, || (), short)
+    }
+
+    /// Whether edge `(i, j)` is shorter than `sqrt(t2)` (squared lengths
+    /// compared: the one test of the T1 pass).
+    #[inline]
+    fn shorter(&self, i: usize, j: usize, t2: f64) -> bool {
+        self.periodic_box
+            .delta(self.positions[i], self.positions[j])
+            .norm_squared()
+            < t2
     }
 
     /// [`VertexMesh::t1_pass`] restricted to the edges of `cells` (dying
@@ -159,10 +158,7 @@ impl VertexMesh {
     /// One edge of a T1 pass: flipped if shorter than `threshold`, unless
     /// an edge sharing a vertex was flipped earlier in the pass (deferred).
     fn pass_edge(&mut self, i: usize, j: usize, threshold: f64, lambda: f64, pass: &mut Pass) {
-        let d = self
-            .periodic_box
-            .delta(self.positions[i], self.positions[j]);
-        if d.norm_squared() >= threshold * threshold {
+        if !self.shorter(i, j, threshold * threshold) {
             return;
         }
         if pass.touched.contains(&i) || pass.touched.contains(&j) {

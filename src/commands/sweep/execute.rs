@@ -10,6 +10,7 @@
 //! `summary.json`; the manifest's copy is a convenience.
 
 use super::file::{Point, Sweep};
+use crate::commands::count_bar;
 use crate::dynamics::Simulation;
 use crate::io::run_dir::{write_atomic, write_json};
 use crate::runner::{
@@ -17,7 +18,6 @@ use crate::runner::{
     INTERRUPTED,
 };
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -301,7 +301,7 @@ pub fn run_all(dir: &Path, manifest: Manifest, workers: Workers, retry: bool) ->
         })
         .collect();
     let skipped = manifest.points.len() - todo.len();
-    let bar = points_bar(todo.len() as u64);
+    let bar = count_bar(todo.len() as u64, "points");
     let next = AtomicUsize::new(0);
     let errors: Mutex<Vec<anyhow::Error>> = Mutex::new(Vec::new());
     let jobs = match workers {
@@ -377,18 +377,4 @@ pub fn run_all(dir: &Path, manifest: Manifest, workers: Workers, retry: bool) ->
             .filter(|e| matches!(e.status, PointStatus::Unfinished | PointStatus::Pending))
             .count(),
     })
-}
-
-/// A progress bar over points with an ETA, on a terminal only.
-fn points_bar(total: u64) -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} points (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        bar.set_draw_target(ProgressDrawTarget::stderr());
-    }
-    bar
 }
