@@ -4,8 +4,8 @@
 
 mod common;
 
-use common::{summary_without_timings, tissue};
-use std::path::{Path, PathBuf};
+use common::{assert_same_outputs, summary_without_timings, tissue};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn ok(o: Output) {
@@ -15,26 +15,6 @@ fn ok(o: Output) {
 const SCENE: &str = "[model]\nn_cells = 64\nv0 = 0.1\n[run]\nduration = 30.0\nrelax = 5.0\n\
     [observe.dynamics]\nevery = 0.1\norigin_every = 1.0\n[observe.stress]\nevery = 0.1\n\
     [trajectory]\nevery = 0.5\nchunk_frames = 7\n";
-
-/// Every file under `dir` but the ones that hold timings or dates.
-fn files(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if !["summary.json", "meta.json"]
-                .contains(&p.file_name().unwrap().to_str().unwrap())
-            {
-                out.push(p.strip_prefix(dir).unwrap().to_path_buf());
-            }
-        }
-    }
-    out.sort();
-    out
-}
 
 /// Runs `scene` into `out` in a child process, sends it `signal` as soon as
 /// `out/trajectory/<chunk>` exists, and returns its exit status.
@@ -61,22 +41,6 @@ fn run_and_signal(scene: &Path, out: &Path, chunk: &str, signal: &str) -> std::p
         .status()
         .unwrap();
     child.wait_with_output().unwrap().status
-}
-
-fn assert_same_outputs(a: &Path, b: &Path) {
-    let (fa, fb) = (files(a), files(b));
-    assert_eq!(fa, fb, "different files");
-    assert!(
-        fa.iter().any(|f| f.starts_with("trajectory")) && fa.iter().any(|f| f.starts_with("final"))
-    );
-    for f in &fa {
-        let (x, y) = (
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-        );
-        assert!(x == y, "{} differs after resume", f.display());
-    }
-    assert_eq!(summary_without_timings(a), summary_without_timings(b));
 }
 
 #[test]
@@ -224,4 +188,33 @@ fn sigkill_leaves_every_complete_chunk_readable() {
             .unwrap();
     assert_eq!(a["chunks"].as_u64(), Some(chunks.len() as u64));
     assert_eq!(a["frames"].as_u64(), Some(20 * chunks.len() as u64));
+}
+
+/// A run killed after it wrote trajectory chunks and before its next
+/// checkpoint (here: a checkpoint and summary put back after the run went
+/// on to its end, which is what such a kill leaves) resumes over those
+/// chunks, rewriting them, to the outputs of an uninterrupted run.
+#[test]
+fn a_resumed_run_replaces_the_chunks_written_after_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, SCENE).unwrap();
+    let (whole, run) = (dir.path().join("whole"), dir.path().join("run"));
+    let path = |d: &Path| d.to_str().unwrap().to_string();
+    ok(tissue(&["run", &path(&scene), "--out", &path(&whole)]));
+    ok(tissue(&[
+        "run",
+        &path(&scene),
+        "--out",
+        &path(&run),
+        "--stop-after",
+        "1000",
+    ]));
+    let saved = ["checkpoint.json", "summary.json"].map(|f| std::fs::read(run.join(f)).unwrap());
+    ok(tissue(&["run", "--resume", &path(&run)]));
+    for (f, bytes) in ["checkpoint.json", "summary.json"].iter().zip(&saved) {
+        std::fs::write(run.join(f), bytes).unwrap();
+    }
+    ok(tissue(&["run", "--resume", &path(&run)]));
+    assert_same_outputs(&whole, &run);
 }

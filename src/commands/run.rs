@@ -4,7 +4,7 @@
 use super::{failure, fresh_out, input_error};
 use crate::dynamics::Simulation;
 use crate::runner::replicas;
-use crate::runner::{resume_run, run_scene, RunOptions, Status, Summary, INTERRUPTED};
+use crate::runner::{run_scene, Resumable, RunOptions, Status, Summary, INTERRUPTED};
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -32,9 +32,13 @@ pub fn main(args: Args) -> ExitCode {
         quiet: false,
     };
     if let Some(run_dir) = args.resume {
-        return match resume_run(&run_dir, options) {
+        let resumable = match Resumable::open(&run_dir) {
+            Ok(r) => r,
+            Err(e) => return input_error(format!("{e:#}")),
+        };
+        return match resumable.run(options) {
             Ok((s, _)) => report(&s, &run_dir),
-            Err(e) => input_error(format!("{e:#}")),
+            Err(e) => failure(e),
         };
     }
     let (scene, source) = match args.scene.load() {

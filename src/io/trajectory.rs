@@ -116,39 +116,59 @@ impl TrajectoryWriter {
     }
 
     /// Writes the buffered frames as a chunk (nothing if there are none).
+    /// A chunk of that number already on disk was written after the
+    /// checkpoint this run resumed from (by the same deterministic run, so
+    /// with the same frames): it is replaced. On an error (a full disk) the
+    /// partial chunk is removed and the frames stay buffered.
     pub fn flush(&mut self) -> Result<()> {
         if self.buffer.time.is_empty() {
             return Ok(());
         }
         let name = format!("chunk_{:06}", self.chunk);
         let partial = self.dir.join(format!("{name}.partial"));
-        std::fs::create_dir_all(&partial)?;
-        let b = std::mem::take(&mut self.buffer);
-        let f = |n: &str| partial.join(format!("{n}.npy"));
-        write_npy(&f("time"), &[b.time.len()], &b.time)?;
-        write_npy(&f("frame_cells"), &[b.frame_cells.len()], &b.frame_cells)?;
-        write_npy(&f("tags"), &[b.tags.len()], &b.tags)?;
-        write_npy(&f("centres"), &[b.tags.len(), 2], &b.centres)?;
-        if !b.polarity.is_empty() {
-            write_npy(&f("polarity"), &[b.polarity.len()], &b.polarity)?;
+        let chunk = self.dir.join(&name);
+        let written = write_chunk(&partial, &self.buffer).and_then(|()| {
+            if chunk.exists() {
+                std::fs::remove_dir_all(&chunk)
+                    .with_context(|| format!("cannot replace {}", chunk.display()))?;
+            }
+            std::fs::rename(&partial, &chunk)
+                .with_context(|| format!("cannot write {}", chunk.display()))
+        });
+        if written.is_err() {
+            let _ = std::fs::remove_dir_all(&partial);
         }
-        write_npy(
-            &f("frame_vertices"),
-            &[b.frame_vertices.len()],
-            &b.frame_vertices,
-        )?;
-        write_npy(&f("vertices"), &[b.vertices.len() / 2, 2], &b.vertices)?;
-        write_npy(&f("cell_offsets"), &[b.cell_offsets.len()], &b.cell_offsets)?;
-        write_npy(&f("box"), &[2], &b.box_sides)?;
-        write_npy(
-            &f("cell_vertices"),
-            &[b.cell_vertices.len()],
-            &b.cell_vertices,
-        )?;
-        std::fs::rename(&partial, self.dir.join(&name))?;
+        written?;
+        self.buffer = Chunk::default();
         self.chunk += 1;
         Ok(())
     }
+}
+
+/// Writes the arrays of `b` into the directory `dir` (created).
+fn write_chunk(dir: &Path, b: &Chunk) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let f = |n: &str| dir.join(format!("{n}.npy"));
+    write_npy(&f("time"), &[b.time.len()], &b.time)?;
+    write_npy(&f("frame_cells"), &[b.frame_cells.len()], &b.frame_cells)?;
+    write_npy(&f("tags"), &[b.tags.len()], &b.tags)?;
+    write_npy(&f("centres"), &[b.tags.len(), 2], &b.centres)?;
+    if !b.polarity.is_empty() {
+        write_npy(&f("polarity"), &[b.polarity.len()], &b.polarity)?;
+    }
+    write_npy(
+        &f("frame_vertices"),
+        &[b.frame_vertices.len()],
+        &b.frame_vertices,
+    )?;
+    write_npy(&f("vertices"), &[b.vertices.len() / 2, 2], &b.vertices)?;
+    write_npy(&f("cell_offsets"), &[b.cell_offsets.len()], &b.cell_offsets)?;
+    write_npy(&f("box"), &[2], &b.box_sides)?;
+    write_npy(
+        &f("cell_vertices"),
+        &[b.cell_vertices.len()],
+        &b.cell_vertices,
+    )
 }
 
 /// One frame as read back: time, tags and wrapped centres.

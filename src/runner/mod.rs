@@ -14,7 +14,7 @@ use summary::summarise;
 pub use summary::{read_summary, status_in, Status, Summary};
 use tissue_models::Tissue;
 
-use crate::dynamics::{Control, Outcome, Simulation, State};
+use crate::dynamics::{Control, Failure, Outcome, RunError, Simulation, State};
 use crate::io::meta::write_meta;
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy, write_state};
 use crate::io::snapshot::write_snapshot;
@@ -93,49 +93,86 @@ pub fn run_scene_with(
     run_loop(scene, sim, out, options, None, wall)
 }
 
-/// Continues the run in `run_dir` from its `checkpoint.json`.
-pub fn resume_run(run_dir: &Path, options: RunOptions) -> Result<(Summary, Observables)> {
-    match read_summary(run_dir).as_ref().and_then(status_in) {
-        Some(s) if s.resumable() => {}
-        Some(other) => bail!(
-            "{}: the run is {other}, there is nothing to resume",
-            run_dir.display()
-        ),
-        None => bail!("{}: no summary.json of a stopped run", run_dir.display()),
+/// A stopped run read back from its directory, ready to continue: what
+/// `tissue run --resume` checks before it runs anything (an error here is
+/// bad input, not a fault of the run).
+pub struct Resumable {
+    run_dir: std::path::PathBuf,
+    scene: Scene,
+    file: CheckpointFile<State>,
+}
+
+impl Resumable {
+    /// The run in `run_dir`, whose summary must say it stopped (or which
+    /// has no summary: killed, or stopped by a write error before it),
+    /// with its scene and checkpoint.
+    pub fn open(run_dir: &Path) -> Result<Self> {
+        match read_summary(run_dir).as_ref().and_then(status_in) {
+            Some(s) if s.resumable() => {}
+            Some(other) => bail!(
+                "{}: the run is {other}, there is nothing to resume",
+                run_dir.display()
+            ),
+            None if run_dir.join("checkpoint.json").exists() => {}
+            None => bail!(
+                "{}: no summary.json of a stopped run and no checkpoint.json",
+                run_dir.display()
+            ),
+        }
+        Self::open_checkpoint(run_dir)
     }
-    continue_from_checkpoint(run_dir, options)
+
+    /// The run in `run_dir` from its `checkpoint.json`, whatever its
+    /// summary says (a run killed outright has none): what a sweep does
+    /// with a point that was running when it was killed.
+    pub fn open_checkpoint(run_dir: &Path) -> Result<Self> {
+        let scene = Scene::from_file(&run_dir.join("scene.toml"), &[])?;
+        let path = run_dir.join("checkpoint.json");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let file: CheckpointFile<State> = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a checkpoint", path.display()))?;
+        if file.format != CHECKPOINT_FORMAT {
+            bail!(
+                "{}: checkpoint format {} is not this program's ({CHECKPOINT_FORMAT})",
+                path.display(),
+                file.format
+            );
+        }
+        Ok(Self {
+            run_dir: run_dir.to_path_buf(),
+            scene,
+            file,
+        })
+    }
+
+    /// Runs the rest of the run, into its directory.
+    pub fn run(self, options: RunOptions) -> Result<(Summary, Observables)> {
+        let wall = Instant::now();
+        let Self {
+            run_dir,
+            scene,
+            file,
+        } = self;
+        let sim = Simulation::resume(&scene, file.state, Some(&run_dir));
+        run_loop(
+            &scene,
+            sim,
+            &run_dir,
+            options,
+            Some([file.relax_seconds, file.loop_seconds]),
+            wall,
+        )
+    }
 }
 
 /// Continues the run in `run_dir` from its `checkpoint.json`, whatever its
-/// summary says (a run killed outright has none): what a sweep does with a
-/// point that was running when it was killed.
+/// summary says ([`Resumable::open_checkpoint`]).
 pub fn continue_from_checkpoint(
     run_dir: &Path,
     options: RunOptions,
 ) -> Result<(Summary, Observables)> {
-    let wall = Instant::now();
-    let scene = Scene::from_file(&run_dir.join("scene.toml"), &[])?;
-    let path = run_dir.join("checkpoint.json");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let file: CheckpointFile<State> = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a checkpoint", path.display()))?;
-    if file.format != CHECKPOINT_FORMAT {
-        bail!(
-            "{}: checkpoint format {} is not this program's ({CHECKPOINT_FORMAT})",
-            path.display(),
-            file.format
-        );
-    }
-    let sim = Simulation::resume(&scene, file.state, Some(run_dir));
-    run_loop(
-        &scene,
-        sim,
-        run_dir,
-        options,
-        Some([file.relax_seconds, file.loop_seconds]),
-        wall,
-    )
+    Resumable::open_checkpoint(run_dir)?.run(options)
 }
 
 /// The loop of a fresh run (`prior` = None: relaxation first) or of a
@@ -162,6 +199,7 @@ fn run_loop(
     let by_steps = Trigger::every_steps(scene.run.checkpoint_every);
     let mut by_wall = WallTrigger::every_seconds(scene.run.checkpoint_seconds);
     let mut checkpoint_error: Option<anyhow::Error> = None;
+    let mut last_checkpoint = prior.map(|_| sim.steps_done());
     let mut interrupted = false;
     let (result, relax_seconds, loop_seconds) = pool.install(|| {
         let relax_start = Instant::now();
@@ -193,6 +231,7 @@ fn run_loop(
                         checkpoint_error = Some(e);
                         return Control::Stop;
                     }
+                    last_checkpoint = Some(step);
                     by_wall.restart();
                 }
                 if stop {
@@ -214,7 +253,16 @@ fn run_loop(
     });
     bar.finish_and_clear();
     if let Some(e) = checkpoint_error {
-        return Err(e.context("cannot write the checkpoint"));
+        return Err(output_fault(e, sim.steps_done(), last_checkpoint, out));
+    }
+    if let Err(RunError {
+        source: Failure::Output(why),
+        step,
+        ..
+    }) = &result
+    {
+        let e = anyhow::anyhow!("{why}");
+        return Err(output_fault(e, *step, last_checkpoint, out));
     }
     let stopped = matches!(result, Ok(Outcome::Stopped));
     let status = match (&result, stopped, interrupted) {
@@ -276,6 +324,25 @@ fn run_loop(
         let _ = std::fs::remove_file(out.join("checkpoint.json"));
     }
     Ok((summary, observables))
+}
+
+/// The error of a run stopped because its output could not be written (a
+/// full disk, an unwritable directory): the cause, and how to go on from
+/// the last checkpoint, which a failed write never replaces.
+fn output_fault(
+    e: anyhow::Error,
+    step: u64,
+    last_checkpoint: Option<u64>,
+    out: &Path,
+) -> anyhow::Error {
+    let next = match last_checkpoint {
+        Some(k) => format!(
+            "the checkpoint of step {k} is intact: make room and continue with tissue run --resume {}",
+            out.display()
+        ),
+        None => "no checkpoint was written yet: make room and run again".to_string(),
+    };
+    anyhow::anyhow!("{e:#}; the run stopped at step {step}; {next}")
 }
 
 /// A progress bar on stderr that appears only after two seconds and only on

@@ -1,7 +1,7 @@
 //! Helpers shared by the command-line tests.
 #![allow(dead_code)] // each test binary uses its own subset
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Runs the `tissue` binary with `args`.
@@ -29,4 +29,43 @@ pub fn summary_without_timings(dir: &Path) -> serde_json::Value {
         assert!(obj.remove(k).is_some(), "summary lacks {k}");
     }
     v
+}
+
+/// Every file under `dir` (relative paths, sorted) but the ones that hold
+/// timings or dates.
+pub fn files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if !["summary.json", "meta.json"]
+                .contains(&p.file_name().unwrap().to_str().unwrap())
+            {
+                out.push(p.strip_prefix(dir).unwrap().to_path_buf());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Asserts that runs `a` and `b` wrote the same files with the same bytes
+/// (a trajectory and a final state among them), timings and dates aside.
+pub fn assert_same_outputs(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(fa, fb, "different files");
+    assert!(
+        fa.iter().any(|f| f.starts_with("trajectory")) && fa.iter().any(|f| f.starts_with("final"))
+    );
+    for f in &fa {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(x == y, "{} differs after resume", f.display());
+    }
+    assert_eq!(summary_without_timings(a), summary_without_timings(b));
 }

@@ -1,0 +1,253 @@
+//! Faults other than a kill, on real file systems: a run whose output
+//! cannot be written (a full tmpfs, a file system remounted read-only) stops
+//! with one line naming the file and the cause, exit status 1, no partial
+//! file left, the last complete checkpoint intact; once the space is back it
+//! resumes to exactly the outputs of an uninterrupted run.
+//!
+//! Each test mounts its own small tmpfs in a private mount namespace
+//! (`unshare -rm`, Linux). Where namespaces are not allowed the tests say so
+//! and pass, unless `TISSUE_REQUIRE_FAULT_TESTS` is set (`.ci/run` sets it,
+//! so CI can never skip them).
+
+mod common;
+
+use common::{assert_same_outputs, files, tissue};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A small AVM run with observers and a trajectory.
+const SCENE: &str = "[model]\nn_cells = 100\nv0 = 0.1\n[run]\nduration = 40.0\nrelax = 5.0\n\
+    checkpoint_every = 1000\n[observe.dynamics]\nevery = 0.1\norigin_every = 1.0\n";
+
+/// Whether a private mount namespace can be made here; panics if it cannot
+/// and the tests are required.
+fn namespaces() -> bool {
+    let ok = Command::new("unshare")
+        .args(["-rm", "true"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        assert!(
+            std::env::var_os("TISSUE_REQUIRE_FAULT_TESTS").is_none(),
+            "unshare -rm failed, and TISSUE_REQUIRE_FAULT_TESTS is set"
+        );
+        eprintln!("skipped: no private mount namespace here (unshare -rm)");
+    }
+    ok
+}
+
+/// Runs the shell `script` in a private mount namespace, with `$TISSUE` the
+/// binary and `$DIR` = `dir`; `$M` is `dir/mnt`, made for the mount.
+fn in_namespace(dir: &Path, script: &str) {
+    std::fs::create_dir_all(dir.join("mnt")).unwrap();
+    let out = Command::new("unshare")
+        .args(["-rm", "sh", "-uc", script])
+        .env("TISSUE", env!("CARGO_BIN_EXE_tissue"))
+        .env("DIR", dir)
+        .env("M", dir.join("mnt"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "script failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The exit status and stderr a script saved as `NAME.rc` and `NAME.err`.
+fn result(dir: &Path, name: &str) -> (i32, String) {
+    let rc = std::fs::read_to_string(dir.join(format!("{name}.rc"))).unwrap();
+    let err = std::fs::read_to_string(dir.join(format!("{name}.err"))).unwrap();
+    (rc.trim().parse().unwrap(), err)
+}
+
+/// Asserts that `err` is one line naming a file under `run` and `cause`.
+fn one_line_naming(err: &str, run: &Path, cause: &str) {
+    assert_eq!(err.lines().count(), 1, "not one line: {err}");
+    let names = |verb: &str| err.starts_with(&format!("error: cannot {verb} {}/", run.display()));
+    assert!(names("write") || names("create"), "{err}");
+    assert!(err.contains(cause), "{err}");
+}
+
+fn no_partial_files(run: &Path) {
+    let partial: Vec<_> = files(run)
+        .into_iter()
+        .filter(|f| f.to_string_lossy().contains(".partial"))
+        .collect();
+    assert!(partial.is_empty(), "partial files left: {partial:?}");
+}
+
+/// The simulation state in a run directory's `checkpoint.json` (which
+/// also holds timings).
+fn checkpoint_state(run: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(run.join("checkpoint.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).expect("a whole checkpoint");
+    v["state"].clone()
+}
+
+/// A scene in a fresh directory (`scene.toml`: `SCENE` with the
+/// `[run]` line `checkpoint` and the `[trajectory]` table `trajectory`) and
+/// its uninterrupted run (`whole/`); None where namespaces are not allowed.
+fn setup(checkpoint: &str, trajectory: &str) -> Option<(tempfile::TempDir, PathBuf, PathBuf)> {
+    if !namespaces() {
+        return None;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("scene.toml");
+    let text = SCENE.replace("checkpoint_every = 1000\n", checkpoint);
+    std::fs::write(&scene, format!("{text}[trajectory]\n{trajectory}")).unwrap();
+    let whole = tmp.path().join("whole");
+    run(&scene, &whole, &[]);
+    Some((tmp, scene, whole))
+}
+
+fn run(scene: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = tissue(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// The second checkpoint does not fit beside the first (room is left for
+/// one and a half): its write fails halfway, the first stays whole, and the
+/// run resumes from it once the space is back.
+#[test]
+fn a_checkpoint_write_that_fails_leaves_the_previous_one() {
+    // A trajectory written at the end only: each checkpoint carries its
+    // buffered frames, so the second is larger than the first.
+    let checkpoint = "checkpoint_every = 1000\n";
+    let Some((tmp, scene, whole)) = setup(checkpoint, "every = 10.0\nchunk_frames = 100\n") else {
+        return;
+    };
+    let dir = tmp.path();
+    let first = dir.join("first");
+    run(&scene, &first, &["--stop-after", "1000"]);
+    let size = std::fs::metadata(first.join("checkpoint.json"))
+        .unwrap()
+        .len();
+    let room = size * 3 / 2 + 64 * 1024;
+    let fill = 8 * 1024 * 1024 - room;
+    in_namespace(
+        dir,
+        &format!(
+            "mount -t tmpfs -o size=8m tissue-faults $M
+             head -c {fill} /dev/zero > $M/filler
+             $TISSUE run $DIR/scene.toml --out $M/run >/dev/null 2>$DIR/full.err; echo $? > $DIR/full.rc
+             cp -a $M/run $DIR/faulted
+             rm $M/filler
+             $TISSUE run --resume $M/run >/dev/null 2>$DIR/resumed.err; echo $? > $DIR/resumed.rc
+             cp -a $M/run $DIR/resumed"
+        ),
+    );
+    let (rc, err) = result(dir, "full");
+    assert_eq!(rc, 1, "{err}");
+    let run_dir = dir.join("mnt/run");
+    one_line_naming(&err, &run_dir, "checkpoint.json: No space left on device");
+    assert!(
+        err.contains("the run stopped at step 2000; the checkpoint of step 1000 is intact"),
+        "{err}"
+    );
+    assert!(err.contains(&format!("tissue run --resume {}", run_dir.display())));
+    let faulted = dir.join("faulted");
+    let state = checkpoint_state(&faulted);
+    assert_eq!(state["steps_done"], 1000);
+    assert!(
+        state == checkpoint_state(&first),
+        "the checkpoint left is not the first one"
+    );
+    assert!(!faulted.join("summary.json").exists());
+    no_partial_files(&faulted);
+    let (rc, err) = result(dir, "resumed");
+    assert_eq!(rc, 0, "{err}");
+    assert_same_outputs(&whole, &dir.join("resumed"));
+}
+
+/// A disk that fills with trajectory chunks and no checkpoint: the run
+/// stops on the chunk that does not fit, removes it, and every chunk left
+/// is whole and equal to the uninterrupted run's.
+#[test]
+fn a_full_disk_leaves_only_whole_trajectory_chunks() {
+    let checkpoint = "checkpoint_seconds = 0\n";
+    let Some((tmp, _, whole)) = setup(checkpoint, "every = 0.5\nchunk_frames = 4\n") else {
+        return;
+    };
+    let dir = tmp.path();
+    in_namespace(
+        dir,
+        "mount -t tmpfs -o size=512k tissue-faults $M
+         $TISSUE run $DIR/scene.toml --out $M/run >/dev/null 2>$DIR/full.err; echo $? > $DIR/full.rc
+         cp -a $M/run $DIR/faulted",
+    );
+    let (rc, err) = result(dir, "full");
+    assert_eq!(rc, 1, "{err}");
+    one_line_naming(
+        &err,
+        &dir.join("mnt/run/trajectory"),
+        "No space left on device",
+    );
+    assert!(err.contains("no checkpoint was written yet"), "{err}");
+    let faulted = dir.join("faulted");
+    no_partial_files(&faulted);
+    assert!(!faulted.join("checkpoint.json").exists());
+    let chunks: Vec<_> = std::fs::read_dir(faulted.join("trajectory"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(chunks.len() >= 2, "{chunks:?}");
+    assert!(chunks.len() < files(&whole.join("trajectory")).len() / 10);
+    for c in chunks {
+        let (a, b) = (
+            whole.join("trajectory").join(&c),
+            faulted.join("trajectory").join(&c),
+        );
+        assert_eq!(files(&a), files(&b), "{c:?} is not whole");
+        for f in files(&a) {
+            let same = std::fs::read(a.join(&f)).unwrap() == std::fs::read(b.join(&f)).unwrap();
+            assert!(same, "{c:?}/{} differs", f.display());
+        }
+    }
+}
+
+/// The output file system turns read-only while a run continues: the
+/// first write fails, the checkpoint is untouched, and once the file system
+/// is writable again the run completes as if nothing had happened.
+#[test]
+fn a_read_only_output_stops_the_run_and_it_resumes() {
+    let checkpoint = "checkpoint_every = 1000\n";
+    let Some((tmp, _, whole)) = setup(checkpoint, "every = 0.5\nchunk_frames = 7\n") else {
+        return;
+    };
+    let dir = tmp.path();
+    in_namespace(
+        dir,
+        "mount -t tmpfs -o size=64m tissue-faults $M
+         $TISSUE run $DIR/scene.toml --out $M/run --stop-after 1000 >/dev/null 2>&1
+         cp $M/run/checkpoint.json $DIR/checkpoint.before
+         mount -o remount,ro $M
+         $TISSUE run --resume $M/run >/dev/null 2>$DIR/ro.err; echo $? > $DIR/ro.rc
+         cp -a $M/run $DIR/faulted
+         mount -o remount,rw $M
+         $TISSUE run --resume $M/run >/dev/null 2>$DIR/resumed.err; echo $? > $DIR/resumed.rc
+         cp -a $M/run $DIR/resumed",
+    );
+    let (rc, err) = result(dir, "ro");
+    assert_eq!(rc, 1, "{err}");
+    one_line_naming(&err, &dir.join("mnt/run"), "Read-only file system");
+    assert!(
+        err.contains("the checkpoint of step 1000 is intact"),
+        "{err}"
+    );
+    assert!(
+        std::fs::read(dir.join("faulted/checkpoint.json")).unwrap()
+            == std::fs::read(dir.join("checkpoint.before")).unwrap(),
+        "the checkpoint changed"
+    );
+    let (rc, err) = result(dir, "resumed");
+    assert_eq!(rc, 0, "{err}");
+    assert_same_outputs(&whole, &dir.join("resumed"));
+}
