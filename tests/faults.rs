@@ -167,6 +167,50 @@ fn a_checkpoint_write_that_fails_leaves_the_previous_one() {
     assert_same_outputs(&whole, &dir.join("resumed"));
 }
 
+/// A disk that fills at the end, with the final state and the
+/// observables (room for one checkpoint, taken at the last step but one):
+/// the run says which checkpoint is intact and resumes from it.
+#[test]
+fn a_disk_full_at_the_end_leaves_the_run_resumable() {
+    let checkpoint = "checkpoint_every = 3999\n";
+    let Some((tmp, scene, whole)) = setup(checkpoint, "every = 10.0\nchunk_frames = 100\n") else {
+        return;
+    };
+    let dir = tmp.path();
+    let first = dir.join("first");
+    run(&scene, &first, &["--stop-after", "3999"]);
+    let size = std::fs::metadata(first.join("checkpoint.json"))
+        .unwrap()
+        .len();
+    let fill = 8 * 1024 * 1024 - (size + 48 * 1024);
+    in_namespace(
+        dir,
+        &format!(
+            "mount -t tmpfs -o size=8m tissue-faults $M
+             head -c {fill} /dev/zero > $M/filler
+             $TISSUE run $DIR/scene.toml --out $M/run >/dev/null 2>$DIR/full.err; echo $? > $DIR/full.rc
+             cp -a $M/run $DIR/faulted
+             rm $M/filler
+             $TISSUE run --resume $M/run >/dev/null 2>$DIR/resumed.err; echo $? > $DIR/resumed.rc
+             cp -a $M/run $DIR/resumed"
+        ),
+    );
+    let (rc, err) = result(dir, "full");
+    assert_eq!(rc, 1, "{err}");
+    one_line_naming(&err, &dir.join("mnt/run"), "No space left on device");
+    assert!(
+        err.contains("the run stopped at step 4000; the checkpoint of step 3999 is intact"),
+        "{err}"
+    );
+    let faulted = dir.join("faulted");
+    assert_eq!(checkpoint_state(&faulted)["steps_done"], 3999);
+    assert!(!faulted.join("summary.json").exists());
+    no_partial_files(&faulted);
+    let (rc, err) = result(dir, "resumed");
+    assert_eq!(rc, 0, "{err}");
+    assert_same_outputs(&whole, &dir.join("resumed"));
+}
+
 /// A disk that fills with trajectory chunks and no checkpoint: the run
 /// stops on the chunk that does not fit, removes it, and every chunk left
 /// is whole and equal to the uninterrupted run's.

@@ -271,39 +271,17 @@ fn run_loop(
         (_, true, false) => Status::Incomplete,
         _ => Status::Complete,
     };
-    let model = sim.model();
-    let box_sides = [model.periodic_box().lx(), model.periodic_box().ly()];
+    // An output that cannot be written now leaves the run resumable from
+    // its last checkpoint (unless it failed: that run is over).
+    let done = sim.steps_done();
+    let fault = |e: anyhow::Error| match status {
+        Status::Failed => e,
+        _ => output_fault(e, done, last_checkpoint, out),
+    };
     let observables = if stopped {
         Observables::default()
     } else {
-        if result.is_ok() {
-            write_state(
-                &out.join("final"),
-                &sim.snapshot(),
-                box_sides,
-                sim.polarity().as_deref(),
-            )?;
-        } else if let Some(v) = sim.last_valid() {
-            // A failed run's state is invalid: the last checked one is
-            // written instead, never the broken one.
-            write_state(
-                &out.join("last_valid"),
-                &v.snapshot,
-                box_sides,
-                v.polarity.as_deref(),
-            )?;
-            write_npy(&out.join("last_valid").join("step.npy"), &[1], &[v.step])?;
-        }
-        let observables = sim.observables();
-        write_observables(out, &observables)?;
-        if let Some(c) = sim.cycling() {
-            c.write_log(out)
-                .with_context(|| format!("cannot write {}", out.join("events.csv").display()))?;
-        }
-        if scene.output.snapshot {
-            write_snapshot(out, scene)?;
-        }
-        observables
+        write_outputs(scene, &sim, result.is_ok(), out).map_err(fault)?
     };
     let mut summary = summarise(
         scene,
@@ -318,12 +296,48 @@ fn run_loop(
     if status == Status::Failed {
         summary.last_valid_step = sim.last_valid().map(|v| v.step);
     }
-    write_json(&out.join("summary.json"), &summary)?;
+    write_json(&out.join("summary.json"), &summary).map_err(fault)?;
     if status == Status::Complete {
         // The checkpoint of a finished run is stale; the summary is written.
         let _ = std::fs::remove_file(out.join("checkpoint.json"));
     }
     Ok((summary, observables))
+}
+
+/// The outputs of a run that ended (complete, or failed: `valid` false):
+/// the final state (a failed run's last checked one instead), the
+/// observables, the event log and the snapshot picture.
+fn write_outputs(scene: &Scene, sim: &Simulation, valid: bool, out: &Path) -> Result<Observables> {
+    let model = sim.model();
+    let box_sides = [model.periodic_box().lx(), model.periodic_box().ly()];
+    if valid {
+        write_state(
+            &out.join("final"),
+            &sim.snapshot(),
+            box_sides,
+            sim.polarity().as_deref(),
+        )?;
+    } else if let Some(v) = sim.last_valid() {
+        // A failed run's state is invalid: the last checked one is
+        // written instead, never the broken one.
+        write_state(
+            &out.join("last_valid"),
+            &v.snapshot,
+            box_sides,
+            v.polarity.as_deref(),
+        )?;
+        write_npy(&out.join("last_valid").join("step.npy"), &[1], &[v.step])?;
+    }
+    let observables = sim.observables();
+    write_observables(out, &observables)?;
+    if let Some(c) = sim.cycling() {
+        c.write_log(out)
+            .with_context(|| format!("cannot write {}", out.join("events.csv").display()))?;
+    }
+    if scene.output.snapshot {
+        write_snapshot(out, scene)?;
+    }
+    Ok(observables)
 }
 
 /// The error of a run stopped because its output could not be written (a
