@@ -113,6 +113,25 @@ fn run(scene: &Path, out: &Path, extra: &[&str]) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// Runs `$DIR/scene.toml` into `$M/run` on an 8 MiB tmpfs with `room`
+/// bytes left free (`full.rc`, `full.err`, the run copied to `faulted/`),
+/// then frees the space and resumes it (`resumed.*`, `resumed/`).
+fn run_with_room(dir: &Path, room: u64) {
+    let fill = 8 * 1024 * 1024 - room;
+    in_namespace(
+        dir,
+        &format!(
+            "mount -t tmpfs -o size=8m tissue-faults $M
+             head -c {fill} /dev/zero > $M/filler
+             $TISSUE run $DIR/scene.toml --out $M/run >/dev/null 2>$DIR/full.err; echo $? > $DIR/full.rc
+             cp -a $M/run $DIR/faulted
+             rm $M/filler
+             $TISSUE run --resume $M/run >/dev/null 2>$DIR/resumed.err; echo $? > $DIR/resumed.rc
+             cp -a $M/run $DIR/resumed"
+        ),
+    );
+}
+
 /// The second checkpoint does not fit beside the first (room is left for
 /// one and a half): its write fails halfway, the first stays whole, and the
 /// run resumes from it once the space is back.
@@ -131,19 +150,7 @@ fn a_checkpoint_write_that_fails_leaves_the_previous_one() {
         .unwrap()
         .len();
     let room = size * 3 / 2 + 64 * 1024;
-    let fill = 8 * 1024 * 1024 - room;
-    in_namespace(
-        dir,
-        &format!(
-            "mount -t tmpfs -o size=8m tissue-faults $M
-             head -c {fill} /dev/zero > $M/filler
-             $TISSUE run $DIR/scene.toml --out $M/run >/dev/null 2>$DIR/full.err; echo $? > $DIR/full.rc
-             cp -a $M/run $DIR/faulted
-             rm $M/filler
-             $TISSUE run --resume $M/run >/dev/null 2>$DIR/resumed.err; echo $? > $DIR/resumed.rc
-             cp -a $M/run $DIR/resumed"
-        ),
-    );
+    run_with_room(dir, room);
     let (rc, err) = result(dir, "full");
     assert_eq!(rc, 1, "{err}");
     let run_dir = dir.join("mnt/run");
@@ -182,19 +189,8 @@ fn a_disk_full_at_the_end_leaves_the_run_resumable() {
     let size = std::fs::metadata(first.join("checkpoint.json"))
         .unwrap()
         .len();
-    let fill = 8 * 1024 * 1024 - (size + 48 * 1024);
-    in_namespace(
-        dir,
-        &format!(
-            "mount -t tmpfs -o size=8m tissue-faults $M
-             head -c {fill} /dev/zero > $M/filler
-             $TISSUE run $DIR/scene.toml --out $M/run >/dev/null 2>$DIR/full.err; echo $? > $DIR/full.rc
-             cp -a $M/run $DIR/faulted
-             rm $M/filler
-             $TISSUE run --resume $M/run >/dev/null 2>$DIR/resumed.err; echo $? > $DIR/resumed.rc
-             cp -a $M/run $DIR/resumed"
-        ),
-    );
+    let room = size + 48 * 1024;
+    run_with_room(dir, room);
     let (rc, err) = result(dir, "full");
     assert_eq!(rc, 1, "{err}");
     one_line_naming(&err, &dir.join("mnt/run"), "No space left on device");
