@@ -43,6 +43,10 @@ pub struct VertexModel {
     repairs: u64,
     /// Folds the repair could not undo.
     repair_failed: u64,
+    /// Of the repairs, those by an exchange placed at the crossing of the
+    /// folded cell's edges (the run proper only).
+    #[serde(default)]
+    crossing_repairs: u64,
     /// Folds left by the last repair pass (see [`Tissue::unresolved_folds`]).
     #[serde(default)]
     unresolved: u64,
@@ -82,6 +86,7 @@ impl VertexModel {
             t1_stats,
             repairs: 0,
             repair_failed: 0,
+            crossing_repairs: 0,
             unresolved: 0,
             apoptosis_t1s: 0,
             workspace: ForceWorkspace::default(),
@@ -96,6 +101,26 @@ impl VertexModel {
     /// T1 counts so far.
     pub fn t1_stats(&self) -> T1Stats {
         self.t1_stats
+    }
+
+    /// The T1 pass and the fold repair passes; `in_run`: the scheduled
+    /// passes of the run proper, whose fold repair must leave the cells it
+    /// touches valid ([`VertexMesh::fold_repair_pass`]); relaxation and the
+    /// settling of a run's last state repair as before.
+    fn topology_pass(&mut self, in_run: bool) {
+        self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
+        // A fold can need two exchanges (two vertices of a collapsing wedge
+        // crossed): passes go on while they repair something, four at most.
+        for _ in 0..4 {
+            let pass = self.mesh.fold_repair_pass(self.t1.lambda, in_run);
+            self.repairs += pass.repaired;
+            self.crossing_repairs += pass.at_crossing;
+            self.unresolved = pass.failed;
+            if pass.repaired == 0 {
+                self.repair_failed += pass.failed;
+                break;
+            }
+        }
     }
 }
 
@@ -130,24 +155,13 @@ impl Tissue for VertexModel {
 
     fn after_step(&mut self, pass_due: bool) -> bool {
         if pass_due {
-            self.maintain_topology();
+            self.topology_pass(true);
         }
         pass_due
     }
 
     fn maintain_topology(&mut self) {
-        self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
-        // A fold can need two exchanges (two vertices of a collapsing wedge
-        // crossed): passes go on while they repair something, four at most.
-        for _ in 0..4 {
-            let (repaired, failed) = self.mesh.fold_repair_pass(self.t1.lambda);
-            self.repairs += repaired;
-            self.unresolved = failed;
-            if repaired == 0 {
-                self.repair_failed += failed;
-                break;
-            }
-        }
+        self.topology_pass(false);
     }
 
     fn unresolved_folds(&self) -> u64 {
@@ -179,6 +193,7 @@ impl Tissue for VertexModel {
             ("t1_would_fold", self.t1_stats.would_fold),
             ("t1_repairs", self.repairs),
             ("t1_repair_failed", self.repair_failed),
+            ("t1_crossing_repairs", self.crossing_repairs),
             ("t1_apoptosis", self.apoptosis_t1s),
         ]
     }

@@ -539,8 +539,10 @@ mod tests {
                 let mut moves = vec![Vec2::zeros(); n];
                 moves[v] = d;
                 sim.state.model.displace(&moves).unwrap();
+                // The run's own pass (its repair does more than
+                // relaxation's `maintain_topology`).
                 let mut probe = sim.state.model.clone();
-                probe.maintain_topology();
+                probe.after_step(true);
                 if probe.unresolved_folds() > 0 {
                     return sim;
                 }

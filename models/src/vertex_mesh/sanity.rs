@@ -374,11 +374,136 @@ mod tests {
                 continue;
             }
             folded += 1;
-            let (repaired, failed) = mesh.fold_repair_pass(2.0);
+            let pass = mesh.fold_repair_pass(2.0, true);
+            let (repaired, failed) = (pass.repaired, pass.failed);
             assert_eq!((repaired, failed), (1, 0), "seed {seed}");
             mesh.sanity_check().unwrap();
         }
         assert!(folded >= 10, "only {folded} meshes folded");
+    }
+
+    /// A four-sided cell one of whose edges passed through zero length is a
+    /// bow-tie whose two opposite edges cross (what a thin daughter becomes
+    /// within a few steps of its division at high division rates). The
+    /// run's repair either leaves every cell valid, that one included, or
+    /// says it failed and leaves the mesh as it found it: never a
+    /// "repaired" cell that is still folded or inverted (a triangle, which
+    /// no later repair can reach). Relaxation's repair, which accepts a
+    /// flip when the cells valid before stay valid, does leave one (seed
+    /// 13, cell 2: a triangle of area -0.00028): what failed the AVM at
+    /// tau_delta = 30.
+    #[test]
+    fn fold_repair_of_a_four_sided_cell_leaves_it_valid_or_unchanged() {
+        let (mut repaired, mut folded, mut partial) = (0, 0, 0);
+        for seed in 0..40 {
+            let base = voronoi_mesh(60, seed);
+            for a in (0..base.n_cells()).filter(|&a| base.cell(a).len() == 4) {
+                let c = base.cell(a).to_vec();
+                for k in 0..4 {
+                    let (i, j) = (c[k] as usize, c[(k + 1) % 4] as usize);
+                    // A T1 on the edge must be possible (both its cells keep
+                    // three sides): the exchange the protocol missed.
+                    let triangle = (0..base.n_cells()).any(|x| {
+                        let cx = base.cell(x);
+                        cx.len() == 3 && cx.contains(&(i as u32)) && cx.contains(&(j as u32))
+                    });
+                    if triangle {
+                        continue;
+                    }
+                    let mut mesh = base.clone();
+                    mesh.shrink_edge(i, j, -0.05);
+                    if mesh.check_geometry().is_ok() {
+                        continue;
+                    }
+                    folded += 1;
+                    let mut relaxation = mesh.clone();
+                    if relaxation.fold_repair_pass(2.0, false).failed == 0
+                        && relaxation.sanity_check().is_err()
+                    {
+                        partial += 1;
+                    }
+                    let before = mesh.clone();
+                    let pass = mesh.fold_repair_pass(2.0, true);
+                    let (r, failed) = (pass.repaired, pass.failed);
+                    if failed == 0 {
+                        assert!(
+                            mesh.sanity_check().is_ok(),
+                            "seed {seed} cell {a} edge {k}: {r} repaired but {:?}",
+                            mesh.sanity_check()
+                        );
+                        repaired += 1;
+                    } else if r == 0 {
+                        assert_eq!(mesh.compressed_cells(), before.compressed_cells());
+                        assert_eq!(mesh.positions(), before.positions());
+                    }
+                }
+            }
+        }
+        // Measured: 990 of 1007 repaired, 17 refused unchanged; relaxation's
+        // repair reported 2 repairs that left a cell invalid.
+        assert!(
+            folded >= 500 && 10 * repaired >= 9 * folded,
+            "{repaired} of {folded}"
+        );
+        assert!(partial > 0, "relaxation's repair left no invalid cell");
+    }
+
+    /// A corner driven past the far end of the next edge of its cell (a
+    /// needle corner crossed by the motion: its two edges cross the cell's
+    /// edge after next, and the edge between is long). A repair that fails
+    /// leaves the mesh as it found it, and the run's repair, which places
+    /// the exchange at the crossing when the protocol's rotated flip folds
+    /// a neighbour, makes more such cells valid than relaxation's (measured
+    /// over seeds 0..10: 3197 and 2094 of 3350, 1009 of them by the
+    /// exchange at the crossing).
+    #[test]
+    fn fold_repair_of_a_needle_corner_leaves_it_valid_or_unchanged() {
+        let (mut folded, mut repaired, mut without, mut placed) = (0, 0, 0, 0);
+        for seed in 0..10 {
+            let base = voronoi_mesh(60, seed);
+            for a in (0..base.n_cells()).filter(|&a| base.cell(a).len() >= 5) {
+                let c = base.cell(a).to_vec();
+                let n = c.len();
+                for m in 0..n {
+                    let [p, v, w, q] = [n - 1, 0, 1, 2].map(|d| c[(m + d) % n] as usize);
+                    let bx = base.periodic_box();
+                    let pos = |i: usize| base.positions()[i];
+                    // The point a third of the way along w - q, and the
+                    // corner v moved past it on the ray from p.
+                    let x = pos(w) + bx.delta(pos(w), pos(q)) / 3.0;
+                    let from_p = bx.delta(pos(p), x);
+                    let mut moved = base.positions().to_vec();
+                    moved[v] = bx.wrap(x + 0.3 * from_p);
+                    let mut mesh = base.clone();
+                    mesh.set_positions(&moved);
+                    if mesh.check_geometry().is_ok() {
+                        continue;
+                    }
+                    folded += 1;
+                    let before = mesh.clone();
+                    let mut plain = mesh.clone();
+                    if plain.fold_repair_pass(2.0, false).failed == 0
+                        && plain.sanity_check().is_ok()
+                    {
+                        without += 1;
+                    }
+                    let pass = mesh.fold_repair_pass(2.0, true);
+                    let (r, failed) = (pass.repaired, pass.failed);
+                    placed += pass.at_crossing;
+                    if failed == 0 && mesh.sanity_check().is_ok() {
+                        repaired += 1;
+                    } else if r == 0 {
+                        assert_eq!(mesh.compressed_cells(), before.compressed_cells());
+                        assert_eq!(mesh.positions(), before.positions());
+                    }
+                }
+            }
+        }
+        assert!(placed > 0 && placed <= repaired);
+        assert!(
+            folded >= 1000 && 10 * repaired >= 12 * without,
+            "{repaired} ({without}) of {folded}"
+        );
     }
 
     proptest! {

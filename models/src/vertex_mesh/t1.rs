@@ -38,6 +38,7 @@ use super::cell_lists::replace;
 use super::sanity::self_intersection;
 use super::VertexMesh;
 use crate::par::first_index;
+use crate::polygon::cross;
 use crate::Vec2;
 
 /// Vertices per parallel task of the searches of the T1 and fold passes
@@ -199,8 +200,24 @@ impl VertexMesh {
     /// cells, so the loop jumps from one folded cell to the next, each found
     /// by a parallel search on the current state: the pass is the serial
     /// one, bit for bit.
-    pub fn fold_repair_pass(&mut self, lambda: f64) -> (u64, u64) {
-        let (mut repaired, mut failed) = (0, 0);
+    ///
+    /// `in_run` (the scheduled passes of the run proper) prefers whole
+    /// repairs: flips that leave all four of their cells valid, the folded
+    /// one among them, are tried first, in the order of the partial ones (so
+    /// that where the first acceptable flip was whole, it is still the one
+    /// taken); then, for a quadrilateral whose opposite edges cross, the far
+    /// way's edge; then, for a fold with one middle edge, the same exchange
+    /// with its new edge placed at the point where the two edges cross,
+    /// short (0.06 or 0.1): a corner driven past the far end of the next
+    /// edge, whose long middle edge (0.19 measured) folds a neighbour when
+    /// rotated. Partial repairs come last and never leave a triangle
+    /// invalid: a flip that turned a folded quadrilateral into an inverted
+    /// triangle used to count as a repair and leave a cell no T1 can reach
+    /// (the failures of the AVM at tau_delta = 30). Relaxation passes as
+    /// before (partial repairs first), so that every relaxed state, and
+    /// every run that meets no fold a whole repair misses, is what it was.
+    pub fn fold_repair_pass(&mut self, lambda: f64, in_run: bool) -> FoldRepairs {
+        let (mut repaired, mut failed, mut at_crossing) = (0, 0, 0);
         let stride = self.stride;
         let mut poly = Vec::new();
         let mut from = 0;
@@ -210,7 +227,7 @@ impl VertexMesh {
             if n < 4 {
                 continue;
             }
-            self.cell_polygon(a, &mut poly);
+            let origin = self.cell_polygon(a, &mut poly);
             let Some((k, l)) = self_intersection(&poly) else {
                 continue;
             };
@@ -237,12 +254,47 @@ impl VertexMesh {
             // wedge beside the fold). Shorter still was measured to make
             // things worse: with factors 0.5 and 0.25 among those tried,
             // relaxation at dt = 0.05 inverted a cell.
-            if middle.iter().any(|&(i, j)| {
-                [lambda, 1.0]
-                    .into_iter()
-                    .any(|l| self.flip_edge(i, j, l).is_ok())
-            }) || (middle.len() == 2 && self.double_flip(a, &middle, lambda))
-            {
+            // Where the two edges cross (they do: `self_intersection`).
+            let crossing = {
+                let (p, q) = (poly[k], poly[(k + 1) % n]);
+                let (r, t) = (poly[l], poly[(l + 1) % n]);
+                let u = cross(r - p, t - r) / cross(q - p, t - r);
+                self.periodic_box.wrap(origin + p + u * (q - p))
+            };
+            let rotated = |mesh: &mut Self, edges: &[(usize, usize)], veto: Veto| {
+                edges.iter().any(|&(i, j)| {
+                    [lambda, 1.0].into_iter().any(|l| {
+                        mesh.flip_edge_as(i, j, Placement::Rotated(l), &[1.0, -1.0], veto)
+                            .is_ok()
+                    })
+                })
+            };
+            let done = if in_run {
+                // Whole repairs first, in the order of the partial ones
+                // (so that where the first partial one was whole, it is
+                // the one taken), then the far edge and the exchange at the
+                // crossing; partial repairs last, never to a triangle.
+                let far = (2 * (l - k) == n && count == 1).then(|| edge(l + 1));
+                let whole: Vec<(usize, usize)> = middle.iter().copied().chain(far).collect();
+                rotated(self, &whole, Veto::LeavesAnInvalidCell)
+                    || (count == 1 && {
+                        let (i, j) = middle[0];
+                        let placed = [0.03, 0.05].into_iter().any(|half_length| {
+                            let at = Placement::At {
+                                mid: crossing,
+                                half_length,
+                            };
+                            self.flip_edge_as(i, j, at, &[1.0, -1.0], Veto::LeavesAnInvalidCell)
+                                .is_ok()
+                        });
+                        at_crossing += u64::from(placed);
+                        placed
+                    })
+                    || rotated(self, &middle, Veto::FoldsAValidCellOrATriangle)
+            } else {
+                rotated(self, &middle, Veto::FoldsAValidCell)
+            };
+            if done || (middle.len() == 2 && self.double_flip(a, &middle, lambda)) {
                 repaired += 1;
             } else {
                 failed += 1;
@@ -251,7 +303,11 @@ impl VertexMesh {
         if repaired > 0 || self.stride != stride {
             self.rebuild_vertex_slots();
         }
-        (repaired, failed)
+        FoldRepairs {
+            repaired,
+            failed,
+            at_crossing,
+        }
     }
 
     /// The first cell from `from` on whose polygon crosses itself (cells of
@@ -301,8 +357,13 @@ impl VertexMesh {
                         let saved = self.save_local(&around, &vertices);
                         let (i1, j1) = middle[order[0]];
                         let (i2, j2) = middle[order[1]];
-                        let ok = self.flip_edge_as(i1, j1, l, &[s1], false).is_ok()
-                            && self.flip_edge_as(i2, j2, l, &[s2], false).is_ok()
+                        let rotated = Placement::Rotated(l);
+                        let ok = self
+                            .flip_edge_as(i1, j1, rotated, &[s1], Veto::Nothing)
+                            .is_ok()
+                            && self
+                                .flip_edge_as(i2, j2, rotated, &[s2], Veto::Nothing)
+                                .is_ok()
                             && self.check_cell(a, &mut poly).is_ok()
                             && valid.iter().all(|&(x, was)| {
                                 !was || self.check_cell(x as usize, &mut poly).is_ok()
@@ -322,19 +383,24 @@ impl VertexMesh {
     /// mesh is valid again except for `vertex_slots`, which the caller must
     /// rebuild ([`VertexMesh::t1_pass`] does; so does [`VertexMesh::flip`]).
     pub(crate) fn flip_edge(&mut self, i: usize, j: usize, lambda: f64) -> Result<(), T1Refusal> {
-        self.flip_edge_as(i, j, lambda, &[1.0, -1.0], true)
+        self.flip_edge_as(
+            i,
+            j,
+            Placement::Rotated(lambda),
+            &[1.0, -1.0],
+            Veto::FoldsAValidCell,
+        )
     }
 
-    /// [`VertexMesh::flip_edge`] with the rotation senses to try in order
-    /// and whether a sense that folds a valid cell is refused (`veto`);
-    /// without the veto the first sense is taken whatever it does.
+    /// [`VertexMesh::flip_edge`] with where the new edge goes, the rotation
+    /// senses to try in order and which of them are refused (`veto`).
     fn flip_edge_as(
         &mut self,
         i: usize,
         j: usize,
-        lambda: f64,
+        placement: Placement,
         senses: &[f64],
-        veto: bool,
+        veto: Veto,
     ) -> Result<(), T1Refusal> {
         if !self.vertex_neighbours[i].contains(&(j as u32)) {
             return Err(T1Refusal::NotAnEdge);
@@ -407,17 +473,36 @@ impl VertexMesh {
         // other sense is tried when the first folds a cell.
         let bx = self.periodic_box;
         let d = bx.delta(self.positions[i], self.positions[j]);
-        let mid = self.positions[i] + 0.5 * d;
-        let half_new = Vec2::new(-d.y, d.x) * (0.5 * lambda);
+        let perpendicular = Vec2::new(-d.y, d.x);
+        let (mid, half_new) = match placement {
+            Placement::Rotated(lambda) => {
+                (self.positions[i] + 0.5 * d, perpendicular * (0.5 * lambda))
+            }
+            Placement::At { mid, half_length } => (
+                mid,
+                perpendicular * (half_length / d.norm().max(f64::MIN_POSITIVE)),
+            ),
+        };
         for &sense in senses {
             self.positions[i] = bx.wrap(mid - sense * half_new);
             self.positions[j] = bx.wrap(mid + sense * half_new);
-            if !veto
-                || cells
+            let accepted = match veto {
+                Veto::Nothing => true,
+                Veto::FoldsAValidCell => cells
                     .iter()
                     .zip(was_valid)
-                    .all(|(&x, valid)| !valid || self.check_cell(x as usize, &mut poly).is_ok())
-            {
+                    .all(|(&x, valid)| !valid || self.check_cell(x as usize, &mut poly).is_ok()),
+                Veto::LeavesAnInvalidCell => cells
+                    .iter()
+                    .all(|&x| self.check_cell(x as usize, &mut poly).is_ok()),
+                Veto::FoldsAValidCellOrATriangle => {
+                    cells.iter().zip(was_valid).all(|(&x, valid)| {
+                        !(valid || self.cell_len[x as usize] == 3)
+                            || self.check_cell(x as usize, &mut poly).is_ok()
+                    })
+                }
+            };
+            if accepted {
                 return Ok(());
             }
         }
@@ -471,6 +556,43 @@ impl VertexMesh {
         self.rebuild_vertex_slots();
         result
     }
+}
+
+/// Counts of one fold repair pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FoldRepairs {
+    /// Folded cells repaired.
+    pub repaired: u64,
+    /// Folded cells left folded.
+    pub failed: u64,
+    /// Of the repaired, those by an exchange placed at the crossing.
+    pub at_crossing: u64,
+}
+
+/// Where a flip puts its new edge.
+#[derive(Clone, Copy)]
+enum Placement {
+    /// About the old edge's midpoint, perpendicular to it, `lambda` times
+    /// its length (the protocol's T1).
+    Rotated(f64),
+    /// About `mid`, perpendicular to the old edge, `2 half_length` long.
+    At { mid: Vec2, half_length: f64 },
+}
+
+/// Which rotation senses of a flip are refused.
+#[derive(Clone, Copy)]
+enum Veto {
+    /// None: the first sense is taken whatever it does.
+    Nothing,
+    /// A sense that folds one of the four cells that was valid before
+    /// (cells folded already may stay so: the flip may be on the way to
+    /// their repair).
+    FoldsAValidCell,
+    /// A sense that leaves any of the four cells invalid.
+    LeavesAnInvalidCell,
+    /// [`Veto::FoldsAValidCell`], or leaves a triangle invalid (no T1 can
+    /// reach an inverted triangle again).
+    FoldsAValidCellOrATriangle,
 }
 
 /// The bookkeeping of one T1 pass.
