@@ -132,6 +132,50 @@ fn run_with_room(dir: &Path, room: u64) {
     );
 }
 
+/// Runs the scene of `setup` on a tmpfs with room for `room(size)` bytes,
+/// `size` that of its checkpoint at step `kept` (taken from a run stopped
+/// there, in `first/`), then frees the space and resumes. Asserts what both
+/// full-disk cases share: exit 1, one line naming `cause` under the run
+/// and the step it stopped at with the checkpoint of step `kept` intact;
+/// that checkpoint whole and equal to `first/`'s state; no summary and no
+/// partial file; the resumed run byte-identical to `whole`. Returns the
+/// error line.
+fn full_disk_then_resume(
+    dir: &Path,
+    scene: &Path,
+    whole: &Path,
+    kept: u64,
+    room: impl Fn(u64) -> u64,
+    stopped: u64,
+    cause: &str,
+) -> String {
+    let first = dir.join("first");
+    run(scene, &first, &["--stop-after", &kept.to_string()]);
+    let size = std::fs::metadata(first.join("checkpoint.json"))
+        .unwrap()
+        .len();
+    run_with_room(dir, room(size));
+    let (rc, err) = result(dir, "full");
+    assert_eq!(rc, 1, "{err}");
+    one_line_naming(&err, &dir.join("mnt/run"), cause);
+    let stop =
+        format!("the run stopped at step {stopped}; the checkpoint of step {kept} is intact");
+    assert!(err.contains(&stop), "{err}");
+    let faulted = dir.join("faulted");
+    let state = checkpoint_state(&faulted);
+    assert_eq!(state["steps_done"], kept);
+    assert!(
+        state == checkpoint_state(&first),
+        "the checkpoint left is not the one of step {kept}"
+    );
+    assert!(!faulted.join("summary.json").exists());
+    no_partial_files(&faulted);
+    let (rc, resumed_err) = result(dir, "resumed");
+    assert_eq!(rc, 0, "{resumed_err}");
+    assert_same_outputs(whole, &dir.join("resumed"));
+    err
+}
+
 /// The second checkpoint does not fit beside the first (room is left for
 /// one and a half): its write fails halfway, the first stays whole, and the
 /// run resumes from it once the space is back.
@@ -144,34 +188,11 @@ fn a_checkpoint_write_that_fails_leaves_the_previous_one() {
         return;
     };
     let dir = tmp.path();
-    let first = dir.join("first");
-    run(&scene, &first, &["--stop-after", "1000"]);
-    let size = std::fs::metadata(first.join("checkpoint.json"))
-        .unwrap()
-        .len();
-    let room = size * 3 / 2 + 64 * 1024;
-    run_with_room(dir, room);
-    let (rc, err) = result(dir, "full");
-    assert_eq!(rc, 1, "{err}");
+    let room = |size| size * 3 / 2 + 64 * 1024;
+    let cause = "checkpoint.json: No space left on device";
+    let err = full_disk_then_resume(dir, &scene, &whole, 1000, room, 2000, cause);
     let run_dir = dir.join("mnt/run");
-    one_line_naming(&err, &run_dir, "checkpoint.json: No space left on device");
-    assert!(
-        err.contains("the run stopped at step 2000; the checkpoint of step 1000 is intact"),
-        "{err}"
-    );
     assert!(err.contains(&format!("tissue run --resume {}", run_dir.display())));
-    let faulted = dir.join("faulted");
-    let state = checkpoint_state(&faulted);
-    assert_eq!(state["steps_done"], 1000);
-    assert!(
-        state == checkpoint_state(&first),
-        "the checkpoint left is not the first one"
-    );
-    assert!(!faulted.join("summary.json").exists());
-    no_partial_files(&faulted);
-    let (rc, err) = result(dir, "resumed");
-    assert_eq!(rc, 0, "{err}");
-    assert_same_outputs(&whole, &dir.join("resumed"));
 }
 
 /// A disk that fills at the end, with the final state and the
@@ -183,28 +204,9 @@ fn a_disk_full_at_the_end_leaves_the_run_resumable() {
     let Some((tmp, scene, whole)) = setup(checkpoint, "every = 10.0\nchunk_frames = 100\n") else {
         return;
     };
-    let dir = tmp.path();
-    let first = dir.join("first");
-    run(&scene, &first, &["--stop-after", "3999"]);
-    let size = std::fs::metadata(first.join("checkpoint.json"))
-        .unwrap()
-        .len();
-    let room = size + 48 * 1024;
-    run_with_room(dir, room);
-    let (rc, err) = result(dir, "full");
-    assert_eq!(rc, 1, "{err}");
-    one_line_naming(&err, &dir.join("mnt/run"), "No space left on device");
-    assert!(
-        err.contains("the run stopped at step 4000; the checkpoint of step 3999 is intact"),
-        "{err}"
-    );
-    let faulted = dir.join("faulted");
-    assert_eq!(checkpoint_state(&faulted)["steps_done"], 3999);
-    assert!(!faulted.join("summary.json").exists());
-    no_partial_files(&faulted);
-    let (rc, err) = result(dir, "resumed");
-    assert_eq!(rc, 0, "{err}");
-    assert_same_outputs(&whole, &dir.join("resumed"));
+    let room = |size| size + 48 * 1024;
+    let cause = "No space left on device";
+    full_disk_then_resume(tmp.path(), &scene, &whole, 3999, room, 4000, cause);
 }
 
 /// A disk that fills with trajectory chunks and no checkpoint: the run

@@ -254,13 +254,6 @@ impl VertexMesh {
             // wedge beside the fold). Shorter still was measured to make
             // things worse: with factors 0.5 and 0.25 among those tried,
             // relaxation at dt = 0.05 inverted a cell.
-            // Where the two edges cross (they do: `self_intersection`).
-            let crossing = {
-                let (p, q) = (poly[k], poly[(k + 1) % n]);
-                let (r, t) = (poly[l], poly[(l + 1) % n]);
-                let u = cross(r - p, t - r) / cross(q - p, t - r);
-                self.periodic_box.wrap(origin + p + u * (q - p))
-            };
             let rotated = |mesh: &mut Self, edges: &[(usize, usize)], veto: Veto| {
                 edges.iter().any(|&(i, j)| {
                     [lambda, 1.0].into_iter().any(|l| {
@@ -275,6 +268,13 @@ impl VertexMesh {
                 // the one taken), then the far edge and the exchange at the
                 // crossing; partial repairs last, never to a triangle.
                 let far = (2 * (l - k) == n && count == 1).then(|| edge(l + 1));
+                // Where the two edges cross (they do: `self_intersection`).
+                let crossing = {
+                    let (p, q) = (poly[k], poly[(k + 1) % n]);
+                    let (r, t) = (poly[l], poly[(l + 1) % n]);
+                    let u = cross(r - p, t - r) / cross(q - p, t - r);
+                    self.periodic_box.wrap(origin + p + u * (q - p))
+                };
                 let whole: Vec<(usize, usize)> = middle.iter().copied().chain(far).collect();
                 rotated(self, &whole, Veto::LeavesAnInvalidCell)
                     || (count == 1 && {
