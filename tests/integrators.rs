@@ -108,7 +108,8 @@ fn strong_order_one_with_noise_on_a_shared_path() {
     let scene = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let report =
-        tissue::commands::accuracy::accuracy(&scene, 0.5, 4, &dir.path().join("acc")).unwrap();
+        tissue::commands::accuracy::transient::report(&scene, 0.5, 4, &dir.path().join("acc"))
+            .unwrap();
     for (integrator, order) in &report.orders {
         assert!(
             (order - 1.0).abs() < 0.25,

@@ -140,6 +140,13 @@ pub struct State {
     folds: FoldEpisodes,
 }
 
+impl State {
+    /// The tissue.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+}
+
 /// The periodic actions of a run, from its scene.
 #[derive(Clone, Copy, Debug)]
 struct Schedule {

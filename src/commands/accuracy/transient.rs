@@ -1,4 +1,6 @@
-//! `tissue accuracy [SCENE]`: a work-precision report of the integrators.
+//! `tissue accuracy --transient`: a work-precision report of the
+//! integrators from the relaxed minimum (a transient, not the stationary
+//! state that measurements use: see [`super::stationary`]).
 //!
 //! From one relaxed state (the scene's relaxation, handed over as a
 //! checkpoint), each integrator runs with a ladder of steps
@@ -16,7 +18,7 @@
 //! independent replicas, as paired differences with the reference on each
 //! replica's own path, with their standard errors.
 
-use super::{fresh_out, input_error, report_table};
+use super::relative_difference;
 use crate::dynamics::integrator::Integrator;
 use crate::dynamics::{Simulation, State};
 use crate::io::plot::{write_plot, Plot, Series};
@@ -24,11 +26,9 @@ use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::observe::write::log10_points;
 use crate::scene::Scene;
 use crate::stats::linear_fit;
-use crate::stats::mean_se;
 use anyhow::{bail, Result};
 use serde::Serialize;
 use std::path::Path;
-use std::process::ExitCode;
 use std::time::Instant;
 use tissue_models::Tissue;
 use tissue_models::Vec2;
@@ -85,16 +85,7 @@ fn with(
     substeps: u64,
     horizon: f64,
 ) -> Result<Scene> {
-    let mut s = scene.clone();
-    s.run.integrator = integrator;
-    s.run.dt = dt;
-    s.run.noise_substeps = substeps;
-    s.run.duration = horizon;
-    s.t1.interval = s.t1.interval.max(dt);
-    s.observe = Default::default();
-    s.trajectory = None;
-    s.validate()?;
-    Ok(s)
+    super::fork_scene(scene, integrator, dt, substeps, horizon, None)
 }
 
 /// What one run from a start state gives.
@@ -141,14 +132,6 @@ fn run_from(scene: &Scene, start: &State) -> Result<Run> {
     })
 }
 
-/// Mean and standard error of paired differences, relative to the mean of
-/// the reference values.
-fn relative_difference(values: &[f64], reference: &[f64]) -> (f64, f64) {
-    let d: Vec<f64> = values.iter().zip(reference).map(|(a, b)| a - b).collect();
-    let scale = reference.iter().sum::<f64>() / reference.len() as f64;
-    mean_se(&d).map_or((f64::NAN, f64::NAN), |m| (m.mean / scale, m.se / scale))
-}
-
 fn topology_changes(sim: &Simulation) -> u64 {
     sim.model()
         .counters()
@@ -185,7 +168,7 @@ fn order(points: &[(f64, f64)]) -> f64 {
 
 /// The report for `scene` with horizon `horizon` (shortened to end before
 /// the reference's first topology change), written into `out`.
-pub fn accuracy(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Result<Report> {
+pub fn report(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Result<Report> {
     let replicas = replicas.max(1);
     let starts: Vec<(State, tissue_models::PeriodicBox)> =
         crate::runner::replicas::replica_scenes(&{
@@ -329,41 +312,4 @@ pub fn markdown(r: &Report) -> String {
     }
     t.push('\n');
     t
-}
-
-/// Arguments of `tissue accuracy`.
-#[derive(clap::Args)]
-pub struct Args {
-    #[command(flatten)]
-    scene: super::SceneArgs,
-    /// Horizon after relaxation (time units), shortened to end before
-    /// the first topology change.
-    #[arg(long, default_value_t = 1.0)]
-    horizon: f64,
-    /// Independent replicas for the weak errors (1 to 1000).
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=1000))]
-    replicas: u64,
-}
-
-/// Runs `tissue accuracy`.
-pub fn main(args: Args) -> ExitCode {
-    let (scene, _) = match args.scene.load() {
-        Ok(s) => s,
-        Err(e) => return input_error(e),
-    };
-    let horizon = args.horizon;
-    if !(horizon.is_finite() && horizon > 0.0) {
-        return input_error(format!(
-            "--horizon {horizon} is not allowed: must be a finite number > 0"
-        ));
-    }
-    let out = match fresh_out(args.scene.out, "accuracy") {
-        Ok(o) => o,
-        Err(code) => return code,
-    };
-    report_table(
-        &out,
-        accuracy(&scene, horizon, args.replicas as usize, &out),
-        markdown,
-    )
 }
