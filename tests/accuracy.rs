@@ -126,6 +126,10 @@ fn bad_options_are_refused() {
         ),
         (vec!["--horizon", "10", "--lags", "6"], "--lags 6"),
         (vec!["--durations", "0"], "--durations 0"),
+        (
+            vec!["--lags", "0.01"],
+            "--lags 0.01 is not allowed: the lags must be at least",
+        ),
         (vec!["--skip-weak"], "--skip-weak leaves nothing"),
         (vec!["--integrators", "rk4"], "unknown integrator"),
     ] {

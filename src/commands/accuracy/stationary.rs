@@ -148,10 +148,21 @@ impl Config {
         durations.dedup();
         let lags = if r.lags.is_empty() {
             let base = if r.weak { horizon } else { durations[0] };
-            [200.0, 40.0, 10.0, 4.0].iter().map(|f| base / f).collect()
+            let mut l: Vec<f64> = [200.0, 40.0, 10.0, 4.0]
+                .iter()
+                .map(|f| whole(base / f, every))
+                .collect();
+            l.dedup();
+            l
         } else {
             r.lags.clone()
         };
+        if let Some(&l) = lags.iter().find(|&&l| l < every * (1.0 - 1e-9)) {
+            return Err(format!(
+                "--lags {l} is not allowed: the lags must be at least the sample interval \
+                 {every} (observe.dynamics.every, rounded up to whole steps of 2 dt)"
+            ));
+        }
         let mut weak_sampling = sampling.clone();
         weak_sampling.max_lag = horizon / 2.0;
         let mut statistics_sampling = sampling;

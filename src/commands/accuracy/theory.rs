@@ -245,12 +245,13 @@ mod tests {
             );
         }
         // One mode of k = 1 at T = 2: mean energy T / 2 = 1, so the energy
-        // bias is the relative one; second order in h.
-        let h = 1e-3;
+        // bias is the relative one; both expansions are right to second
+        // order (the remainders are h^3 / 8).
+        let h: f64 = 1e-3;
         let e = energy_bias_of(Integrator::Euler, 2.0, h, 1.0, 1.0);
-        assert!((e - mode_bias(Integrator::Euler, h)).abs() < 1e-9 * h);
+        assert!((e - mode_bias(Integrator::Euler, h)).abs() < h.powi(3));
         let e = energy_bias_of(Integrator::Heun, 2.0, h, 1.0, 1.0);
-        assert!((e - mode_bias(Integrator::Heun, h)).abs() < 1e-6 * h * h);
+        assert!((e - mode_bias(Integrator::Heun, h)).abs() < h.powi(3));
     }
 
     /// The weighted fit recovers the slope of an exact quadratic.
