@@ -201,11 +201,13 @@ fn human(s: f64) -> String {
 pub fn markdown(b: &Budget) -> String {
     let mut t = format!(
         "\nbudget for a relative error of {:.1}% (bias + statistical error in quadrature, at \
-         least {} replicas, wall time with {} cores)\n\n\
+         least {} replicas, durations from the shortest that defines the quantity to {} times \
+         the longest measured, wall time with {} cores)\n\n\
          | quantity | integrator | dt | bias (source) | duration | replicas | standard error | CPU | wall |\n\
          | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
         100.0 * b.target,
         b.min_replicas,
+        EXTRAPOLATION,
         b.cores
     );
     for p in &b.plans {

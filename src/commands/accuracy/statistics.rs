@@ -47,6 +47,11 @@ pub struct Scaling {
     pub quantity: String,
     /// `p` of `a d^p`.
     pub exponent: f64,
+    /// Its standard error, from the sampling error of a standard deviation
+    /// over `R` replicas, `var(ln sd) = 1 / (2 (R - 1))` (the durations are
+    /// prefixes of the same runs, so their errors are correlated and this
+    /// is indicative); `None` when assumed.
+    pub exponent_se: Option<f64>,
     /// `a`.
     pub prefactor: f64,
     /// Durations the fit used.
@@ -137,7 +142,7 @@ pub fn measure(scene: &Scene, config: &Config, starts: &[State]) -> Result<Stati
                 relative_sd,
             });
         }
-        if let Some(s) = fit_scaling(&name, &fit.0, &fit.1) {
+        if let Some(s) = fit_scaling(&name, &fit.0, &fit.1, runs.len()) {
             scaling.push(s);
         }
     }
@@ -150,20 +155,25 @@ pub fn measure(scene: &Scene, config: &Config, starts: &[State]) -> Result<Stati
 }
 
 /// `a d^p` through the points `(d, rsd)`; p = -1/2 through a single point.
-fn fit_scaling(name: &str, d: &[f64], rsd: &[f64]) -> Option<Scaling> {
-    let (exponent, prefactor, assumed) = match d.len() {
+/// `replicas` is the number of runs each sd comes from.
+fn fit_scaling(name: &str, d: &[f64], rsd: &[f64], replicas: usize) -> Option<Scaling> {
+    let (exponent, exponent_se, prefactor, assumed) = match d.len() {
         0 => return None,
-        1 => (-0.5, rsd[0] * d[0].sqrt(), true),
+        1 => (-0.5, None, rsd[0] * d[0].sqrt(), true),
         _ => {
             let ld: Vec<f64> = d.iter().map(|v| v.ln()).collect();
             let lr: Vec<f64> = rsd.iter().map(|v| v.ln()).collect();
             let (p, c) = linear_fit(&ld, &lr)?;
-            (p, c.exp(), false)
+            let mean = ld.iter().sum::<f64>() / ld.len() as f64;
+            let spread: f64 = ld.iter().map(|x| (x - mean).powi(2)).sum();
+            let var = 1.0 / (2.0 * (replicas.max(2) - 1) as f64);
+            (p, Some((var / spread).sqrt()), c.exp(), false)
         }
     };
     Some(Scaling {
         quantity: name.into(),
         exponent,
+        exponent_se,
         prefactor,
         durations: d.to_vec(),
         assumed,
@@ -199,7 +209,10 @@ pub fn markdown(s: &Statistics) -> String {
             "| {} | {:.3}{} | {:.4e} | {} |\n",
             f.quantity,
             f.exponent,
-            if f.assumed { " (assumed)" } else { "" },
+            match f.exponent_se {
+                Some(se) => format!(" +- {se:.2}"),
+                None => " (assumed)".into(),
+            },
             f.prefactor,
             f.durations
                 .iter()
@@ -219,10 +232,10 @@ mod tests {
     fn the_scaling_of_an_exact_power_law() {
         let d = [100.0, 400.0, 1600.0];
         let r: Vec<f64> = d.iter().map(|d: &f64| 2.0 * d.powf(-0.5)).collect();
-        let s = fit_scaling("x", &d, &r).unwrap();
+        let s = fit_scaling("x", &d, &r, 8).unwrap();
         assert!((s.exponent + 0.5).abs() < 1e-12 && (s.prefactor - 2.0).abs() < 1e-9);
         assert!((s.relative_sd(900.0) - 2.0 / 30.0).abs() < 1e-12);
-        let one = fit_scaling("x", &d[..1], &r[..1]).unwrap();
+        let one = fit_scaling("x", &d[..1], &r[..1], 8).unwrap();
         assert!(one.assumed && (one.relative_sd(400.0) - r[1]).abs() < 1e-12);
     }
 }
