@@ -123,10 +123,25 @@ pub fn plan(
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let n = scene.model.n_cells as f64;
     let longest = config.durations.last().copied().unwrap_or(0.0);
-    let plans = stats
-        .scaling
-        .iter()
-        .map(|fit| {
+    let mut names: Vec<&str> = Vec::new();
+    for r in &stats.rows {
+        if !names.contains(&r.quantity.as_str()) {
+            names.push(&r.quantity);
+        }
+    }
+    let plans = names
+        .into_iter()
+        .map(|name| {
+            let Some(fit) = stats.scaling.iter().find(|f| f.quantity == name) else {
+                return Plan {
+                    quantity: name.into(),
+                    choice: None,
+                    note: Some(format!(
+                        "no measured duration defines it on every replica with a spread \
+                         (longest {longest}): measure longer --durations"
+                    )),
+                };
+            };
             let mut best: Option<Choice> = None;
             for (j, p) in weak.points.iter().enumerate() {
                 if p.failed.is_some() || !p.seconds_per_cell_step.is_finite() {
