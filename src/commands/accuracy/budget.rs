@@ -138,7 +138,8 @@ pub fn plan(
                     choice: None,
                     note: Some(format!(
                         "no measured duration defines it on every replica with a spread \
-                         (longest {longest}): measure longer --durations"
+                         (longest {}): measure longer --durations",
+                        super::stationary::time(longest)
                     )),
                 };
             };

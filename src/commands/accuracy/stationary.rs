@@ -620,6 +620,12 @@ pub fn report(scene: &Scene, config: &Config, out: &Path) -> Result<Report> {
     Ok(report)
 }
 
+/// A time rounded to 1e-6 for printing (multiples of the sample interval
+/// carry rounding: 99999.95999999999 prints 99999.96).
+pub fn time(t: f64) -> String {
+    format!("{}", (t * 1e6).round() / 1e6)
+}
+
 /// `value +- se` in percent.
 pub fn percent(value: Option<f64>, se: Option<f64>) -> String {
     match (value, se) {
@@ -636,7 +642,7 @@ pub fn markdown(r: &Report) -> String {
         "stationary report: {} replicas relaxed, then {} time units at the scene's drive \
          (dt = {}, {}); samples every {}, time origins every {}\n",
         c.replicas,
-        c.equilibrate,
+        time(c.equilibrate),
         r.scene_dt,
         r.scene_integrator,
         c.weak_sampling.every,
@@ -646,7 +652,8 @@ pub fn markdown(r: &Report) -> String {
         t.push_str(&format!(
             "\nweak errors over a horizon of {} (reference: Heun at dt = {:.3e}), relative, \
              paired over replicas, +- standard error; n/a: not defined on every replica\n\n",
-            c.horizon, c.dt_ref
+            time(c.horizon),
+            c.dt_ref
         ));
         let names: Vec<&str> = w.reference.iter().map(|q| q.0.as_str()).collect();
         t.push_str(&format!(

@@ -16,7 +16,7 @@
 //! assumed, unless a single duration qualifies).
 
 use super::fork_scene;
-use super::stationary::{across_replicas, quantities, run_fork, Config, Named};
+use super::stationary::{across_replicas, quantities, run_fork, time, Config, Named};
 use crate::dynamics::State;
 use crate::scene::Scene;
 use crate::stats::{linear_fit, mean_se};
@@ -195,7 +195,7 @@ pub fn markdown(s: &Statistics) -> String {
         t.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} |\n",
             r.quantity,
-            r.duration,
+            time(r.duration),
             r.defined,
             num(r.mean),
             num(r.sd),
@@ -216,7 +216,7 @@ pub fn markdown(s: &Statistics) -> String {
             f.prefactor,
             f.durations
                 .iter()
-                .map(|d| d.to_string())
+                .map(|&d| time(d))
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
