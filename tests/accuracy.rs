@@ -100,6 +100,31 @@ fn the_report_is_the_same_with_one_and_two_threads() {
     assert_eq!(json("1"), json("2"));
 }
 
+/// `--equilibrate 0` forks the relaxed states themselves.
+#[test]
+fn no_equilibration_is_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("acc");
+    let o = tissue(&[
+        "accuracy",
+        "configs/tvm.toml",
+        "--set",
+        "model.n_cells=64",
+        "--horizon",
+        "1",
+        "--replicas",
+        "2",
+        "--equilibrate",
+        "0",
+        "--integrators",
+        "euler",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("accuracy.json").is_file());
+}
+
 /// Removes every field measured in seconds.
 fn strip_timings(v: &mut serde_json::Value) {
     match v {

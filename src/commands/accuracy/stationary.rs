@@ -266,6 +266,7 @@ pub fn run_fork(scene: &Scene, start: &State, t0: f64, marks: &[f64]) -> Result<
     let last = mark_steps.last().copied().unwrap_or(s0);
     let (mut energy, mut samples, mut cell_steps) = (0.0, 0u64, 0.0);
     let mut observations = Vec::with_capacity(marks.len());
+    let mut pending = mark_steps.iter().zip(marks).peekable();
     let clock = Instant::now();
     for step in s0 + 1..=last {
         sim.step(step)
@@ -277,20 +278,18 @@ pub fn run_fork(scene: &Scene, start: &State, t0: f64, marks: &[f64]) -> Result<
             energy += model.shape_energy() / model.n_cells() as f64;
             samples += 1;
         }
-        for (&m, &mark) in mark_steps.iter().zip(marks) {
-            if m == step {
-                let o = observers.finish();
-                let c = o.dynamics.unwrap_or_default();
-                observations.push(Observation {
-                    duration: mark,
-                    energy: energy / samples.max(1) as f64,
-                    lag: c.lag,
-                    msd: c.msd_com_removed,
-                    overlap: c.overlap_com_removed,
-                    tau_alpha: o.summary.tau_alpha.flatten(),
-                    diffusion: o.summary.diffusion_fit.map(|f| f.diffusion),
-                });
-            }
+        while let Some((_, &mark)) = pending.next_if(|(&m, _)| m == step) {
+            let o = observers.finish();
+            let c = o.dynamics.unwrap_or_default();
+            observations.push(Observation {
+                duration: mark,
+                energy: energy / samples.max(1) as f64,
+                lag: c.lag,
+                msd: c.msd_com_removed,
+                overlap: c.overlap_com_removed,
+                tau_alpha: o.summary.tau_alpha.flatten(),
+                diffusion: o.summary.diffusion_fit.map(|f| f.diffusion),
+            });
         }
     }
     Ok(ForkRun {
@@ -346,19 +345,21 @@ pub fn equilibrated(scene: &Scene, replicas: usize, equilibrate: f64) -> Result<
     crate::runner::replicas::replica_scenes(&s)
         .par_iter()
         .map(|s| -> Result<State> {
+            // A scene needs a positive duration; only `steps` are run.
+            let steps = (equilibrate / s.run.dt).round() as u64;
             let sc = fork_scene(
                 s,
                 s.run.integrator,
                 s.run.dt,
                 s.run.noise_substeps,
-                equilibrate,
+                equilibrate.max(s.run.dt),
                 None,
             )?;
             let mut sim = Simulation::new(&sc)?;
             sim.relax(&mut |_| {})
                 .map_err(|e| anyhow!("{e}"))
                 .with_context(|| format!("relaxing the replica of seed {}", s.seed))?;
-            for step in 1..=sc.steps() {
+            for step in 1..=steps {
                 sim.step(step).map_err(|e| {
                     anyhow!(
                         "the equilibration of the replica of seed {} failed at t = {:.4}: {e}",
@@ -627,7 +628,7 @@ pub fn time(t: f64) -> String {
 }
 
 /// `value +- se` in percent.
-pub fn percent(value: Option<f64>, se: Option<f64>) -> String {
+fn percent(value: Option<f64>, se: Option<f64>) -> String {
     match (value, se) {
         (Some(v), Some(s)) => format!("{:+.2}% +- {:.2}", 100.0 * v, 100.0 * s),
         (Some(v), None) => format!("{:+.2}%", 100.0 * v),
