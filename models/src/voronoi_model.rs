@@ -83,6 +83,12 @@ pub struct VoronoiModel {
     /// Scratch for one cell's polygon (no allocation in the step loop).
     #[serde(skip)]
     poly: Vec<Vec2>,
+    /// Scratch of the flip repair: the flipped triangles, and which cells'
+    /// rings were traced again (all `false` between repairs).
+    #[serde(skip)]
+    touched: Vec<u32>,
+    #[serde(skip)]
+    retraced: Vec<bool>,
 }
 
 /// The Jacobians of triangle `t`'s circumcentre with respect to its three
@@ -129,6 +135,8 @@ impl VoronoiModel {
             jacobians: Vec::new(),
             terms: Vec::new(),
             poly: Vec::new(),
+            touched: Vec::new(),
+            retraced: Vec::new(),
         };
         model.rings = model
             .delaunay
@@ -157,19 +165,44 @@ impl VoronoiModel {
         Ok(())
     }
 
-    /// Lawson's flips until every edge is locally Delaunay (counted as
-    /// `delaunay_flips`), and the cells' rings read again. `false` (and a
-    /// triangulation that must be rebuilt) when the flips cannot repair it.
-    fn repair_by_flips(&mut self) -> bool {
-        let Some(flips) = self.delaunay.repair_by_flips(&self.points) else {
+    /// Lawson's flips from the failing edges `queue` until every edge is
+    /// locally Delaunay (counted as `delaunay_flips`), and the rings of the
+    /// cells at the corners of the flipped triangles traced again (the only
+    /// rings a flip changes). `false` (and a triangulation that must be
+    /// rebuilt) when the flips cannot repair it.
+    fn repair_by_flips(&mut self, queue: Vec<(u32, u8)>) -> bool {
+        let mut touched = std::mem::take(&mut self.touched);
+        touched.clear();
+        let repaired = self.flip_and_retrace(queue, &mut touched);
+        self.touched = touched;
+        repaired
+    }
+
+    fn flip_and_retrace(&mut self, queue: Vec<(u32, u8)>, touched: &mut Vec<u32>) -> bool {
+        let Some(flips) = self.delaunay.repair_by_flips(&self.points, queue, touched) else {
             return false;
         };
         self.flips += flips;
-        match self.delaunay.corners_around_points() {
-            Ok(rings) => self.rings = rings,
-            Err(_) => return false,
+        self.retraced.resize(self.points.len(), false);
+        let mut closed = true;
+        for &t in touched.iter() {
+            let corners = self.delaunay.triangles[t as usize].corners;
+            for (k, &p) in corners.iter().enumerate() {
+                let p = p as usize;
+                if closed && !std::mem::replace(&mut self.retraced[p], true) {
+                    closed = self
+                        .delaunay
+                        .trace_ring(p, (t, k as u8), &mut self.rings[p])
+                        .is_ok();
+                }
+            }
         }
-        self.delaunay.first_non_delaunay(&self.points).is_none()
+        for &t in touched.iter() {
+            for p in self.delaunay.triangles[t as usize].corners {
+                self.retraced[p as usize] = false;
+            }
+        }
+        closed && self.delaunay.locally_delaunay(&self.points, touched)
     }
 
     /// [`Tissue::velocities`] with one thread: the same sums in the same
@@ -374,7 +407,8 @@ impl Tissue for VoronoiModel {
     }
 
     fn maintain_topology(&mut self) {
-        if self.delaunay.first_non_delaunay(&self.points).is_none() || self.repair_by_flips() {
+        let scan = self.delaunay.scan(&self.points);
+        if scan.failing.is_empty() || (!scan.inverted && self.repair_by_flips(scan.failing)) {
             return;
         }
         // A failed rebuild keeps the old triangulation; the sanity check

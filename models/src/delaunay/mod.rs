@@ -218,27 +218,43 @@ impl PeriodicDelaunay {
                     DelaunayError::Invalid(format!("point {p} is in no triangle"))
                 })?;
                 let mut ring = Vec::with_capacity(8);
-                let (mut t, mut k) = start;
-                loop {
-                    ring.push((t, k));
-                    // Next triangle counter-clockwise around corner k of t:
-                    // across the edge from corner k+2 to corner k; in the
-                    // neighbour that edge runs from our point, so our point
-                    // is its start corner.
-                    let (nt, ne) = self.triangles[t as usize].neighbours[(k as usize + 2) % 3];
-                    (t, k) = (nt, ne);
-                    if (t, k) == start {
-                        break;
-                    }
-                    if ring.len() > 3 * n {
-                        return Err(DelaunayError::Invalid(format!(
-                            "the triangles around point {p} do not close"
-                        )));
-                    }
-                }
+                self.trace_ring(p, start, &mut ring)?;
                 Ok(ring)
             })
             .collect()
+    }
+
+    /// The ring of point `p` (its triangles counter-clockwise and its corner
+    /// in each) into `ring`, traced from `(triangle, corner)` `from` and
+    /// started at the first of them in triangle order, as in
+    /// [`PeriodicDelaunay::corners_around_points`], so that a ring traced
+    /// again after flips is the one a full rebuild gives.
+    pub fn trace_ring(
+        &self,
+        p: usize,
+        from: (u32, u8),
+        ring: &mut Vec<(u32, u8)>,
+    ) -> Result<(), DelaunayError> {
+        ring.clear();
+        let (mut t, mut k) = from;
+        loop {
+            ring.push((t, k));
+            // Next triangle counter-clockwise around corner k of t: across
+            // the edge from corner k+2 to corner k; in the neighbour that
+            // edge runs from our point, so our point is its start corner.
+            (t, k) = self.triangles[t as usize].neighbours[(k as usize + 2) % 3];
+            if (t, k) == from {
+                break;
+            }
+            if ring.len() > 3 * self.points.len() {
+                return Err(DelaunayError::Invalid(format!(
+                    "the triangles around point {p} do not close"
+                )));
+            }
+        }
+        let first = (0..ring.len()).min_by_key(|&m| ring[m]).unwrap_or(0);
+        ring.rotate_left(first);
+        Ok(())
     }
 }
 

@@ -4,11 +4,20 @@
 //! centres, in cell order); the triangulation holds only their indices.
 
 use super::{circumcentre, PeriodicDelaunay};
-use crate::par::{first_index, first_map};
+use crate::par::first_map;
 use crate::periodic_box::PeriodicBox;
 use crate::polygon;
 use crate::Vec2;
 use rayon::prelude::*;
+
+/// What [`PeriodicDelaunay::scan`] found.
+#[derive(Debug, Default)]
+pub struct EdgeScan {
+    /// The failing edges `(triangle, edge)`, in triangle order.
+    pub failing: Vec<(u32, u8)>,
+    /// Whether some triangle is inverted (or flat).
+    pub inverted: bool,
+}
 
 /// Triangles per parallel task of the per-triangle passes: small enough
 /// that N = 3000 cells (6000 triangles) give both threads work, large
@@ -112,43 +121,51 @@ impl PeriodicDelaunay {
         polygon::cross(p1 - p0, p2 - p0)
     }
 
-    /// Lawson's flips until every edge is locally Delaunay; returns the
-    /// number of flips. `None` (and a triangulation that the caller must
-    /// rebuild) when a triangle is inverted, a flip would invert one, a
-    /// flip would touch a triangle twice (tiny periodic systems), or it
-    /// does not converge.
-    pub fn repair_by_flips(&mut self, points: &[Vec2]) -> Option<u64> {
+    /// The edges that fail the in-circle test, in triangle order (`(t, k)`
+    /// as [`PeriodicDelaunay::edge_fails`]), and whether some triangle is
+    /// inverted: one parallel pass over the triangles, in chunks joined in
+    /// order, so the list is the serial scan's.
+    pub fn scan(&self, points: &[Vec2]) -> EdgeScan {
         let nt = self.triangles.len();
         let chunk = TRIANGLE_CHUNK;
-        if first_index(
-            0,
-            nt,
-            chunk,
-            || (),
-            |_, t| self.orientation(points, t) <= 0.0,
-        )
-        .is_some()
-        {
-            return None;
-        }
-        // The failing edges in triangle order: chunks scanned in parallel,
-        // joined in order, so the queue and the flips are the serial ones.
-        let this = &*self;
-        let parts: Vec<Vec<(u32, u8)>> = (0..nt.div_ceil(chunk))
+        let parts: Vec<EdgeScan> = (0..nt.div_ceil(chunk))
             .into_par_iter()
             .map(|c| {
-                let mut part = Vec::new();
+                let mut part = EdgeScan::default();
                 for t in c * chunk..((c + 1) * chunk).min(nt) {
+                    let r2 = self.radius2(points, t);
                     for k in 0..3 {
-                        if this.edge_fails(points, t, k) {
-                            part.push((t as u32, k as u8));
+                        if self.inside(t, r2, points[self.opposite(t, k)]) {
+                            part.failing.push((t as u32, k as u8));
                         }
                     }
+                    part.inverted |= self.orientation(points, t) <= 0.0;
                 }
                 part
             })
             .collect();
-        let mut queue: Vec<(u32, u8)> = parts.concat();
+        let mut all = EdgeScan::default();
+        for part in parts {
+            all.failing.extend(part.failing);
+            all.inverted |= part.inverted;
+        }
+        all
+    }
+
+    /// Lawson's flips, starting from the failing edges `queue` (in the
+    /// order of [`PeriodicDelaunay::scan`]), until every edge they reach is
+    /// locally Delaunay; returns the number of flips and appends the two
+    /// triangles of each flip to `touched`. `None` (and a triangulation
+    /// that the caller must rebuild) when a flip would invert a triangle, a
+    /// flip would touch a triangle twice (tiny periodic systems), or it
+    /// does not converge. The caller refuses inverted triangles before.
+    pub fn repair_by_flips(
+        &mut self,
+        points: &[Vec2],
+        mut queue: Vec<(u32, u8)>,
+        touched: &mut Vec<u32>,
+    ) -> Option<u64> {
+        let nt = self.triangles.len();
         let mut flips = 0;
         while let Some((t, k)) = queue.pop() {
             let (t, k) = (t as usize, k as usize);
@@ -160,6 +177,7 @@ impl PeriodicDelaunay {
             }
             flips += 1;
             let u = self.triangles[t].neighbours[2].0 as usize;
+            touched.extend([t as u32, u as u32]);
             for x in [t, u] {
                 for e in 0..3 {
                     queue.push((x as u32, e as u8));
@@ -167,6 +185,22 @@ impl PeriodicDelaunay {
             }
         }
         Some(flips as u64)
+    }
+
+    /// Whether every edge is locally Delaunay after flips that changed only
+    /// the triangles `touched`, the rest having passed
+    /// [`PeriodicDelaunay::scan`]: only the edges of the touched triangles
+    /// can fail, tested from both sides. An edge of an untouched triangle
+    /// whose neighbour is untouched has its scanned result, and a failing
+    /// one would have been flipped, so this equals a full scan's answer.
+    pub fn locally_delaunay(&self, points: &[Vec2], touched: &[u32]) -> bool {
+        touched.iter().all(|&t| {
+            let t = t as usize;
+            (0..3).all(|k| {
+                let (u, m) = self.triangles[t].neighbours[k];
+                !self.edge_fails(points, t, k) && !self.edge_fails(points, u as usize, m as usize)
+            })
+        })
     }
 
     /// Flips edge `k` of triangle `t`: `t = (a, b, c)` and its neighbour
