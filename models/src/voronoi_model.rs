@@ -21,6 +21,7 @@ use crate::shape::{ShapeParams, Targets};
 use crate::tissue::{Division, Snapshot, Tissue};
 use crate::{PeriodicBox, Vec2};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Cells per parallel task of the per-cell passes.
 const CELL_CHUNK: usize = 256;
@@ -77,18 +78,48 @@ pub struct VoronoiModel {
     de_dh: Vec<Vec2>,
     #[serde(skip)]
     jacobians: Vec<[[[f64; 2]; 2]; 3]>,
-    /// Per cell: `2 kA (A - A0)` and `2 kP (P - P0)`.
+    /// Per triangle and corner `k`: the gradient of corner `k`'s cell
+    /// energy with respect to the triangle's circumcentre.
     #[serde(skip)]
-    terms: Vec<(f64, f64)>,
-    /// Scratch for one cell's polygon (no allocation in the step loop).
-    #[serde(skip)]
-    poly: Vec<Vec2>,
+    corner_gradients: CornerGradients,
     /// Scratch of the flip repair: the flipped triangles, and which cells'
     /// rings were traced again (all `false` between repairs).
     #[serde(skip)]
     touched: Vec<u32>,
     #[serde(skip)]
     retraced: Vec<bool>,
+}
+
+/// A 2-vector that cells write and triangles read in separate parallel
+/// passes: each slot is written by one task only (the cell at that corner),
+/// so relaxed atomics (plain loads and stores on x86) give safe writes by
+/// index from a pass over cells into an array over triangles.
+#[derive(Debug, Default)]
+struct SharedVec2([AtomicU64; 2]);
+
+impl SharedVec2 {
+    fn store(&self, v: Vec2) {
+        self.0[0].store(v.x.to_bits(), Ordering::Relaxed);
+        self.0[1].store(v.y.to_bits(), Ordering::Relaxed);
+    }
+
+    fn load(&self) -> Vec2 {
+        Vec2::new(
+            f64::from_bits(self.0[0].load(Ordering::Relaxed)),
+            f64::from_bits(self.0[1].load(Ordering::Relaxed)),
+        )
+    }
+}
+
+/// Scratch of the force passes, one [`SharedVec2`] per triangle corner;
+/// not state (recomputed every evaluation), so a clone starts empty.
+#[derive(Debug, Default)]
+struct CornerGradients(Vec<[SharedVec2; 3]>);
+
+impl Clone for CornerGradients {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
 }
 
 /// The Jacobians of triangle `t`'s circumcentre with respect to its three
@@ -133,11 +164,11 @@ impl VoronoiModel {
             division_distance,
             de_dh: Vec::new(),
             jacobians: Vec::new(),
-            terms: Vec::new(),
-            poly: Vec::new(),
+            corner_gradients: CornerGradients::default(),
             touched: Vec::new(),
             retraced: Vec::new(),
         };
+        model.delaunay.sort_by_corner();
         model.rings = model
             .delaunay
             .corners_around_points()
@@ -156,8 +187,9 @@ impl VoronoiModel {
     /// Triangulates the current centres afresh; on failure the old
     /// triangulation is kept.
     fn triangulate(&mut self) -> Result<(), MeshError> {
-        let delaunay = PeriodicDelaunay::new(self.periodic_box, &self.points)
+        let mut delaunay = PeriodicDelaunay::new(self.periodic_box, &self.points)
             .map_err(|e| MeshError::Triangulation(e.to_string()))?;
+        delaunay.sort_by_corner();
         self.rings = delaunay
             .corners_around_points()
             .map_err(|e| MeshError::Triangulation(e.to_string()))?;
@@ -203,39 +235,6 @@ impl VoronoiModel {
             }
         }
         closed && self.delaunay.locally_delaunay(&self.points, touched)
-    }
-
-    /// [`Tissue::velocities`] with one thread: the same sums in the same
-    /// order (so the same bits), dE/dh accumulated by a loop over cells
-    /// from each cell's polygon computed once: fewer instructions than the
-    /// parallel passes, which recompute each corner's neighbouring
-    /// circumcentres per triangle (the whole SPV step 1125 M against 1284 M
-    /// per 100 steps at N = 3000, callgrind).
-    fn velocities_serial(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
-        let nt = self.delaunay.triangles.len();
-        self.de_dh.clear();
-        self.de_dh.resize(nt, Vec2::zeros());
-        self.jacobians.clear();
-        for t in 0..nt {
-            self.jacobians
-                .push(corner_jacobians(&self.delaunay, &self.points, t));
-        }
-        let mut poly = std::mem::take(&mut self.poly);
-        for a in 0..self.points.len() {
-            self.polygon(a, &mut poly);
-            let n = poly.len();
-            let area = polygon::area(&poly);
-            let perimeter = polygon::perimeter(&poly);
-            let ta = 2.0 * self.shape.ka * (area - self.targets.a0[a]);
-            let tp = 2.0 * self.shape.kp * (perimeter - self.targets.p0[a]);
-            for (m, &(t, _)) in self.rings[a].iter().enumerate() {
-                let (prev, cur, next) = (poly[(m + n - 1) % n], poly[m], poly[(m + 1) % n]);
-                self.de_dh[t as usize] +=
-                    ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, cur, next);
-            }
-        }
-        self.poly = poly;
-        self.forces_through_triangles(propulsion, out);
     }
 
     /// Each cell's velocity from `de_dh` and the Jacobians of its
@@ -317,48 +316,56 @@ impl Tissue for VoronoiModel {
     }
 
     fn velocities(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
-        if rayon::current_num_threads() == 1 {
-            return self.velocities_serial(propulsion, out);
-        }
         // Three parallel passes, each element written by one task, so the
-        // result does not depend on the thread count: (1) each cell's
-        // pressure and tension from its polygon; (2) per triangle, the
-        // Jacobians of its circumcentre and dE/dh summed over its corners in
-        // ascending cell order (the order of a serial loop over cells);
-        // (3) per cell, the force through its triangles.
+        // result does not depend on the thread count: (1) per cell, its
+        // polygon, pressure and tension, and the gradient of its energy
+        // with respect to each of its vertices, written to that triangle
+        // corner's slot; (2) per triangle, the Jacobians of its circumcentre
+        // and dE/dh, the slots of its three corners summed in ascending cell
+        // order (the order of a loop over cells, which the one-threaded code
+        // of earlier versions had); (3) per cell, the force through its
+        // triangles.
         let nt = self.delaunay.triangles.len();
         let n = self.points.len();
-        self.terms.resize(n, (0.0, 0.0));
         self.de_dh.resize(nt, Vec2::zeros());
         self.jacobians.resize(nt, [[[0.0; 2]; 2]; 3]);
+        self.corner_gradients.0.resize_with(nt, Default::default);
         let (bx, points, rings, delaunay) =
             (self.periodic_box, &self.points, &self.rings, &self.delaunay);
-        let (shape, targets) = (self.shape, &self.targets);
-        self.terms
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(CELL_CHUNK)
-            .for_each(|(a, term)| {
+        let (shape, targets, gradients) = (self.shape, &self.targets, &self.corner_gradients.0);
+        (0..n.div_ceil(CELL_CHUNK))
+            .into_par_iter()
+            .for_each(|chunk| {
+                // One polygon buffer per chunk of cells (on the stack; a cell
+                // with more sides than it holds gets a heap buffer).
                 let mut stack = [Vec2::zeros(); 32];
                 let mut heap = Vec::new();
-                let ring = &rings[a];
-                let poly: &mut [Vec2] = if ring.len() <= stack.len() {
-                    &mut stack[..ring.len()]
-                } else {
-                    heap.resize(ring.len(), Vec2::zeros());
-                    &mut heap
-                };
-                for (v, &(t, _)) in poly.iter_mut().zip(ring) {
-                    *v = bx.delta(points[a], delaunay.triangles[t as usize].circumcentre);
+                for a in chunk * CELL_CHUNK..((chunk + 1) * CELL_CHUNK).min(n) {
+                    let ring = &rings[a];
+                    let len = ring.len();
+                    let poly: &mut [Vec2] = if len <= stack.len() {
+                        &mut stack[..len]
+                    } else {
+                        heap.resize(len, Vec2::zeros());
+                        &mut heap
+                    };
+                    for (v, &(t, _)) in poly.iter_mut().zip(ring) {
+                        *v = bx.delta(points[a], delaunay.triangles[t as usize].circumcentre);
+                    }
+                    let area = polygon::area(poly);
+                    let perimeter = polygon::perimeter(poly);
+                    let ta = 2.0 * shape.ka * (area - targets.a0[a]);
+                    let tp = 2.0 * shape.kp * (perimeter - targets.p0[a]);
+                    for (m, &(t, k)) in ring.iter().enumerate() {
+                        let prev = poly[if m == 0 { len - 1 } else { m - 1 }];
+                        let next = poly[if m + 1 == len { 0 } else { m + 1 }];
+                        gradients[t as usize][k as usize].store(
+                            ta * area_gradient(prev, next)
+                                + tp * perimeter_gradient(prev, poly[m], next),
+                        );
+                    }
                 }
-                let area = polygon::area(poly);
-                let perimeter = polygon::perimeter(poly);
-                *term = (
-                    2.0 * shape.ka * (area - targets.a0[a]),
-                    2.0 * shape.kp * (perimeter - targets.p0[a]),
-                );
             });
-        let terms = &self.terms;
         self.de_dh
             .par_iter_mut()
             .zip(self.jacobians.par_iter_mut())
@@ -366,22 +373,12 @@ impl Tissue for VoronoiModel {
             .with_min_len(TRIANGLE_CHUNK)
             .for_each(|(t, (g, jac))| {
                 *jac = corner_jacobians(delaunay, points, t);
-                let tri = &delaunay.triangles[t];
-                let h = |u: u32| delaunay.triangles[u as usize].circumcentre;
+                let corners = delaunay.triangles[t].corners;
                 let mut order = [0usize, 1, 2];
-                order.sort_by_key(|&k| tri.corners[k]);
+                order.sort_by_key(|&k| corners[k]);
                 let mut sum = Vec2::zeros();
                 for k in order {
-                    // Around corner k: the next triangle counter-clockwise is
-                    // across edge k+2, the previous one across edge k.
-                    let a = tri.corners[k] as usize;
-                    let c = points[a];
-                    let prev = bx.delta(c, h(tri.neighbours[k].0));
-                    let cur = bx.delta(c, tri.circumcentre);
-                    let next = bx.delta(c, h(tri.neighbours[(k + 2) % 3].0));
-                    let (ta, tp) = terms[a];
-                    sum +=
-                        ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, cur, next);
+                    sum += gradients[t][k].load();
                 }
                 *g = sum;
             });

@@ -188,6 +188,31 @@ impl PeriodicDelaunay {
         })
     }
 
+    /// Renumbers the triangles in order of their smallest corner (stably),
+    /// so that when the points are numbered along a space-filling curve a
+    /// point's triangles lie near it and near its neighbours' in memory;
+    /// spade's faces come in the order of its insertion sweep, which
+    /// scatters them (the SPV at N = 100000 cost twice its per-cell cost
+    /// at 3000 that way). The triangulation is the same.
+    pub fn sort_by_corner(&mut self) {
+        let mut order: Vec<u32> = (0..self.triangles.len() as u32).collect();
+        order.sort_by_key(|&t| self.triangles[t as usize].corners.iter().min().copied());
+        let mut number = vec![0u32; order.len()];
+        for (new, &old) in order.iter().enumerate() {
+            number[old as usize] = new as u32;
+        }
+        self.triangles = order
+            .iter()
+            .map(|&old| {
+                let mut tri = self.triangles[old as usize].clone();
+                for (t, _) in &mut tri.neighbours {
+                    *t = number[*t as usize];
+                }
+                tri
+            })
+            .collect();
+    }
+
     /// For each point, the triangles around it in counter-clockwise order
     /// (the vertices of its Voronoi cell, counter-clockwise).
     pub fn triangles_around_points(&self) -> Result<Vec<Vec<u32>>, DelaunayError> {
