@@ -373,14 +373,21 @@ impl Tissue for VoronoiModel {
             .with_min_len(TRIANGLE_CHUNK)
             .for_each(|(t, (g, jac))| {
                 *jac = corner_jacobians(delaunay, points, t);
-                let corners = delaunay.triangles[t].corners;
-                let mut order = [0usize, 1, 2];
-                order.sort_by_key(|&k| corners[k]);
-                let mut sum = Vec2::zeros();
-                for k in order {
-                    sum += gradients[t][k].load();
+                let [c0, c1, c2] = delaunay.triangles[t].corners;
+                let slots = &gradients[t];
+                // The corners in ascending cell order (a sorting network).
+                let (mut i, mut j, mut k) = (0, 1, 2);
+                if c0 > c1 {
+                    (i, j) = (j, i);
                 }
-                *g = sum;
+                let c = [c0, c1, c2];
+                if c[j] > c2 {
+                    (j, k) = (k, j);
+                }
+                if c[i] > c[j] {
+                    (i, j) = (j, i);
+                }
+                *g = Vec2::zeros() + slots[i].load() + slots[j].load() + slots[k].load();
             });
         self.forces_through_triangles(propulsion, out);
     }
@@ -404,8 +411,10 @@ impl Tissue for VoronoiModel {
     }
 
     fn maintain_topology(&mut self) {
-        let scan = self.delaunay.scan(&self.points);
-        if scan.failing.is_empty() || (!scan.inverted && self.repair_by_flips(scan.failing)) {
+        let failing = self.delaunay.failing_edges(&self.points);
+        if failing.is_empty()
+            || (!self.delaunay.has_inverted(&self.points) && self.repair_by_flips(failing))
+        {
             return;
         }
         // A failed rebuild keeps the old triangulation; the sanity check

@@ -4,20 +4,11 @@
 //! centres, in cell order); the triangulation holds only their indices.
 
 use super::{circumcentre, PeriodicDelaunay};
-use crate::par::first_map;
+use crate::par::{first_index, first_map};
 use crate::periodic_box::PeriodicBox;
 use crate::polygon;
 use crate::Vec2;
 use rayon::prelude::*;
-
-/// What [`PeriodicDelaunay::scan`] found.
-#[derive(Debug, Default)]
-pub struct EdgeScan {
-    /// The failing edges `(triangle, edge)`, in triangle order.
-    pub failing: Vec<(u32, u8)>,
-    /// Whether some triangle is inverted (or flat).
-    pub inverted: bool,
-}
 
 /// Triangles per parallel task of the per-triangle passes: small enough
 /// that N = 3000 cells (6000 triangles) give both threads work, large
@@ -122,38 +113,45 @@ impl PeriodicDelaunay {
     }
 
     /// The edges that fail the in-circle test, in triangle order (`(t, k)`
-    /// as [`PeriodicDelaunay::edge_fails`]), and whether some triangle is
-    /// inverted: one parallel pass over the triangles, in chunks joined in
-    /// order, so the list is the serial scan's.
-    pub fn scan(&self, points: &[Vec2]) -> EdgeScan {
+    /// as [`PeriodicDelaunay::edge_fails`]): one parallel pass over the
+    /// triangles, in chunks joined in order, so the list is the serial
+    /// scan's.
+    pub fn failing_edges(&self, points: &[Vec2]) -> Vec<(u32, u8)> {
         let nt = self.triangles.len();
         let chunk = TRIANGLE_CHUNK;
-        let parts: Vec<EdgeScan> = (0..nt.div_ceil(chunk))
+        let parts: Vec<Vec<(u32, u8)>> = (0..nt.div_ceil(chunk))
             .into_par_iter()
             .map(|c| {
-                let mut part = EdgeScan::default();
+                let mut part = Vec::new();
                 for t in c * chunk..((c + 1) * chunk).min(nt) {
                     let r2 = self.radius2(points, t);
                     for k in 0..3 {
                         if self.inside(t, r2, points[self.opposite(t, k)]) {
-                            part.failing.push((t as u32, k as u8));
+                            part.push((t as u32, k as u8));
                         }
                     }
-                    part.inverted |= self.orientation(points, t) <= 0.0;
                 }
                 part
             })
             .collect();
-        let mut all = EdgeScan::default();
-        for part in parts {
-            all.failing.extend(part.failing);
-            all.inverted |= part.inverted;
-        }
-        all
+        parts.concat()
+    }
+
+    /// Whether some triangle is inverted (or flat), searched in parallel.
+    pub fn has_inverted(&self, points: &[Vec2]) -> bool {
+        let nt = self.triangles.len();
+        first_index(
+            0,
+            nt,
+            TRIANGLE_CHUNK,
+            || (),
+            |_, t| self.orientation(points, t) <= 0.0,
+        )
+        .is_some()
     }
 
     /// Lawson's flips, starting from the failing edges `queue` (in the
-    /// order of [`PeriodicDelaunay::scan`]), until every edge they reach is
+    /// order of [`PeriodicDelaunay::failing_edges`]), until every edge they reach is
     /// locally Delaunay; returns the number of flips and appends the two
     /// triangles of each flip to `touched`. `None` (and a triangulation
     /// that the caller must rebuild) when a flip would invert a triangle, a
@@ -189,7 +187,7 @@ impl PeriodicDelaunay {
 
     /// Whether every edge is locally Delaunay after flips that changed only
     /// the triangles `touched`, the rest having passed
-    /// [`PeriodicDelaunay::scan`]: only the edges of the touched triangles
+    /// [`PeriodicDelaunay::failing_edges`]: only the edges of the touched triangles
     /// can fail, tested from both sides. An edge of an untouched triangle
     /// whose neighbour is untouched has its scanned result, and a failing
     /// one would have been flipped, so this equals a full scan's answer.
