@@ -701,6 +701,9 @@ mod tests {
                 model.maintain_topology();
                 let fresh = PeriodicDelaunay::new(bx, &model.points).unwrap();
                 assert_eq!(triples(&model.delaunay), triples(&fresh));
+                // The rings traced again only around flipped triangles are
+                // those of a full rebuild, starting triangles included.
+                assert_eq!(model.rings, model.delaunay.corners_around_points().unwrap());
                 model.sanity_check().unwrap();
                 model.check_delaunay_brute_force().unwrap();
             }
