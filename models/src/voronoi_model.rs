@@ -210,6 +210,9 @@ impl VoronoiModel {
         repaired
     }
 
+    /// [`VoronoiModel::repair_by_flips`] with its list of flipped
+    /// triangles: the flips, then each corner cell's ring traced once (the
+    /// `retraced` marks are cleared again before returning).
     fn flip_and_retrace(&mut self, queue: Vec<(u32, u8)>, touched: &mut Vec<u32>) -> bool {
         let Some(flips) = self.delaunay.repair_by_flips(&self.points, queue, touched) else {
             return false;
