@@ -82,12 +82,22 @@ pub struct VoronoiModel {
     /// energy with respect to the triangle's circumcentre.
     #[serde(skip)]
     corner_gradients: CornerGradients,
-    /// Scratch of the flip repair: the flipped triangles, and which cells'
-    /// rings were traced again (all `false` between repairs).
+    /// Scratch of the Delaunay upkeep.
     #[serde(skip)]
+    upkeep: Upkeep,
+}
+
+/// Scratch of the Delaunay upkeep after a move, kept so that a step
+/// allocates nothing once the lists have grown.
+#[derive(Clone, Debug, Default)]
+struct Upkeep {
+    /// Failing edges per chunk of triangles, and all of them in order.
+    parts: Vec<Vec<(u32, u8)>>,
+    queue: Vec<(u32, u8)>,
+    /// The triangles of each flip.
     touched: Vec<u32>,
-    #[serde(skip)]
-    retraced: Vec<bool>,
+    /// The cells at their corners `(cell, triangle, corner)`, one each.
+    corners: Vec<(u32, u32, u8)>,
 }
 
 /// A 2-vector that cells write and triangles read in separate parallel
@@ -165,8 +175,7 @@ impl VoronoiModel {
             de_dh: Vec::new(),
             jacobians: Vec::new(),
             corner_gradients: CornerGradients::default(),
-            touched: Vec::new(),
-            retraced: Vec::new(),
+            upkeep: Upkeep::default(),
         };
         model.delaunay.sort_by_corner();
         model.rings = model
@@ -197,47 +206,35 @@ impl VoronoiModel {
         Ok(())
     }
 
-    /// Lawson's flips from the failing edges `queue` until every edge is
-    /// locally Delaunay (counted as `delaunay_flips`), and the rings of the
-    /// cells at the corners of the flipped triangles traced again (the only
-    /// rings a flip changes). `false` (and a triangulation that must be
-    /// rebuilt) when the flips cannot repair it.
-    fn repair_by_flips(&mut self, queue: Vec<(u32, u8)>) -> bool {
-        let mut touched = std::mem::take(&mut self.touched);
-        touched.clear();
-        let repaired = self.flip_and_retrace(queue, &mut touched);
-        self.touched = touched;
-        repaired
-    }
-
-    /// [`VoronoiModel::repair_by_flips`] with its list of flipped
-    /// triangles: the flips, then each corner cell's ring traced once (the
-    /// `retraced` marks are cleared again before returning).
-    fn flip_and_retrace(&mut self, queue: Vec<(u32, u8)>, touched: &mut Vec<u32>) -> bool {
-        let Some(flips) = self.delaunay.repair_by_flips(&self.points, queue, touched) else {
+    /// Lawson's flips from the failing edges in `upkeep.queue` until every
+    /// edge is locally Delaunay (counted as `delaunay_flips`), and the rings
+    /// of the cells at the corners of the flipped triangles traced again
+    /// (the only rings a flip changes). `false` (and a triangulation that
+    /// must be rebuilt) when the flips cannot repair it.
+    fn repair_by_flips(&mut self) -> bool {
+        let u = &mut self.upkeep;
+        u.touched.clear();
+        let Some(flips) = self
+            .delaunay
+            .repair_by_flips(&self.points, &mut u.queue, &mut u.touched)
+        else {
             return false;
         };
         self.flips += flips;
-        self.retraced.resize(self.points.len(), false);
-        let mut closed = true;
-        for &t in touched.iter() {
+        u.corners.clear();
+        for &t in &u.touched {
             let corners = self.delaunay.triangles[t as usize].corners;
-            for (k, &p) in corners.iter().enumerate() {
-                let p = p as usize;
-                if closed && !std::mem::replace(&mut self.retraced[p], true) {
-                    closed = self
-                        .delaunay
-                        .trace_ring(p, (t, k as u8), &mut self.rings[p])
-                        .is_ok();
-                }
+            u.corners.extend((0..3).map(|k| (corners[k], t, k as u8)));
+        }
+        u.corners.sort_unstable_by_key(|c| c.0);
+        u.corners.dedup_by_key(|c| c.0);
+        for &(p, t, k) in &u.corners {
+            let ring = &mut self.rings[p as usize];
+            if self.delaunay.trace_ring(p as usize, (t, k), ring).is_err() {
+                return false;
             }
         }
-        for &t in touched.iter() {
-            for p in self.delaunay.triangles[t as usize].corners {
-                self.retraced[p as usize] = false;
-            }
-        }
-        closed && self.delaunay.locally_delaunay(&self.points, touched)
+        self.delaunay.locally_delaunay(&self.points, &u.touched)
     }
 
     /// Each cell's velocity from `de_dh` and the Jacobians of its
@@ -376,20 +373,16 @@ impl Tissue for VoronoiModel {
             .with_min_len(TRIANGLE_CHUNK)
             .for_each(|(t, (g, jac))| {
                 *jac = corner_jacobians(delaunay, points, t);
-                let [c0, c1, c2] = delaunay.triangles[t].corners;
+                let c = delaunay.triangles[t].corners;
                 let slots = &gradients[t];
                 // The corners in ascending cell order (a sorting network).
-                let (mut i, mut j, mut k) = (0, 1, 2);
-                if c0 > c1 {
-                    (i, j) = (j, i);
+                let mut o = [0, 1, 2];
+                for (x, y) in [(0, 1), (1, 2), (0, 1)] {
+                    if c[o[x]] > c[o[y]] {
+                        o.swap(x, y);
+                    }
                 }
-                let c = [c0, c1, c2];
-                if c[j] > c2 {
-                    (j, k) = (k, j);
-                }
-                if c[i] > c[j] {
-                    (i, j) = (j, i);
-                }
+                let [i, j, k] = o;
                 *g = Vec2::zeros() + slots[i].load() + slots[j].load() + slots[k].load();
             });
         self.forces_through_triangles(propulsion, out);
@@ -414,9 +407,11 @@ impl Tissue for VoronoiModel {
     }
 
     fn maintain_topology(&mut self) {
-        let failing = self.delaunay.failing_edges(&self.points);
-        if failing.is_empty()
-            || (!self.delaunay.has_inverted(&self.points) && self.repair_by_flips(failing))
+        let u = &mut self.upkeep;
+        self.delaunay
+            .failing_edges(&self.points, &mut u.parts, &mut u.queue);
+        if u.queue.is_empty()
+            || (!self.delaunay.has_inverted(&self.points) && self.repair_by_flips())
         {
             return;
         }

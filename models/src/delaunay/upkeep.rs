@@ -112,29 +112,37 @@ impl PeriodicDelaunay {
         polygon::cross(p1 - p0, p2 - p0)
     }
 
-    /// The edges that fail the in-circle test, in triangle order (`(t, k)`
-    /// as [`PeriodicDelaunay::edge_fails`]): one parallel pass over the
-    /// triangles, in chunks joined in order, so the list is the serial
-    /// scan's.
-    pub fn failing_edges(&self, points: &[Vec2]) -> Vec<(u32, u8)> {
+    /// The edges that fail the in-circle test, into `queue` (cleared
+    /// first) in triangle order as `(t, k)` ([`PeriodicDelaunay::edge_fails`], the radius
+    /// computed once):
+    /// one parallel pass over chunks of triangles, each chunk into its own
+    /// list of `parts`, joined in order, so the list is the serial scan's.
+    /// The caller keeps `parts` and `queue`, so that a step allocates
+    /// nothing once they have grown.
+    pub fn failing_edges(
+        &self,
+        points: &[Vec2],
+        parts: &mut Vec<Vec<(u32, u8)>>,
+        queue: &mut Vec<(u32, u8)>,
+    ) {
         let nt = self.triangles.len();
         let chunk = TRIANGLE_CHUNK;
-        let parts: Vec<Vec<(u32, u8)>> = (0..nt.div_ceil(chunk))
-            .into_par_iter()
-            .map(|c| {
-                let mut part = Vec::new();
-                for t in c * chunk..((c + 1) * chunk).min(nt) {
-                    let r2 = self.radius2(points, t);
-                    for k in 0..3 {
-                        if self.inside(t, r2, points[self.opposite(t, k)]) {
-                            part.push((t as u32, k as u8));
-                        }
+        parts.resize_with(nt.div_ceil(chunk), Vec::new);
+        parts.par_iter_mut().enumerate().for_each(|(c, part)| {
+            part.clear();
+            for t in c * chunk..((c + 1) * chunk).min(nt) {
+                let r2 = self.radius2(points, t);
+                for k in 0..3 {
+                    if self.inside(t, r2, points[self.opposite(t, k)]) {
+                        part.push((t as u32, k as u8));
                     }
                 }
-                part
-            })
-            .collect();
-        parts.concat()
+            }
+        });
+        queue.clear();
+        for part in parts.iter() {
+            queue.extend_from_slice(part);
+        }
     }
 
     /// Whether some triangle is inverted (or flat), searched in parallel.
@@ -151,16 +159,16 @@ impl PeriodicDelaunay {
     }
 
     /// Lawson's flips, starting from the failing edges `queue` (in the
-    /// order of [`PeriodicDelaunay::failing_edges`]), until every edge they reach is
-    /// locally Delaunay; returns the number of flips and appends the two
-    /// triangles of each flip to `touched`. `None` (and a triangulation
+    /// order of [`PeriodicDelaunay::failing_edges`]; used up), until every
+    /// edge they reach is locally Delaunay; returns the number of flips and
+    /// appends the two triangles of each flip to `touched`. `None` (and a triangulation
     /// that the caller must rebuild) when a flip would invert a triangle, a
     /// flip would touch a triangle twice (tiny periodic systems), or it
     /// does not converge. The caller refuses inverted triangles before.
     pub fn repair_by_flips(
         &mut self,
         points: &[Vec2],
-        mut queue: Vec<(u32, u8)>,
+        queue: &mut Vec<(u32, u8)>,
         touched: &mut Vec<u32>,
     ) -> Option<u64> {
         let nt = self.triangles.len();
