@@ -261,3 +261,36 @@ fn analyze_follows_the_tracers_of_a_cycling_run() {
         .collect::<std::collections::BTreeSet<_>>();
     assert!(sizes.len() > 1, "every frame has {sizes:?} cells");
 }
+
+/// A regression on a state the protocol meets: `configs/tvm.toml` at
+/// tau_delta = 30, seed 6, failed at step 1805 (t = 18.05) when the run's
+/// fold repair flipped an edge of a folded cell and turned its folded
+/// neighbour, a daughter born 14 steps before, inside out (a quadrilateral
+/// of area -0.006 that no T1 reaches). The repair now refuses flips that
+/// invert a cell that is not dying, and the run passes that step with full
+/// checks every 100 steps and at the end. (Any change of this trajectory
+/// can make it pass for other reasons: the hand-built test of two adjacent
+/// folds in `tissue_models` is the general check.)
+#[test]
+fn the_tvm_at_tau_delta_30_seed_6_passes_the_step_that_inverted_a_daughter() {
+    let mut scene = Scene::from_file(
+        std::path::Path::new("configs/tvm.toml"),
+        &[
+            "cycling.tau_delta=30".into(),
+            "run.duration=19".into(),
+            "run.sanity_every=100".into(),
+            "seed=6".into(),
+        ],
+    )
+    .unwrap();
+    scene.observe = Default::default();
+    let mut sim = Simulation::new(&scene).unwrap();
+    sim.relax(&mut |_| {}).unwrap();
+    let outcome = sim.run(&mut |_| tissue::dynamics::Control::Continue);
+    assert!(
+        outcome.is_ok(),
+        "{:?}",
+        outcome.err().map(|e| e.to_string())
+    );
+    assert!(sim.cycling().unwrap().log().len() > 300);
+}

@@ -112,7 +112,8 @@ impl VertexModel {
         // A fold can need two exchanges (two vertices of a collapsing wedge
         // crossed): passes go on while they repair something, four at most.
         for _ in 0..4 {
-            let pass = self.mesh.fold_repair_pass(self.t1.lambda, in_run);
+            let a0 = in_run.then_some(self.targets.a0.as_slice());
+            let pass = self.mesh.fold_repair_pass(self.t1.lambda, a0);
             self.repairs += pass.repaired;
             self.crossing_repairs += pass.at_crossing;
             self.unresolved = pass.failed;

@@ -374,7 +374,7 @@ mod tests {
                 continue;
             }
             folded += 1;
-            let pass = mesh.fold_repair_pass(2.0, true);
+            let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
             let (repaired, failed) = (pass.repaired, pass.failed);
             assert_eq!((repaired, failed), (1, 0), "seed {seed}");
             mesh.sanity_check().unwrap();
@@ -417,13 +417,13 @@ mod tests {
                     }
                     folded += 1;
                     let mut relaxation = mesh.clone();
-                    if relaxation.fold_repair_pass(2.0, false).failed == 0
+                    if relaxation.fold_repair_pass(2.0, None).failed == 0
                         && relaxation.sanity_check().is_err()
                     {
                         partial += 1;
                     }
                     let before = mesh.clone();
-                    let pass = mesh.fold_repair_pass(2.0, true);
+                    let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
                     let (r, failed) = (pass.repaired, pass.failed);
                     if failed == 0 {
                         assert!(
@@ -482,12 +482,11 @@ mod tests {
                     folded += 1;
                     let before = mesh.clone();
                     let mut plain = mesh.clone();
-                    if plain.fold_repair_pass(2.0, false).failed == 0
-                        && plain.sanity_check().is_ok()
+                    if plain.fold_repair_pass(2.0, None).failed == 0 && plain.sanity_check().is_ok()
                     {
                         without += 1;
                     }
-                    let pass = mesh.fold_repair_pass(2.0, true);
+                    let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
                     let (r, failed) = (pass.repaired, pass.failed);
                     placed += pass.at_crossing;
                     if failed == 0 && mesh.sanity_check().is_ok() {
@@ -503,6 +502,91 @@ mod tests {
         assert!(
             folded >= 1000 && 10 * repaired >= 12 * without,
             "{repaired} ({without}) of {folded}"
+        );
+    }
+
+    /// Signed area of every cell.
+    fn signed_areas(mesh: &super::VertexMesh) -> Vec<f64> {
+        let mut poly = Vec::new();
+        (0..mesh.n_cells())
+            .map(|a| {
+                mesh.cell_polygon(a, &mut poly);
+                crate::polygon::area(&poly)
+            })
+            .collect()
+    }
+
+    /// Two folds side by side, the state that failed the AVM and the TVM at
+    /// tau_delta = 30 after the run's repair was made strict: a needle
+    /// corner of cell `a` (as in the test above) and a second one on the
+    /// neighbour across `a`'s edge after it. A partial repair of one fold,
+    /// which may leave its cells folded, once turned the other folded cell
+    /// inside out (a quadrilateral of area -0.006 in `tvm` seed 6: no T1
+    /// reaches it again). The run's repair never makes a cell of positive
+    /// signed area negative; relaxation's does (measured over seeds 0..6:
+    /// in 505 of 1870 folded meshes), so the check is not vacuous; without
+    /// the run's veto on the partial repair, or on the double flip, this
+    /// test fails (checked for each).
+    #[test]
+    fn fold_repair_of_two_adjacent_folds_never_turns_a_cell_inside_out() {
+        let (mut folded, mut inverted_by_relaxation) = (0, 0);
+        for seed in 0..6 {
+            let base = voronoi_mesh(60, seed);
+            let bx = base.periodic_box();
+            for a in (0..base.n_cells()).filter(|&a| base.cell(a).len() >= 5) {
+                let c = base.cell(a).to_vec();
+                let n = c.len();
+                for m in 0..n {
+                    let mut moved = base.positions().to_vec();
+                    let needle = |cell: &[u32], m: usize, moved: &mut Vec<Vec2>| {
+                        let n = cell.len();
+                        let [p, v, w, q] = [n - 1, 0, 1, 2].map(|d| cell[(m + d) % n] as usize);
+                        let x = moved[w] + bx.delta(moved[w], moved[q]) / 3.0;
+                        let from_p = bx.delta(moved[p], x);
+                        moved[v] = bx.wrap(x + 0.3 * from_p);
+                    };
+                    needle(&c, m, &mut moved);
+                    // The neighbour across the edge after the moved corner.
+                    let (w, q) = (c[(m + 1) % n], c[(m + 2) % n]);
+                    let Some(b) = (0..base.n_cells()).find(|&x| {
+                        let cx = base.cell(x);
+                        x != a && cx.len() >= 5 && cx.contains(&w) && cx.contains(&q)
+                    }) else {
+                        continue;
+                    };
+                    let cb = base.cell(b).to_vec();
+                    let mb = cb.iter().position(|&x| x == q).unwrap_or(0);
+                    needle(&cb, mb, &mut moved);
+                    let mut mesh = base.clone();
+                    mesh.set_positions(&moved);
+                    if mesh.check_geometry().is_ok() {
+                        continue;
+                    }
+                    folded += 1;
+                    let before = signed_areas(&mesh);
+                    let mut relaxation = mesh.clone();
+                    relaxation.fold_repair_pass(2.0, None);
+                    let after = signed_areas(&relaxation);
+                    if before
+                        .iter()
+                        .zip(&after)
+                        .any(|(&x, &y)| x > 0.0 && y <= 0.0)
+                    {
+                        inverted_by_relaxation += 1;
+                    }
+                    mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+                    for (x, (&s, &t)) in before.iter().zip(&signed_areas(&mesh)).enumerate() {
+                        assert!(
+                            s <= 0.0 || t > 0.0,
+                            "seed {seed} cell {a} corner {m}: cell {x} turned inside out ({s} -> {t})"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(
+            folded >= 500 && inverted_by_relaxation > 0,
+            "{inverted_by_relaxation} of {folded}"
         );
     }
 

@@ -38,7 +38,7 @@ use super::cell_lists::replace;
 use super::sanity::self_intersection;
 use super::VertexMesh;
 use crate::par::first_index;
-use crate::polygon::cross;
+use crate::polygon::{self, cross};
 use crate::Vec2;
 
 /// Vertices per parallel task of the searches of the T1 and fold passes
@@ -201,7 +201,8 @@ impl VertexMesh {
     /// by a parallel search on the current state: the pass is the serial
     /// one, bit for bit.
     ///
-    /// `in_run` (the scheduled passes of the run proper) prefers whole
+    /// `in_run` (the scheduled passes of the run proper, with the cells'
+    /// target areas, zero for a dying cell) prefers whole
     /// repairs: flips that leave all four of their cells valid, the folded
     /// one among them, are tried first, in the order of the partial ones (so
     /// that where the first acceptable flip was whole, it is still the one
@@ -211,12 +212,15 @@ impl VertexMesh {
     /// short (0.06 or 0.1): a corner driven past the far end of the next
     /// edge, whose long middle edge (0.19 measured) folds a neighbour when
     /// rotated. Partial repairs come last and never leave a triangle
-    /// invalid: a flip that turned a folded quadrilateral into an inverted
-    /// triangle used to count as a repair and leave a cell no T1 can reach
-    /// (the failures of the AVM at tau_delta = 30). Relaxation passes as
+    /// invalid or any cell inverted: a flip that turned a folded
+    /// quadrilateral into an inverted triangle used to count as a repair and
+    /// leave a cell no T1 can reach (the failures of the AVM at
+    /// tau_delta = 30), and so did one that repaired a cell by turning its
+    /// folded neighbour inside out (the last two); the double flip keeps the
+    /// same rule. Relaxation passes as
     /// before (partial repairs first), so that every relaxed state, and
     /// every run that meets no fold a whole repair misses, is what it was.
-    pub fn fold_repair_pass(&mut self, lambda: f64, in_run: bool) -> FoldRepairs {
+    pub fn fold_repair_pass(&mut self, lambda: f64, in_run: Option<&[f64]>) -> FoldRepairs {
         let (mut repaired, mut failed, mut at_crossing) = (0, 0, 0);
         let stride = self.stride;
         let mut poly = Vec::new();
@@ -262,11 +266,12 @@ impl VertexMesh {
                     })
                 })
             };
-            let done = if in_run {
+            let done = if let Some(a0) = in_run {
                 // Whole repairs first, in the order of the partial ones
                 // (so that where the first partial one was whole, it is
                 // the one taken), then the far edge and the exchange at the
-                // crossing; partial repairs last, never to a triangle.
+                // crossing; partial repairs last, never to an invalid
+                // triangle or an inverted cell.
                 let far = (2 * (l - k) == n && count == 1).then(|| edge(l + 1));
                 // Where the two edges cross (they do: `self_intersection`).
                 let crossing = {
@@ -290,11 +295,11 @@ impl VertexMesh {
                         at_crossing += u64::from(placed);
                         placed
                     })
-                    || rotated(self, &middle, Veto::FoldsAValidCellOrATriangle)
+                    || rotated(self, &middle, Veto::FoldsAValidCellOrInvertsOne(a0))
             } else {
                 rotated(self, &middle, Veto::FoldsAValidCell)
             };
-            if done || (middle.len() == 2 && self.double_flip(a, &middle, lambda)) {
+            if done || (middle.len() == 2 && self.double_flip(a, &middle, lambda, in_run)) {
                 repaired += 1;
             } else {
                 failed += 1;
@@ -325,8 +330,16 @@ impl VertexMesh {
     /// through a non-adjacent edge of its cell, two edges away): both T1s,
     /// in either order, each rotation sense and a few length factors, with
     /// the cells around checked only at the end. Accepted when cell `a` is
-    /// repaired and every cell around that was valid still is.
-    fn double_flip(&mut self, a: usize, middle: &[(usize, usize)], lambda: f64) -> bool {
+    /// repaired and every cell around that was valid still is; `in_run`
+    /// (the target areas): and every cell around of positive signed area
+    /// still has one, but for dying cells (removed at once when inverted).
+    fn double_flip(
+        &mut self,
+        a: usize,
+        middle: &[(usize, usize)],
+        lambda: f64,
+        in_run: Option<&[f64]>,
+    ) -> bool {
         // Everything two flips here can change: the ends of both edges and
         // their neighbours (the only vertices whose lists or positions a
         // flip edits), and every cell of those (measured: undoing by a copy
@@ -346,9 +359,18 @@ impl VertexMesh {
         around.sort_unstable();
         around.dedup();
         let mut poly = Vec::new();
-        let valid: Vec<(u32, bool)> = around
+        // Each cell around: valid before, and (in the run) of positive
+        // signed area before, which it must keep.
+        let valid: Vec<(u32, bool, bool)> = around
             .iter()
-            .map(|&x| (x, self.check_cell(x as usize, &mut poly).is_ok()))
+            .map(|&x| {
+                let was = self.check_cell(x as usize, &mut poly).is_ok();
+                (
+                    x,
+                    was,
+                    keeps_positive(in_run, x) && self.positive_area(x as usize, &mut poly),
+                )
+            })
             .collect();
         for order in [[0, 1], [1, 0]] {
             for s1 in [1.0, -1.0] {
@@ -365,8 +387,9 @@ impl VertexMesh {
                                 .flip_edge_as(i2, j2, rotated, &[s2], Veto::Nothing)
                                 .is_ok()
                             && self.check_cell(a, &mut poly).is_ok()
-                            && valid.iter().all(|&(x, was)| {
-                                !was || self.check_cell(x as usize, &mut poly).is_ok()
+                            && valid.iter().all(|&(x, was, keeps)| {
+                                (!was || self.check_cell(x as usize, &mut poly).is_ok())
+                                    && (!keeps || self.positive_area(x as usize, &mut poly))
                             });
                         if ok {
                             return true;
@@ -495,10 +518,14 @@ impl VertexMesh {
                 Veto::LeavesAnInvalidCell => cells
                     .iter()
                     .all(|&x| self.check_cell(x as usize, &mut poly).is_ok()),
-                Veto::FoldsAValidCellOrATriangle => {
+                Veto::FoldsAValidCellOrInvertsOne(a0) => {
                     cells.iter().zip(was_valid).all(|(&x, valid)| {
-                        !(valid || self.cell_len[x as usize] == 3)
-                            || self.check_cell(x as usize, &mut poly).is_ok()
+                        if valid || self.cell_len[x as usize] == 3 {
+                            self.check_cell(x as usize, &mut poly).is_ok()
+                        } else {
+                            !keeps_positive(Some(a0), x)
+                                || self.positive_area(x as usize, &mut poly)
+                        }
                     })
                 }
             };
@@ -508,6 +535,13 @@ impl VertexMesh {
         }
         self.restore_local(saved);
         Err(T1Refusal::WouldFold)
+    }
+
+    /// Whether cell `a`'s signed area is positive (a folded cell may be
+    /// valid again once the motion unfolds it; an inverted one is not).
+    fn positive_area(&self, a: usize, poly: &mut Vec<Vec2>) -> bool {
+        self.cell_polygon(a, poly);
+        polygon::area(poly) > 0.0
     }
 
     /// Copies of the cell lists of `cells` and the per-vertex data of
@@ -579,9 +613,15 @@ enum Placement {
     At { mid: Vec2, half_length: f64 },
 }
 
+/// Whether the run's repair must keep cell `x`'s signed area positive:
+/// in the run (`a0`, the target areas), unless the cell is dying.
+fn keeps_positive(a0: Option<&[f64]>, x: u32) -> bool {
+    a0.is_some_and(|a0| a0[x as usize] != 0.0)
+}
+
 /// Which rotation senses of a flip are refused.
 #[derive(Clone, Copy)]
-enum Veto {
+enum Veto<'a> {
     /// None: the first sense is taken whatever it does.
     Nothing,
     /// A sense that folds one of the four cells that was valid before
@@ -590,9 +630,16 @@ enum Veto {
     FoldsAValidCell,
     /// A sense that leaves any of the four cells invalid.
     LeavesAnInvalidCell,
-    /// [`Veto::FoldsAValidCell`], or leaves a triangle invalid (no T1 can
-    /// reach an inverted triangle again).
-    FoldsAValidCellOrATriangle,
+    /// [`Veto::FoldsAValidCell`], or leaves a triangle invalid or any of the
+    /// four cells but a dying one (target area zero in the slice of target
+    /// areas) inverted (negative signed area): no T1 can reach an inverted
+    /// triangle again, and a folded cell turned inside out by a repair of
+    /// its neighbour was the last failure of the AVM and TVM at
+    /// tau_delta = 30. A dying cell that a repair inverts is removed at
+    /// once (its area is below `a_min`); refusing those flips left folds
+    /// open (measured: `tissue stability`'s cycling rows fell from 0.054
+    /// to 0.029).
+    FoldsAValidCellOrInvertsOne(&'a [f64]),
 }
 
 /// The bookkeeping of one T1 pass.
