@@ -58,4 +58,4 @@ pub type Vec2 = nalgebra::Vector2<f64>;
 pub use error::{CyclingRefusal, MeshError, ModelError};
 pub use model::Model;
 pub use periodic_box::PeriodicBox;
-pub use tissue::{Division, Snapshot, Tissue};
+pub use tissue::{Division, LocalMoves, Snapshot, Tissue};

@@ -4,7 +4,7 @@
 //! trait's, forwarded to the model inside.
 
 use crate::error::{CyclingRefusal, ModelError};
-use crate::tissue::{Division, Snapshot, Tissue};
+use crate::tissue::{Division, LocalMoves, Snapshot, Tissue};
 use crate::vertex_model::VertexModel;
 use crate::voronoi_model::VoronoiModel;
 use crate::{PeriodicBox, Vec2};
@@ -37,6 +37,18 @@ impl From<VertexModel> for Model {
 impl From<VoronoiModel> for Model {
     fn from(m: VoronoiModel) -> Self {
         Model::Voronoi(m)
+    }
+}
+
+impl Model {
+    /// The model's moves of a few cells at a time, when it has them (the
+    /// Voronoi model; the vertex models' cells share vertices, and their
+    /// stiff moments are handled by the T1 protocol, not the step).
+    pub fn local_moves(&mut self) -> Option<&mut dyn LocalMoves> {
+        match self {
+            Model::Vertex(_) => None,
+            Model::Voronoi(m) => Some(m),
+        }
     }
 }
 

@@ -122,3 +122,29 @@ pub trait Tissue: Send {
     /// on its shortest edges, then merges its three vertices.
     fn remove(&mut self, cell: usize) -> Result<Vec2, CyclingRefusal>;
 }
+
+/// Moves of a few cells at a time, for a model whose step can be cut
+/// where only a few cells are stiff (the SPV's dying cells): the shared
+/// layer moves the rest of the tissue once and these cells in short moves.
+/// Everything here touches only the cells named and what is around them.
+pub trait LocalMoves {
+    /// `cells` and their neighbours (the cells sharing a triangle or an
+    /// edge with one of them), sorted and distinct, into `out`.
+    fn with_neighbours(&self, cells: &[usize], out: &mut Vec<usize>);
+    /// The velocities of `cells` (sorted, distinct) into their entries of
+    /// `out` (indexed by cell; the others untouched), equal bit for bit to
+    /// those of [`Tissue::velocities`] in the same state.
+    fn velocities_of(&mut self, cells: &[usize], propulsion: Option<&[Vec2]>, out: &mut [Vec2]);
+    /// Moves `cells` (sorted, distinct) by their entries of `displacement`
+    /// (indexed by cell), the others not, and restores the topology's
+    /// invariants; `Ok(false)`, nothing moved, when the move would turn a
+    /// triangle over and `may_rebuild` is false (a shorter move needs only
+    /// flips: a rebuild costs a whole triangulation). Fails if a position
+    /// is not finite.
+    fn displace_cells(
+        &mut self,
+        cells: &[usize],
+        displacement: &[Vec2],
+        may_rebuild: bool,
+    ) -> Result<bool, ModelError>;
+}

@@ -23,6 +23,8 @@ use crate::{PeriodicBox, Vec2};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+mod local;
+
 /// Cells per parallel task of the per-cell passes.
 const CELL_CHUNK: usize = 256;
 
@@ -85,6 +87,9 @@ pub struct VoronoiModel {
     /// Scratch of the Delaunay upkeep.
     #[serde(skip)]
     upkeep: Upkeep,
+    /// Scratch of the moves of a few cells ([`local`]).
+    #[serde(skip)]
+    local: local::Local,
 }
 
 /// Scratch of the Delaunay upkeep after a move, kept so that a step
@@ -146,6 +151,30 @@ fn corner_jacobians(delaunay: &PeriodicDelaunay, points: &[Vec2], t: usize) -> [
     [ja, jb, jc]
 }
 
+/// Pass 2 for triangle `t`: `dE/dh` (the slots of its three corners
+/// summed in ascending cell order, the order of a loop over cells, which
+/// the one-threaded code of earlier versions had) and the Jacobians of its
+/// circumcentre.
+fn triangle_terms(
+    delaunay: &PeriodicDelaunay,
+    points: &[Vec2],
+    gradients: &[[SharedVec2; 3]],
+    t: usize,
+) -> (Vec2, [[[f64; 2]; 2]; 3]) {
+    let c = delaunay.triangles[t].corners;
+    let slots = &gradients[t];
+    // The corners in ascending cell order (a sorting network).
+    let mut o = [0, 1, 2];
+    for (x, y) in [(0, 1), (1, 2), (0, 1)] {
+        if c[o[x]] > c[o[y]] {
+            o.swap(x, y);
+        }
+    }
+    let [i, j, k] = o;
+    let g = Vec2::zeros() + slots[i].load() + slots[j].load() + slots[k].load();
+    (g, corner_jacobians(delaunay, points, t))
+}
+
 impl VoronoiModel {
     /// The Voronoi model of `points` with uniform targets `a0`, `p0`, whose
     /// divisions put the daughter centres `division_distance` apart.
@@ -176,6 +205,7 @@ impl VoronoiModel {
             jacobians: Vec::new(),
             corner_gradients: CornerGradients::default(),
             upkeep: Upkeep::default(),
+            local: local::Local::default(),
         };
         model.delaunay.sort_by_corner();
         model.rings = model
@@ -241,19 +271,63 @@ impl VoronoiModel {
     /// triangles, plus its self-propulsion (in parallel, one cell per
     /// element).
     fn forces_through_triangles(&self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
-        let (rings, de_dh, jacobians) = (&self.rings, &self.de_dh, &self.jacobians);
         out.par_iter_mut()
             .enumerate()
             .with_min_len(CELL_CHUNK)
-            .for_each(|(a, v)| {
-                let mut f = Vec2::zeros();
-                for &(t, k) in &rings[a] {
-                    let g = de_dh[t as usize];
-                    let j = jacobians[t as usize][k as usize];
-                    f -= Vec2::new(j[0][0] * g.x + j[1][0] * g.y, j[0][1] * g.x + j[1][1] * g.y);
-                }
-                *v = f + propulsion.map_or(Vec2::zeros(), |p| p[a]);
-            });
+            .for_each(|(a, v)| *v = self.velocity_of(a, propulsion));
+    }
+
+    /// Pass 3 for cell `a`: its force through its triangles (their `de_dh`
+    /// and Jacobians, current), plus its self-propulsion.
+    fn velocity_of(&self, a: usize, propulsion: Option<&[Vec2]>) -> Vec2 {
+        let mut f = Vec2::zeros();
+        for &(t, k) in &self.rings[a] {
+            let g = self.de_dh[t as usize];
+            let j = self.jacobians[t as usize][k as usize];
+            f -= Vec2::new(j[0][0] * g.x + j[1][0] * g.y, j[0][1] * g.x + j[1][1] * g.y);
+        }
+        f + propulsion.map_or(Vec2::zeros(), |p| p[a])
+    }
+
+    /// Pass 1 for cell `a`: its polygon, pressure and tension, and the
+    /// gradient of its energy with respect to each of its vertices, written
+    /// to that triangle corner's slot. `stack` holds the polygon; a cell
+    /// with more sides than it has uses `heap`.
+    fn write_corner_gradients(&self, a: usize, stack: &mut [Vec2; 32], heap: &mut Vec<Vec2>) {
+        let ring = &self.rings[a];
+        let len = ring.len();
+        let poly: &mut [Vec2] = if len <= stack.len() {
+            &mut stack[..len]
+        } else {
+            heap.resize(len, Vec2::zeros());
+            heap
+        };
+        for (v, &(t, _)) in poly.iter_mut().zip(ring) {
+            *v = self.periodic_box.delta(
+                self.points[a],
+                self.delaunay.triangles[t as usize].circumcentre,
+            );
+        }
+        let area = polygon::area(poly);
+        let perimeter = polygon::perimeter(poly);
+        let ta = 2.0 * self.shape.ka * (area - self.targets.a0[a]);
+        let tp = 2.0 * self.shape.kp * (perimeter - self.targets.p0[a]);
+        let gradients = &self.corner_gradients.0;
+        for (m, &(t, k)) in ring.iter().enumerate() {
+            let prev = poly[if m == 0 { len - 1 } else { m - 1 }];
+            let next = poly[if m + 1 == len { 0 } else { m + 1 }];
+            gradients[t as usize][k as usize].store(
+                ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, poly[m], next),
+            );
+        }
+    }
+
+    /// Sizes the per-triangle scratch of the force passes.
+    fn size_force_scratch(&mut self) {
+        let nt = self.delaunay.triangles.len();
+        self.de_dh.resize(nt, Vec2::zeros());
+        self.jacobians.resize(nt, [[[0.0; 2]; 2]; 3]);
+        self.corner_gradients.0.resize_with(nt, Default::default);
     }
 
     /// Area of cell `a`'s Voronoi polygon.
@@ -325,66 +399,27 @@ impl Tissue for VoronoiModel {
         // order (the order of a loop over cells, which the one-threaded code
         // of earlier versions had); (3) per cell, the force through its
         // triangles.
-        let nt = self.delaunay.triangles.len();
         let n = self.points.len();
-        self.de_dh.resize(nt, Vec2::zeros());
-        self.jacobians.resize(nt, [[[0.0; 2]; 2]; 3]);
-        self.corner_gradients.0.resize_with(nt, Default::default);
-        let (bx, points, rings, delaunay) =
-            (self.periodic_box, &self.points, &self.rings, &self.delaunay);
-        let (shape, targets, gradients) = (self.shape, &self.targets, &self.corner_gradients.0);
+        self.size_force_scratch();
+        let model = &*self;
         (0..n.div_ceil(CELL_CHUNK))
             .into_par_iter()
             .for_each(|chunk| {
-                // One polygon buffer per chunk of cells (on the stack; a cell
-                // with more sides than it holds gets a heap buffer).
+                // One polygon buffer per chunk of cells.
                 let mut stack = [Vec2::zeros(); 32];
                 let mut heap = Vec::new();
                 for a in chunk * CELL_CHUNK..((chunk + 1) * CELL_CHUNK).min(n) {
-                    let ring = &rings[a];
-                    let len = ring.len();
-                    let poly: &mut [Vec2] = if len <= stack.len() {
-                        &mut stack[..len]
-                    } else {
-                        heap.resize(len, Vec2::zeros());
-                        &mut heap
-                    };
-                    for (v, &(t, _)) in poly.iter_mut().zip(ring) {
-                        *v = bx.delta(points[a], delaunay.triangles[t as usize].circumcentre);
-                    }
-                    let area = polygon::area(poly);
-                    let perimeter = polygon::perimeter(poly);
-                    let ta = 2.0 * shape.ka * (area - targets.a0[a]);
-                    let tp = 2.0 * shape.kp * (perimeter - targets.p0[a]);
-                    for (m, &(t, k)) in ring.iter().enumerate() {
-                        let prev = poly[if m == 0 { len - 1 } else { m - 1 }];
-                        let next = poly[if m + 1 == len { 0 } else { m + 1 }];
-                        gradients[t as usize][k as usize].store(
-                            ta * area_gradient(prev, next)
-                                + tp * perimeter_gradient(prev, poly[m], next),
-                        );
-                    }
+                    model.write_corner_gradients(a, &mut stack, &mut heap);
                 }
             });
+        let (delaunay, points, gradients) =
+            (&self.delaunay, &self.points, &self.corner_gradients.0);
         self.de_dh
             .par_iter_mut()
             .zip(self.jacobians.par_iter_mut())
             .enumerate()
             .with_min_len(TRIANGLE_CHUNK)
-            .for_each(|(t, (g, jac))| {
-                *jac = corner_jacobians(delaunay, points, t);
-                let c = delaunay.triangles[t].corners;
-                let slots = &gradients[t];
-                // The corners in ascending cell order (a sorting network).
-                let mut o = [0, 1, 2];
-                for (x, y) in [(0, 1), (1, 2), (0, 1)] {
-                    if c[o[x]] > c[o[y]] {
-                        o.swap(x, y);
-                    }
-                }
-                let [i, j, k] = o;
-                *g = Vec2::zeros() + slots[i].load() + slots[j].load() + slots[k].load();
-            });
+            .for_each(|(t, (g, jac))| (*g, *jac) = triangle_terms(delaunay, points, gradients, t));
         self.forces_through_triangles(propulsion, out);
     }
 
@@ -595,7 +630,7 @@ mod tests {
     use crate::delaunay::circumcentre;
     use rand::{Rng, SeedableRng};
 
-    fn random_points(n: usize, seed: u64) -> (PeriodicBox, Vec<Vec2>) {
+    pub(super) fn random_points(n: usize, seed: u64) -> (PeriodicBox, Vec<Vec2>) {
         let l = (n as f64).sqrt();
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let pts = (0..n)
@@ -666,7 +701,7 @@ mod tests {
 
     /// Canonical corner triples of a triangulation (each rotated to start at
     /// its smallest corner), sorted.
-    fn triples(d: &PeriodicDelaunay) -> Vec<[u32; 3]> {
+    pub(super) fn triples(d: &PeriodicDelaunay) -> Vec<[u32; 3]> {
         let mut v: Vec<[u32; 3]> = d
             .triangles
             .iter()

@@ -11,7 +11,12 @@
 //!   (T1s, Delaunay repair) is maintained after the whole step.
 //! * The displacement cap (`run.max_move`): a step whose largest move exceeds
 //!   the cap is split into equal Euler sub-steps, its noise increments by a
-//!   Brownian bridge ([`super::bridge`]).
+//!   Brownian bridge ([`super::bridge`]). Where the model can move a few
+//!   cells at a time (the SPV, [`tissue_models::LocalMoves`]), only the fast
+//!   cells and their neighbours are cut: the rest of the tissue makes the
+//!   unsplit Euler move, then the block its capped moves (a dying SPV cell
+//!   used to split the whole tissue's step into ~45 moves; measured in
+//!   `benchmarks/results/extreme-cycling.md`).
 
 use super::bridge::{split, BridgeOf, MAX_SUBSTEPS};
 use super::simulation::Simulation;
@@ -112,7 +117,11 @@ impl Simulation {
                 .fold(0.0, f64::max);
             let m = ((largest / max_move).ceil() as u64).clamp(1, MAX_SUBSTEPS);
             if m > 1 {
-                return self.advance_split(step, m);
+                return if self.stiff_block(max_move) {
+                    self.advance_block(step)
+                } else {
+                    self.advance_split(step, m)
+                };
             }
         }
         self.state.model.displace(&self.scratch.displacement)?;
@@ -139,6 +148,99 @@ impl Simulation {
             );
             self.state.model.displace(&self.scratch.displacement)?;
         }
+        self.finish_step(step)
+    }
+
+    /// Whether the model can move a few cells alone; if so, the cells whose
+    /// move exceeds `max_move` and their neighbours into `scratch.block`,
+    /// for [`Simulation::advance_block`]. (Measured at tau_delta = 30,
+    /// N = 300: leaving blocks of more than a quarter of the tissue to the
+    /// whole split cost 36.9 us per cell-step, moving every block alone
+    /// 12.9.)
+    fn stiff_block(&mut self, max_move: f64) -> bool {
+        let Some(local) = self.state.model.local_moves() else {
+            return false;
+        };
+        let s = &mut self.scratch;
+        s.fast.clear();
+        s.fast.extend(
+            s.displacement
+                .iter()
+                .enumerate()
+                .filter(|(_, d)| d.norm() > max_move)
+                .map(|(a, _)| a),
+        );
+        local.with_neighbours(&s.fast, &mut s.block);
+        true
+    }
+
+    /// Step `step` with its stiff block cut (`scratch.block`, from
+    /// [`Simulation::stiff_block`]): every other cell makes the unsplit Euler
+    /// move (the forces and noise of the step's start), then the block moves
+    /// alone in Euler moves none of which goes further than the cap at the
+    /// velocities it starts from (the first with the step's start
+    /// velocities, as in the whole split) or turns a triangle over (halved
+    /// until it does not: flips are cheap, a rebuild is a whole
+    /// triangulation), each taking its share of the
+    /// step's noise increment in proportion to time (a linear path, exact in
+    /// sum). The polarities turn once, as in the unsplit step.
+    fn advance_block(&mut self, step: u64) -> Result<(), ModelError> {
+        let dt = self.scene.run.dt;
+        let max_move = self.scene.run.max_move;
+        let k = self.scene.run.noise_substeps;
+        let noise: Option<Vec<Vec2>> = self.thermal.as_ref().map(|t| {
+            let mut xi = vec![Vec2::zeros(); self.state.model.n_dof()];
+            t.add_noise(step, dt, k, &mut xi);
+            xi
+        });
+        let s = &mut self.scratch;
+        for &a in &s.block {
+            s.displacement[a] = Vec2::zeros();
+        }
+        self.state.model.displace(&s.displacement)?;
+        let propulsion = self.state.drive.as_ref().map(|d| d.propulsion());
+        let Some(local) = self.state.model.local_moves() else {
+            unreachable!("stiff_block found the model's local moves");
+        };
+        let floor = dt / (MAX_SUBSTEPS * MAX_SUBSTEPS) as f64;
+        let (mut left, mut moves) = (dt, 0);
+        while left > 0.0 {
+            if moves > 0 {
+                local.velocities_of(&s.block, propulsion, &mut s.velocity);
+            }
+            let fastest = s
+                .block
+                .iter()
+                .map(|&a| s.velocity[a].norm())
+                .fold(0.0, f64::max);
+            let mut tau = if fastest * left > max_move {
+                (max_move / fastest).max(floor).min(left)
+            } else {
+                left
+            };
+            // A move that would turn a triangle over is halved until only
+            // flips are needed (or it reaches the floor, and the model
+            // rebuilds its triangulation).
+            loop {
+                for &a in &s.block {
+                    s.predicted[a] = s.velocity[a] * tau
+                        + noise
+                            .as_ref()
+                            .map_or(Vec2::zeros(), |xi| xi[a] * (tau / dt));
+                }
+                if local.displace_cells(&s.block, &s.predicted, tau <= floor)? {
+                    break;
+                }
+                tau = (0.5 * tau).max(floor);
+            }
+            left -= tau;
+            moves += 1;
+        }
+        if let Some(d) = self.state.drive.as_mut() {
+            d.advance(step, dt, k, self.state.model.cell_tags());
+        }
+        self.state.split.capped_steps += 1;
+        self.state.split.substeps += moves;
         self.finish_step(step)
     }
 

@@ -173,9 +173,13 @@ impl Schedule {
 #[derive(Clone, Default)]
 pub(super) struct Scratch {
     pub(super) velocity: Vec<Vec2>,
-    /// Heun's velocities at the predicted point.
+    /// Heun's velocities at the predicted point; a stiff block's moves.
     pub(super) predicted: Vec<Vec2>,
     pub(super) displacement: Vec<Vec2>,
+    /// The cells moving faster than the cap, and with their neighbours
+    /// (the stiff block of [`super::integrator`]'s capped step).
+    pub(super) fast: Vec<usize>,
+    pub(super) block: Vec<usize>,
 }
 
 impl Scratch {

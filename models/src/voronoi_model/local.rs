@@ -1,0 +1,278 @@
+//! Moves of a few cells at a time ([`LocalMoves`] for the Voronoi model):
+//! the forces on a block of cells and a move of that block alone, each
+//! touching only the triangles around it. The shared layer's capped step
+//! uses them for the SPV's stiff cells (a dying cell and the neighbours it
+//! drags in): the rest of the tissue makes one Euler move and the block its
+//! short ones, so a short move costs the block, not the tissue.
+
+use super::{triangle_terms, VoronoiModel};
+use crate::error::{check_finite, ModelError};
+use crate::tissue::LocalMoves;
+use crate::Vec2;
+
+/// Scratch lists of the local passes, kept so that a move allocates
+/// nothing once they have grown.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Local {
+    /// The triangles around the block.
+    triangles: Vec<u32>,
+    /// The cells at their corners.
+    corners: Vec<u32>,
+    /// Displacements of the block, for the finiteness check.
+    moves: Vec<Vec2>,
+    /// Positions of the block, for the finiteness check's message.
+    at: Vec<Vec2>,
+}
+
+impl VoronoiModel {
+    /// The triangles around `cells` (sorted, distinct) into
+    /// `local.triangles`.
+    fn triangles_around(&self, cells: &[usize], local: &mut Local) {
+        local.triangles.clear();
+        for &a in cells {
+            local
+                .triangles
+                .extend(self.rings[a].iter().map(|&(t, _)| t));
+        }
+        local.triangles.sort_unstable();
+        local.triangles.dedup();
+    }
+}
+
+impl LocalMoves for VoronoiModel {
+    fn with_neighbours(&self, cells: &[usize], out: &mut Vec<usize>) {
+        out.clear();
+        for &a in cells {
+            out.push(a);
+            for &(t, _) in &self.rings[a] {
+                let corners = self.delaunay.triangles[t as usize].corners;
+                out.extend(corners.iter().map(|&c| c as usize));
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+
+    fn velocities_of(&mut self, cells: &[usize], propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
+        // The global passes restricted: pass 1 for every cell at a corner of
+        // a triangle around the block (that fills each such triangle's three
+        // slots), pass 2 for those triangles, pass 3 for the block; each
+        // element computed as in the global passes, so bit for bit equal.
+        self.size_force_scratch();
+        let mut local = std::mem::take(&mut self.local);
+        self.triangles_around(cells, &mut local);
+        local.corners.clear();
+        for &t in &local.triangles {
+            local
+                .corners
+                .extend(self.delaunay.triangles[t as usize].corners);
+        }
+        local.corners.sort_unstable();
+        local.corners.dedup();
+        let mut stack = [Vec2::zeros(); 32];
+        let mut heap = Vec::new();
+        for &c in &local.corners {
+            self.write_corner_gradients(c as usize, &mut stack, &mut heap);
+        }
+        for &t in &local.triangles {
+            let t = t as usize;
+            let (g, j) = triangle_terms(&self.delaunay, &self.points, &self.corner_gradients.0, t);
+            self.de_dh[t] = g;
+            self.jacobians[t] = j;
+        }
+        for &a in cells {
+            out[a] = self.velocity_of(a, propulsion);
+        }
+        self.local = local;
+    }
+
+    fn displace_cells(
+        &mut self,
+        cells: &[usize],
+        displacement: &[Vec2],
+        may_rebuild: bool,
+    ) -> Result<bool, ModelError> {
+        let mut local = std::mem::take(&mut self.local);
+        local.moves.clear();
+        local.moves.extend(cells.iter().map(|&a| displacement[a]));
+        local.at.clear();
+        local.at.extend(cells.iter().map(|&a| self.points[a]));
+        if let Err(e) = check_finite(&local.at, &local.moves) {
+            self.local = local;
+            // Named by cell, not by place in the block.
+            return Err(match e {
+                ModelError::NonFinite { index, x, y } => ModelError::NonFinite {
+                    index: cells[index],
+                    x,
+                    y,
+                },
+                e => e,
+            });
+        }
+        for &a in cells {
+            self.points[a] = self.periodic_box.wrap(self.points[a] + displacement[a]);
+        }
+        // Only the triangles with a moved corner change their circle, and
+        // only their edges can fail: an edge's test involves its two ends
+        // and the two corners across it, and each triangle beside the edge
+        // has a moved corner if any of the four moved.
+        self.triangles_around(cells, &mut local);
+        self.upkeep.queue.clear();
+        for &t in &local.triangles {
+            let t = t as usize;
+            self.delaunay.triangles[t].circumcentre =
+                self.delaunay.circumcentre_of(&self.points, t);
+        }
+        for &t in &local.triangles {
+            for k in 0..3 {
+                if self.delaunay.edge_fails(&self.points, t as usize, k) {
+                    self.upkeep.queue.push((t, k as u8));
+                }
+            }
+        }
+        // Only they can have turned over, too (the rest is as it was:
+        // counter-clockwise).
+        let inverted = !self.upkeep.queue.is_empty()
+            && local
+                .triangles
+                .iter()
+                .any(|&t| self.delaunay.orientation(&self.points, t as usize) <= 0.0);
+        if inverted && !may_rebuild {
+            // Undone exactly: the old positions, and the circles computed
+            // from them again.
+            for (&a, &p) in cells.iter().zip(&local.at) {
+                self.points[a] = p;
+            }
+            for &t in &local.triangles {
+                let t = t as usize;
+                self.delaunay.triangles[t].circumcentre =
+                    self.delaunay.circumcentre_of(&self.points, t);
+            }
+            self.local = local;
+            return Ok(false);
+        }
+        self.local = local;
+        if self.upkeep.queue.is_empty() || (!inverted && self.repair_by_flips()) {
+            return Ok(true);
+        }
+        // As in `maintain_topology`: a failed rebuild keeps the old
+        // triangulation and the sanity check reports it.
+        let _ = self.rebuild();
+        Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::delaunay::PeriodicDelaunay;
+    use crate::shape::ShapeParams;
+    use crate::tissue::Tissue;
+    use crate::voronoi_model::tests::{random_points, triples};
+    use rand::{Rng, SeedableRng};
+
+    fn model(n: usize, seed: u64) -> VoronoiModel {
+        let (bx, pts) = random_points(n, seed);
+        let shape = ShapeParams { ka: 1.0, kp: 1.0 };
+        VoronoiModel::new(bx, &pts, shape, [1.0, 3.8], 0.1).unwrap()
+    }
+
+    /// The forces on a block, computed around it alone, are the global
+    /// passes' bit for bit (with self-propulsion, after moves and flips).
+    #[test]
+    fn local_velocities_equal_the_global_ones() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        for (n, seed) in [(60, 1), (300, 2)] {
+            let mut m = model(n, seed);
+            let propulsion: Vec<Vec2> = (0..n)
+                .map(|_| Vec2::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)))
+                .collect();
+            for round in 0..10 {
+                let d: Vec<Vec2> = (0..n)
+                    .map(|_| {
+                        Vec2::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02))
+                    })
+                    .collect();
+                m.displace(&d).unwrap();
+                let mut global = vec![Vec2::zeros(); n];
+                m.velocities(Some(&propulsion), &mut global);
+                let seeds: Vec<usize> = (0..3).map(|_| rng.random_range(0..n)).collect();
+                let mut seeds = seeds;
+                seeds.sort_unstable();
+                seeds.dedup();
+                let mut block = Vec::new();
+                m.with_neighbours(&seeds, &mut block);
+                assert!(block.len() > seeds.len());
+                let mut local = vec![Vec2::new(f64::NAN, f64::NAN); n];
+                m.velocities_of(&block, Some(&propulsion), &mut local);
+                for a in 0..n {
+                    if block.contains(&a) {
+                        assert_eq!(local[a], global[a], "N = {n} round {round} cell {a}");
+                    } else {
+                        assert!(local[a].x.is_nan(), "cell {a} outside the block written");
+                    }
+                }
+            }
+        }
+    }
+
+    /// Moving a block alone leaves the triangulation of a fresh rebuild
+    /// (same triangles, every ring as the rebuild traces it) and moves the
+    /// block's points exactly as the whole move with zeros elsewhere does;
+    /// the moves are large enough to flip edges and (now and then) to
+    /// invert a triangle, which is refused with the state unchanged unless
+    /// a rebuild is allowed (then taken), so every way is tested.
+    #[test]
+    fn moving_a_block_keeps_the_rebuilt_triangulation() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        let (mut flips, mut rebuilds, mut refused) = (0, 0, 0);
+        for (n, seed) in [(60, 4), (300, 5)] {
+            let mut m = model(n, seed);
+            for _ in 0..40 {
+                let mut block = Vec::new();
+                m.with_neighbours(&[rng.random_range(0..n)], &mut block);
+                let mut d = vec![Vec2::zeros(); n];
+                for &a in &block {
+                    d[a] = Vec2::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1));
+                }
+                let mut whole = m.clone();
+                whole.displace(&d).unwrap();
+                let before = (m.flips, m.rebuilds);
+                let (points, rings) = (m.points.clone(), m.rings.clone());
+                if !m.displace_cells(&block, &d, false).unwrap() {
+                    // Refused (it would turn a triangle over): unchanged.
+                    refused += 1;
+                    assert_eq!((&m.points, &m.rings), (&points, &rings));
+                    m.sanity_check().unwrap();
+                    assert!(m.displace_cells(&block, &d, true).unwrap());
+                }
+                flips += m.flips - before.0;
+                rebuilds += m.rebuilds - before.1;
+                assert_eq!(m.points, whole.points);
+                let fresh = PeriodicDelaunay::new(m.periodic_box, &m.points).unwrap();
+                assert_eq!(triples(&m.delaunay), triples(&fresh));
+                assert_eq!(m.rings, m.delaunay.corners_around_points().unwrap());
+                m.sanity_check().unwrap();
+                m.check_delaunay_brute_force().unwrap();
+            }
+        }
+        assert!(flips > 20, "only {flips} flips");
+        assert!(
+            refused > 0 && rebuilds == refused,
+            "{refused} refused, {rebuilds} rebuilds"
+        );
+    }
+
+    /// A displacement that is not finite is refused with the cell named,
+    /// the state unchanged.
+    #[test]
+    fn a_non_finite_block_move_is_refused() {
+        let mut m = model(60, 7);
+        let before = m.points.clone();
+        let mut d = vec![Vec2::zeros(); 60];
+        d[5] = Vec2::new(f64::NAN, 0.0);
+        let e = m.displace_cells(&[2, 5, 9], &d, true).unwrap_err();
+        assert!(matches!(e, ModelError::NonFinite { index: 5, .. }), "{e:?}");
+        assert_eq!(m.points, before);
+    }
+}
