@@ -127,10 +127,12 @@ pub trait Tissue: Send {
 /// where only a few cells are stiff (the SPV's dying cells): the shared
 /// layer moves the rest of the tissue once and these cells in short moves.
 /// Everything here touches only the cells named and what is around them.
-pub trait LocalMoves {
-    /// `cells` and their neighbours (the cells sharing a triangle or an
-    /// edge with one of them), sorted and distinct, into `out`.
-    fn with_neighbours(&self, cells: &[usize], out: &mut Vec<usize>);
+pub trait LocalMoves: Tissue {
+    /// The blocks of the cells `fast` into `out`: each fast cell with its
+    /// neighbours (the cells sharing an edge with it), joined where they
+    /// meet, so that the blocks share no cell; each sorted and distinct,
+    /// in the order of their first fast cell.
+    fn blocks(&mut self, fast: &[usize], out: &mut Vec<Vec<usize>>);
     /// The velocities of `cells` (sorted, distinct) into their entries of
     /// `out` (indexed by cell; the others untouched), equal bit for bit to
     /// those of [`Tissue::velocities`] in the same state.

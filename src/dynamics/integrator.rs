@@ -21,7 +21,7 @@
 use super::bridge::{split, BridgeOf, MAX_SUBSTEPS};
 use super::simulation::Simulation;
 use rayon::prelude::*;
-use tissue_models::{ModelError, Tissue, Vec2};
+use tissue_models::{LocalMoves, ModelError, Tissue, Vec2};
 
 /// Degrees of freedom per parallel task of the element-wise moves.
 const MOVE_CHUNK: usize = 2048;
@@ -117,11 +117,7 @@ impl Simulation {
                 .fold(0.0, f64::max);
             let m = ((largest / max_move).ceil() as u64).clamp(1, MAX_SUBSTEPS);
             if m > 1 {
-                return if self.stiff_block(max_move) {
-                    self.advance_block(step)
-                } else {
-                    self.advance_split(step, m)
-                };
+                return self.advance_block(step, m);
             }
         }
         self.state.model.displace(&self.scratch.displacement)?;
@@ -151,16 +147,31 @@ impl Simulation {
         self.finish_step(step)
     }
 
-    /// Whether the model can move a few cells alone; if so, the cells whose
-    /// move exceeds `max_move` and their neighbours into `scratch.block`,
-    /// for [`Simulation::advance_block`]. (Measured at tau_delta = 30,
-    /// N = 300: leaving blocks of more than a quarter of the tissue to the
-    /// whole split cost 36.9 us per cell-step, moving every block alone
-    /// 12.9.)
-    fn stiff_block(&mut self, max_move: f64) -> bool {
+    /// Step `step`, whose largest move exceeds the cap, with its stiff
+    /// blocks cut, when the model can move a few cells alone (else the whole
+    /// split, [`Simulation::advance_split`], into `m` sub-steps): each cell
+    /// whose move exceeds the cap with its neighbours, joined where they
+    /// meet, is a block; every other cell makes the unsplit Euler move (the
+    /// forces and noise of the step's start), then each block in turn moves
+    /// alone ([`BlockMoves::run`]: the first move with the step's start
+    /// velocities, as in the whole split), so a block's number of moves is
+    /// set by its own fastest cell. The polarities turn once, as in the
+    /// unsplit step. Every block goes this way, however large (measured at
+    /// tau_delta = 30, N = 300: leaving blocks of more than a quarter of the
+    /// tissue to the whole split cost 36.9 us per cell-step, moving them
+    /// alone 12.9 as one block).
+    fn advance_block(&mut self, step: u64, m: u64) -> Result<(), ModelError> {
+        let dt = self.scene.run.dt;
+        let max_move = self.scene.run.max_move;
+        let k = self.scene.run.noise_substeps;
         let Some(local) = self.state.model.local_moves() else {
-            return false;
+            return self.advance_split(step, m);
         };
+        let noise: Option<Vec<Vec2>> = self.thermal.as_ref().map(|t| {
+            let mut xi = vec![Vec2::zeros(); local.n_dof()];
+            t.add_noise(step, dt, k, &mut xi);
+            xi
+        });
         let s = &mut self.scratch;
         s.fast.clear();
         s.fast.extend(
@@ -170,74 +181,24 @@ impl Simulation {
                 .filter(|(_, d)| d.norm() > max_move)
                 .map(|(a, _)| a),
         );
-        local.with_neighbours(&s.fast, &mut s.block);
-        true
-    }
-
-    /// Step `step` with its stiff block cut (`scratch.block`, from
-    /// [`Simulation::stiff_block`]): every other cell makes the unsplit Euler
-    /// move (the forces and noise of the step's start), then the block moves
-    /// alone in Euler moves none of which goes further than the cap at the
-    /// velocities it starts from (the first with the step's start
-    /// velocities, as in the whole split) or turns a triangle over (halved
-    /// until it does not: flips are cheap, a rebuild is a whole
-    /// triangulation), each taking its share of the
-    /// step's noise increment in proportion to time (a linear path, exact in
-    /// sum). The polarities turn once, as in the unsplit step.
-    fn advance_block(&mut self, step: u64) -> Result<(), ModelError> {
-        let dt = self.scene.run.dt;
-        let max_move = self.scene.run.max_move;
-        let k = self.scene.run.noise_substeps;
-        let noise: Option<Vec<Vec2>> = self.thermal.as_ref().map(|t| {
-            let mut xi = vec![Vec2::zeros(); self.state.model.n_dof()];
-            t.add_noise(step, dt, k, &mut xi);
-            xi
-        });
-        let s = &mut self.scratch;
-        for &a in &s.block {
+        local.blocks(&s.fast, &mut s.blocks);
+        for &a in s.blocks.iter().flatten() {
             s.displacement[a] = Vec2::zeros();
         }
-        self.state.model.displace(&s.displacement)?;
+        local.displace(&s.displacement)?;
         let propulsion = self.state.drive.as_ref().map(|d| d.propulsion());
-        let Some(local) = self.state.model.local_moves() else {
-            unreachable!("stiff_block found the model's local moves");
-        };
-        let floor = dt / (MAX_SUBSTEPS * MAX_SUBSTEPS) as f64;
-        let (mut left, mut moves) = (dt, 0);
-        while left > 0.0 {
-            if moves > 0 {
-                local.velocities_of(&s.block, propulsion, &mut s.velocity);
-            }
-            let fastest = s
-                .block
-                .iter()
-                .map(|&a| s.velocity[a].norm())
-                .fold(0.0, f64::max);
-            let mut tau = if fastest * left > max_move {
-                (max_move / fastest).max(floor).min(left)
-            } else {
-                left
+        let mut moves = 0;
+        for block in &s.blocks {
+            let mut cut = BlockMoves {
+                local: &mut *local,
+                block,
+                velocity: &mut s.velocity,
+                moves: &mut s.predicted,
             };
-            // A move that would turn a triangle over is halved until only
-            // flips are needed (or it reaches the floor, and the model
-            // rebuilds its triangulation).
-            loop {
-                for &a in &s.block {
-                    s.predicted[a] = s.velocity[a] * tau
-                        + noise
-                            .as_ref()
-                            .map_or(Vec2::zeros(), |xi| xi[a] * (tau / dt));
-                }
-                if local.displace_cells(&s.block, &s.predicted, tau <= floor)? {
-                    break;
-                }
-                tau = (0.5 * tau).max(floor);
-            }
-            left -= tau;
-            moves += 1;
+            moves += cut.run(propulsion, noise.as_deref(), dt, max_move)?;
         }
         if let Some(d) = self.state.drive.as_mut() {
-            d.advance(step, dt, k, self.state.model.cell_tags());
+            d.advance(step, dt, k, local.cell_tags());
         }
         self.state.split.capped_steps += 1;
         self.state.split.substeps += moves;
@@ -338,5 +299,65 @@ impl Simulation {
         self.state.split.capped_steps += 1;
         self.state.split.substeps += moves;
         self.finish_step(step)
+    }
+}
+
+/// One block of a capped step moving alone ([`Simulation::advance_block`]).
+struct BlockMoves<'a> {
+    local: &'a mut dyn LocalMoves,
+    block: &'a [usize],
+    /// Velocities by cell: the step's start ones on entry.
+    velocity: &'a mut [Vec2],
+    /// The moves by cell (scratch).
+    moves: &'a mut [Vec2],
+}
+
+impl BlockMoves<'_> {
+    /// The block's Euler moves over `dt`, none longer than `max_move` at the
+    /// velocities it starts from nor turning a triangle over (halved until
+    /// it does not, down to a floor of `dt / MAX_SUBSTEPS^2`, where the
+    /// model may rebuild), each with its share of the `noise` increment in
+    /// proportion to time; returns how many.
+    fn run(
+        &mut self,
+        propulsion: Option<&[Vec2]>,
+        noise: Option<&[Vec2]>,
+        dt: f64,
+        max_move: f64,
+    ) -> Result<u64, ModelError> {
+        let floor = dt / (MAX_SUBSTEPS * MAX_SUBSTEPS) as f64;
+        let (mut left, mut moves) = (dt, 0);
+        while left > 0.0 {
+            if moves > 0 {
+                self.local
+                    .velocities_of(self.block, propulsion, self.velocity);
+            }
+            let fastest = self
+                .block
+                .iter()
+                .map(|&a| self.velocity[a].norm())
+                .fold(0.0, f64::max);
+            let mut tau = if fastest * left > max_move {
+                (max_move / fastest).max(floor).min(left)
+            } else {
+                left
+            };
+            loop {
+                for &a in self.block {
+                    self.moves[a] = self.velocity[a] * tau
+                        + noise.map_or(Vec2::zeros(), |xi| xi[a] * (tau / dt));
+                }
+                if self
+                    .local
+                    .displace_cells(self.block, self.moves, tau <= floor)?
+                {
+                    break;
+                }
+                tau = (0.5 * tau).max(floor);
+            }
+            left -= tau;
+            moves += 1;
+        }
+        Ok(moves)
     }
 }

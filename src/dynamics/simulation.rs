@@ -176,10 +176,10 @@ pub(super) struct Scratch {
     /// Heun's velocities at the predicted point; a stiff block's moves.
     pub(super) predicted: Vec<Vec2>,
     pub(super) displacement: Vec<Vec2>,
-    /// The cells moving faster than the cap, and with their neighbours
-    /// (the stiff block of [`super::integrator`]'s capped step).
+    /// The cells moving faster than the cap, and their blocks (with their
+    /// neighbours: [`super::integrator`]'s capped step).
     pub(super) fast: Vec<usize>,
-    pub(super) block: Vec<usize>,
+    pub(super) blocks: Vec<Vec<usize>>,
 }
 
 impl Scratch {

@@ -22,9 +22,24 @@ pub(super) struct Local {
     moves: Vec<Vec2>,
     /// Positions of the block, for the finiteness check's message.
     at: Vec<Vec2>,
+    /// Per cell, the fast cell whose neighbourhood claimed it while
+    /// [`LocalMoves::blocks`] runs; `u32::MAX` otherwise.
+    owner: Vec<u32>,
 }
 
 impl VoronoiModel {
+    /// Cell `a` and its neighbours (the cells at the corners of its
+    /// triangles), sorted and distinct, into `out`.
+    fn neighbourhood(&self, a: usize, out: &mut Vec<usize>) {
+        out.clear();
+        for &(t, _) in &self.rings[a] {
+            let corners = self.delaunay.triangles[t as usize].corners;
+            out.extend(corners.iter().map(|&c| c as usize));
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+
     /// The triangles around `cells` (sorted, distinct) into
     /// `local.triangles`.
     fn triangles_around(&self, cells: &[usize], local: &mut Local) {
@@ -40,17 +55,52 @@ impl VoronoiModel {
 }
 
 impl LocalMoves for VoronoiModel {
-    fn with_neighbours(&self, cells: &[usize], out: &mut Vec<usize>) {
-        out.clear();
-        for &a in cells {
-            out.push(a);
-            for &(t, _) in &self.rings[a] {
-                let corners = self.delaunay.triangles[t as usize].corners;
-                out.extend(corners.iter().map(|&c| c as usize));
+    fn blocks(&mut self, fast: &[usize], out: &mut Vec<Vec<usize>>) {
+        // Union-find over the fast cells, joined where their neighbourhoods
+        // meet; `owner` (kept, all `u32::MAX` between calls) records which
+        // fast cell claimed a cell first.
+        let mut local = std::mem::take(&mut self.local);
+        local.owner.resize(self.points.len(), u32::MAX);
+        let mut parent: Vec<u32> = (0..fast.len() as u32).collect();
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                parent[i as usize] = parent[parent[i as usize] as usize];
+                i = parent[i as usize];
+            }
+            i
+        }
+        let mut around = Vec::new();
+        for (i, &f) in fast.iter().enumerate() {
+            self.neighbourhood(f, &mut around);
+            for &c in &around {
+                match local.owner[c] {
+                    u32::MAX => local.owner[c] = i as u32,
+                    j => {
+                        let (a, b) = (root(&mut parent, i as u32), root(&mut parent, j));
+                        parent[a.max(b) as usize] = a.min(b);
+                    }
+                }
             }
         }
-        out.sort_unstable();
-        out.dedup();
+        out.clear();
+        let mut slot = vec![usize::MAX; fast.len()];
+        for (i, &f) in fast.iter().enumerate() {
+            let r = root(&mut parent, i as u32) as usize;
+            if slot[r] == usize::MAX {
+                slot[r] = out.len();
+                out.push(Vec::new());
+            }
+            self.neighbourhood(f, &mut around);
+            out[slot[r]].extend_from_slice(&around);
+        }
+        for block in out.iter_mut() {
+            block.sort_unstable();
+            block.dedup();
+            for &c in block.iter() {
+                local.owner[c] = u32::MAX;
+            }
+        }
+        self.local = local;
     }
 
     fn velocities_of(&mut self, cells: &[usize], propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
@@ -200,8 +250,9 @@ mod tests {
                 let mut seeds = seeds;
                 seeds.sort_unstable();
                 seeds.dedup();
-                let mut block = Vec::new();
-                m.with_neighbours(&seeds, &mut block);
+                let mut blocks = Vec::new();
+                m.blocks(&seeds, &mut blocks);
+                let block: Vec<usize> = blocks.concat();
                 assert!(block.len() > seeds.len());
                 let mut local = vec![Vec2::new(f64::NAN, f64::NAN); n];
                 m.velocities_of(&block, Some(&propulsion), &mut local);
@@ -229,8 +280,9 @@ mod tests {
         for (n, seed) in [(60, 4), (300, 5)] {
             let mut m = model(n, seed);
             for _ in 0..40 {
-                let mut block = Vec::new();
-                m.with_neighbours(&[rng.random_range(0..n)], &mut block);
+                let mut blocks = Vec::new();
+                m.blocks(&[rng.random_range(0..n)], &mut blocks);
+                let block = blocks.concat();
                 let mut d = vec![Vec2::zeros(); n];
                 for &a in &block {
                     d[a] = Vec2::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1));
@@ -261,6 +313,47 @@ mod tests {
             refused > 0 && rebuilds == refused,
             "{refused} refused, {rebuilds} rebuilds"
         );
+    }
+
+    /// The blocks of a set of fast cells: each fast cell's neighbourhood
+    /// lies in one block, blocks share no cell, each is sorted, and fast
+    /// cells whose neighbourhoods meet share a block (so far-apart fast
+    /// cells get blocks of their own).
+    #[test]
+    fn blocks_are_the_joined_neighbourhoods() {
+        let mut m = model(300, 6);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+        let (mut separate, mut joined) = (0, 0);
+        for _ in 0..50 {
+            let fast: Vec<usize> = (0..rng.random_range(1..8))
+                .map(|_| rng.random_range(0..300))
+                .collect();
+            let mut blocks = Vec::new();
+            m.blocks(&fast, &mut blocks);
+            let mut all: Vec<usize> = blocks.concat();
+            let total = all.len();
+            all.sort_unstable();
+            all.dedup();
+            assert_eq!(all.len(), total, "blocks overlap");
+            let mut around = Vec::new();
+            let home = |c: usize| blocks.iter().position(|b| b.binary_search(&c).is_ok());
+            for &f in &fast {
+                m.neighbourhood(f, &mut around);
+                let b = home(f).unwrap();
+                assert!(around.iter().all(|&c| home(c) == Some(b)));
+            }
+            for b in &blocks {
+                assert!(b.windows(2).all(|w| w[0] < w[1]));
+            }
+            if blocks.len() > 1 {
+                separate += 1;
+            }
+            if blocks.len() < fast.len() {
+                joined += 1;
+            }
+            assert!(m.local.owner.iter().all(|&o| o == u32::MAX));
+        }
+        assert!(separate > 10 && joined > 0, "{separate} {joined}");
     }
 
     /// A displacement that is not finite is refused with the cell named,
