@@ -106,7 +106,7 @@ pub enum Outcome {
 pub struct SplitCounts {
     /// Steps that were split.
     pub capped_steps: u64,
-    /// Moves those took.
+    /// Moves those took (the SPV's: each stiff block's, summed).
     pub substeps: u64,
 }
 

@@ -108,7 +108,8 @@ pub struct Summary {
     /// Steps split by the displacement cap (`run.max_move`), and the
     /// sub-steps they took.
     pub capped_steps: u64,
-    /// Sub-steps of the capped steps.
+    /// Moves of the capped steps (whole-tissue sub-steps; for the SPV the
+    /// moves of each stiff block, summed over blocks).
     pub substeps: u64,
     /// Folds the vertex models' repair left that lasted past a pass
     /// (`run.fold_grace`), and the longest one (time units).
