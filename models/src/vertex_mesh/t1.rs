@@ -212,7 +212,7 @@ impl VertexMesh {
     /// short (0.06 or 0.1): a corner driven past the far end of the next
     /// edge, whose long middle edge (0.19 measured) folds a neighbour when
     /// rotated. Partial repairs come last and never leave a triangle
-    /// invalid or any cell inverted: a flip that turned a folded
+    /// invalid or a cell that is not dying inverted: a flip that turned a folded
     /// quadrilateral into an inverted triangle used to count as a repair and
     /// leave a cell no T1 can reach (the failures of the AVM at
     /// tau_delta = 30), and so did one that repaired a cell by turning its
@@ -634,8 +634,8 @@ enum Veto<'a> {
     /// four cells but a dying one (target area zero in the slice of target
     /// areas) inverted (negative signed area): no T1 can reach an inverted
     /// triangle again, and a folded cell turned inside out by a repair of
-    /// its neighbour was the last failure of the AVM and TVM at
-    /// tau_delta = 30. A dying cell that a repair inverts is removed at
+    /// its neighbour is what failed the AVM and the TVM at tau_delta = 30
+    /// (seed 6 of each) once triangles were protected. A dying cell that a repair inverts is removed at
     /// once (its area is below `a_min`); refusing those flips left folds
     /// open (measured: `tissue stability`'s cycling rows fell from 0.054
     /// to 0.029).
