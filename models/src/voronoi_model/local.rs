@@ -6,7 +6,7 @@
 //! short ones, so a short move costs the block, not the tissue.
 
 use super::{triangle_terms, VoronoiModel};
-use crate::error::{check_finite, ModelError};
+use crate::error::ModelError;
 use crate::tissue::LocalMoves;
 use crate::Vec2;
 
@@ -18,9 +18,7 @@ pub(super) struct Local {
     triangles: Vec<u32>,
     /// The cells at their corners.
     corners: Vec<u32>,
-    /// Displacements of the block, for the finiteness check.
-    moves: Vec<Vec2>,
-    /// Positions of the block, for the finiteness check's message.
+    /// Positions of the block before its move, to undo a refused one.
     at: Vec<Vec2>,
     /// Per cell, the fast cell whose neighbourhood claimed it while
     /// [`LocalMoves::blocks`] runs; `u32::MAX` otherwise.
@@ -38,6 +36,15 @@ impl VoronoiModel {
         }
         out.sort_unstable();
         out.dedup();
+    }
+
+    /// The circumcentres of `triangles` from the current centres.
+    fn refresh_circles(&mut self, triangles: &[u32]) {
+        for &t in triangles {
+            let t = t as usize;
+            self.delaunay.triangles[t].circumcentre =
+                self.delaunay.circumcentre_of(&self.points, t);
+        }
     }
 
     /// The triangles around `cells` (sorted, distinct) into
@@ -142,23 +149,18 @@ impl LocalMoves for VoronoiModel {
         displacement: &[Vec2],
         may_rebuild: bool,
     ) -> Result<bool, ModelError> {
-        let mut local = std::mem::take(&mut self.local);
-        local.moves.clear();
-        local.moves.extend(cells.iter().map(|&a| displacement[a]));
-        local.at.clear();
-        local.at.extend(cells.iter().map(|&a| self.points[a]));
-        if let Err(e) = check_finite(&local.at, &local.moves) {
-            self.local = local;
-            // Named by cell, not by place in the block.
-            return Err(match e {
-                ModelError::NonFinite { index, x, y } => ModelError::NonFinite {
-                    index: cells[index],
-                    x,
-                    y,
-                },
-                e => e,
+        let finite = |d: Vec2| d.x.is_finite() && d.y.is_finite();
+        if let Some(&a) = cells.iter().find(|&&a| !finite(displacement[a])) {
+            let r = self.points[a] + displacement[a];
+            return Err(ModelError::NonFinite {
+                index: a,
+                x: r.x,
+                y: r.y,
             });
         }
+        let mut local = std::mem::take(&mut self.local);
+        local.at.clear();
+        local.at.extend(cells.iter().map(|&a| self.points[a]));
         for &a in cells {
             self.points[a] = self.periodic_box.wrap(self.points[a] + displacement[a]);
         }
@@ -167,12 +169,8 @@ impl LocalMoves for VoronoiModel {
         // and the two corners across it, and each triangle beside the edge
         // has a moved corner if any of the four moved.
         self.triangles_around(cells, &mut local);
+        self.refresh_circles(&local.triangles);
         self.upkeep.queue.clear();
-        for &t in &local.triangles {
-            let t = t as usize;
-            self.delaunay.triangles[t].circumcentre =
-                self.delaunay.circumcentre_of(&self.points, t);
-        }
         for &t in &local.triangles {
             for k in 0..3 {
                 if self.delaunay.edge_fails(&self.points, t as usize, k) {
@@ -193,11 +191,7 @@ impl LocalMoves for VoronoiModel {
             for (&a, &p) in cells.iter().zip(&local.at) {
                 self.points[a] = p;
             }
-            for &t in &local.triangles {
-                let t = t as usize;
-                self.delaunay.triangles[t].circumcentre =
-                    self.delaunay.circumcentre_of(&self.points, t);
-            }
+            self.refresh_circles(&local.triangles);
             self.local = local;
             return Ok(false);
         }
