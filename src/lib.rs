@@ -43,7 +43,8 @@
 //!   T1 pass is followed across passes; a check due while one is open
 //!   waits, and one older than `run.fold_grace` fails the run (measured at
 //!   tau_delta = 30: 13-30 such folds per 1000 time units, the longest
-//!   0.2-0.4 time units).
+//!   0.2-0.4 time units) unless the model's last resort untangles it
+//!   (`run.untangle`; also tried where a check fails).
 //! * A run's evolving state is one serialisable struct; a checkpoint is that
 //!   struct written out, and cloning a simulation forks it.
 #![deny(unsafe_code)]

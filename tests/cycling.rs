@@ -262,6 +262,26 @@ fn analyze_follows_the_tracers_of_a_cycling_run() {
     assert!(sizes.len() > 1, "every frame has {sizes:?} cells");
 }
 
+/// The README's stress case: `configs/{config}.toml` at tau_delta = 30
+/// with full checks every 100 steps, for `duration` time units from
+/// `seed`, relaxed, without observers.
+fn stress_case(config: &str, duration: f64, seed: u64) -> Simulation {
+    let mut scene = Scene::from_file(
+        std::path::Path::new(&format!("configs/{config}.toml")),
+        &[
+            "cycling.tau_delta=30".into(),
+            format!("run.duration={duration}"),
+            "run.sanity_every=100".into(),
+            format!("seed={seed}"),
+        ],
+    )
+    .unwrap();
+    scene.observe = Default::default();
+    let mut sim = Simulation::new(&scene).unwrap();
+    sim.relax(&mut |_| {}).unwrap();
+    sim
+}
+
 /// A regression on a state the protocol meets: `configs/tvm.toml` at
 /// tau_delta = 30, seed 6, failed at step 1805 (t = 18.05) when the run's
 /// fold repair flipped an edge of a folded cell and turned its folded
@@ -273,19 +293,7 @@ fn analyze_follows_the_tracers_of_a_cycling_run() {
 /// folds in `tissue_models` is the general check.)
 #[test]
 fn the_tvm_at_tau_delta_30_seed_6_passes_the_step_that_inverted_a_daughter() {
-    let mut scene = Scene::from_file(
-        std::path::Path::new("configs/tvm.toml"),
-        &[
-            "cycling.tau_delta=30".into(),
-            "run.duration=19".into(),
-            "run.sanity_every=100".into(),
-            "seed=6".into(),
-        ],
-    )
-    .unwrap();
-    scene.observe = Default::default();
-    let mut sim = Simulation::new(&scene).unwrap();
-    sim.relax(&mut |_| {}).unwrap();
+    let mut sim = stress_case("tvm", 19.0, 6);
     let outcome = sim.run(&mut |_| tissue::dynamics::Control::Continue);
     assert!(
         outcome.is_ok(),
@@ -293,4 +301,32 @@ fn the_tvm_at_tau_delta_30_seed_6_passes_the_step_that_inverted_a_daughter() {
         outcome.err().map(|e| e.to_string())
     );
     assert!(sim.cycling().unwrap().log().len() > 300);
+}
+
+/// The state the untangling exists for: `configs/avm.toml` at
+/// tau_delta = 30, seed 4, where daughter 5888, born a quadrilateral of
+/// area 0.18, twists within two steps into a bow-tie whose opposite edges
+/// cross; no exchange mends it and the fold outlives `run.fold_grace` at
+/// step 57005 (t = 570.05), which stopped the run. Now the run reaches that
+/// step untouched (nothing untangled before it), untangles there, once,
+/// and goes on valid, with full checks every 100 steps and at the end.
+/// (Any change of this trajectory can move or remove the state: the
+/// hand-built tangles in `tissue_models` are the general check.)
+#[test]
+fn the_avm_at_tau_delta_30_seed_4_untangles_the_twisted_daughter_once() {
+    let mut sim = stress_case("avm", 571.0, 4);
+    let stop_before = |sim: &Simulation| match sim.steps_done() < 57004 {
+        true => tissue::dynamics::Control::Continue,
+        false => tissue::dynamics::Control::Stop,
+    };
+    sim.run(&mut { stop_before }).unwrap();
+    assert_eq!(sim.steps_done(), 57004);
+    assert_eq!(sim.counter("untangles"), Some(0));
+    let outcome = sim.run(&mut |_| tissue::dynamics::Control::Continue);
+    assert!(
+        outcome.is_ok(),
+        "{:?}",
+        outcome.err().map(|e| e.to_string())
+    );
+    assert_eq!(sim.counter("untangles"), Some(1));
 }

@@ -117,6 +117,10 @@ impl Tissue for Model {
         each!(self, m => m.unresolved_folds())
     }
 
+    fn untangle(&mut self) -> bool {
+        each!(self, m => m.untangle())
+    }
+
     fn snapshot(&self) -> Snapshot {
         each!(self, m => m.snapshot())
     }

@@ -84,6 +84,15 @@ pub trait Tissue: Send {
     fn unresolved_folds(&self) -> u64 {
         0
     }
+    /// The last resort for an invalid state, called only where a run would
+    /// otherwise stop (a fold older than `run.fold_grace`, a failed check):
+    /// the vertex models re-place the vertices around every invalid cell
+    /// (`VertexMesh::untangle`), counted. Returns whether every invariant
+    /// of [`Tissue::sanity_check`] holds now; when not, the state is
+    /// unchanged. Models whose states cannot tangle: `false`.
+    fn untangle(&mut self) -> bool {
+        false
+    }
     /// The state as arrays, for output.
     fn snapshot(&self) -> Snapshot;
 

@@ -53,6 +53,13 @@ pub struct VertexModel {
     /// T1s that made dying cells triangles for their removal (or gave
     /// their triangular neighbours a fourth side).
     apoptosis_t1s: u64,
+    /// Untanglings performed ([`VertexMesh::untangle`]: the last resort
+    /// where a run would stop).
+    #[serde(default)]
+    untangles: u64,
+    /// Invalid cells the untanglings made valid.
+    #[serde(default)]
+    untangled_cells: u64,
     /// Scratch memory, rebuilt on demand (not part of a checkpoint).
     #[serde(skip)]
     workspace: ForceWorkspace,
@@ -89,6 +96,8 @@ impl VertexModel {
             crossing_repairs: 0,
             unresolved: 0,
             apoptosis_t1s: 0,
+            untangles: 0,
+            untangled_cells: 0,
             workspace: ForceWorkspace::default(),
         }
     }
@@ -169,6 +178,19 @@ impl Tissue for VertexModel {
         self.unresolved
     }
 
+    fn untangle(&mut self) -> bool {
+        match self.mesh.untangle() {
+            Ok(done) => {
+                self.untangles += u64::from(done.cells > 0);
+                self.untangled_cells += done.cells;
+                // Valid now: no fold is left.
+                self.unresolved = 0;
+                true
+            }
+            Err(_) => false,
+        }
+    }
+
     fn cell_centres(&self, out: &mut Vec<Vec2>) {
         self.mesh.centroids(out);
     }
@@ -196,6 +218,8 @@ impl Tissue for VertexModel {
             ("t1_repair_failed", self.repair_failed),
             ("t1_crossing_repairs", self.crossing_repairs),
             ("t1_apoptosis", self.apoptosis_t1s),
+            ("untangles", self.untangles),
+            ("untangled_cells", self.untangled_cells),
         ]
     }
 

@@ -98,8 +98,10 @@ fn base(model: ModelKind) -> Vec<String> {
         format!("run.duration={DURATION}"),
         "run.relax=2".into(),
         "run.sanity_every=1".into(),
-        // Valid at every step: a fold the repair leaves counts at once.
+        // Valid at every step: a fold the repair leaves counts at once,
+        // and no untangling mends what the integrator broke.
         "run.fold_grace=0".into(),
+        "run.untangle=false".into(),
     ];
     if model == ModelKind::Tvm {
         o.extend(["model.v0=0".into(), "model.temperature=4.5e-4".into()]);

@@ -1,7 +1,7 @@
 //! The fold policy (`run.fold_grace`): a cell fold that the vertex models'
 //! repair could not undo at a T1 pass is followed across passes; most are
 //! undone by the motion within a few passes, and one that lasts longer than
-//! the grace fails the run.
+//! the grace is untangled (`Tissue::untangle`) or fails the run.
 
 /// Folds the vertex models' repair left, followed across steps
 /// (`run.fold_grace`): most are undone by the motion within a few T1
@@ -32,6 +32,12 @@ impl FoldEpisodes {
         let age = self.since.map(|s| step - s);
         self.longest_steps = self.longest_steps.max(age.unwrap_or(0));
         age
+    }
+
+    /// Closes the open episode (the state was made valid by other means
+    /// than the motion: an untangling).
+    pub(crate) fn close(&mut self) {
+        self.since = None;
     }
 }
 

@@ -6,7 +6,9 @@
 //! maintenance (T1s and fold repairs every `t_T1`), the cell-cycling
 //! protocol, and a full sanity check every `run.sanity_every` steps,
 //! deferred to the next step with settled topology (see
-//! [`Tissue::after_step`]); a run ends on a settled topology.
+//! [`Tissue::after_step`]); a run ends on a settled topology. Where a
+//! check fails (or a fold outlasts `run.fold_grace`) the model's last
+//! resort, [`Tissue::untangle`], is tried before the run stops.
 //!
 //! The state is its own checkpoint: everything that evolves is in
 //! [`State`], which serialises whole, and the step is a function of the
@@ -156,6 +158,9 @@ struct Schedule {
     sanity: Trigger,
     /// `run.fold_grace` in steps.
     fold_grace: u64,
+    /// `run.untangle`: whether a failed check may be met by
+    /// [`Tissue::untangle`].
+    untangle: bool,
 }
 
 impl Schedule {
@@ -164,6 +169,7 @@ impl Schedule {
             topology: Trigger::every_time(scene.t1.interval, scene.run.dt),
             sanity: Trigger::every_steps(scene.run.sanity_every),
             fold_grace: (scene.run.fold_grace / scene.run.dt).round() as u64,
+            untangle: scene.run.untangle,
         }
     }
 }
@@ -304,7 +310,10 @@ impl Simulation {
                 match model.sanity_check() {
                     Ok(()) => break,
                     Err(source) if step == 2 * steps => {
-                        return Err(error(&self.scene, Phase::Relaxation, step, source))
+                        if self.schedule.untangle && model.untangle() {
+                            break;
+                        }
+                        return Err(error(&self.scene, Phase::Relaxation, step, source));
                     }
                     Err(_) => {}
                 }
@@ -408,9 +417,7 @@ impl Simulation {
         if !self.state.settled {
             self.state.model.maintain_topology();
         }
-        self.state
-            .model
-            .sanity_check()
+        check_or_untangle(&mut self.state.model, self.schedule.untangle)
             .map_err(|source| error(&self.scene, Phase::Run, last, source))?;
         Ok(Outcome::Complete)
     }
@@ -439,14 +446,16 @@ impl Simulation {
                 .update(step, folded)
                 .is_some_and(|age| age >= self.schedule.fold_grace)
             {
-                // Older than the grace: the full check names the fold.
-                s.model.sanity_check()?;
+                // Older than the grace: untangled, or the full check
+                // names the fold.
+                check_or_untangle(&mut s.model, self.schedule.untangle)?;
+                s.folds.close();
             }
         }
         // A check due while a fold is open waits for it to close (or to
         // outlast the grace, above).
         if settled && s.check_pending && s.folds.since.is_none() {
-            s.model.sanity_check()?;
+            check_or_untangle(&mut s.model, self.schedule.untangle)?;
             s.check_pending = false;
             self.last_valid = Some(self.valid_state(step));
         }
@@ -469,6 +478,17 @@ impl Simulation {
     /// Folds the repair left, so far.
     pub fn fold_episodes(&self) -> FoldEpisodes {
         self.state.folds
+    }
+
+    /// The model's event counter `name` (see [`Tissue::counters`]), so far,
+    /// relaxation included; `None` if the model has no such counter.
+    pub fn counter(&self, name: &str) -> Option<u64> {
+        self.state
+            .model
+            .counters()
+            .into_iter()
+            .find(|(k, _)| *k == name)
+            .map(|(_, v)| v)
     }
 
     /// Steps split by the displacement cap, and the sub-steps they took.
@@ -498,6 +518,17 @@ impl Simulation {
     }
 }
 
+/// The full check, and where it fails the model's last resort
+/// ([`Tissue::untangle`], when `allowed`: `run.untangle`): the error
+/// stands only if that is refused. Used only where a run would otherwise
+/// stop, so a run that never fails a check is what it was without it.
+fn check_or_untangle(model: &mut Model, allowed: bool) -> Result<(), ModelError> {
+    match model.sanity_check() {
+        Err(e) if !(allowed && model.untangle()) => Err(e),
+        _ => Ok(()),
+    }
+}
+
 /// The error of `phase` at `step` of `scene`'s run.
 fn error(scene: &Scene, phase: Phase, step: u64, source: impl Into<Failure>) -> RunError {
     RunError {
@@ -516,7 +547,7 @@ mod tests {
     /// A scene whose tissue does not move: no drive, no noise, and a shape
     /// energy of negligible stiffness, so that a fold made by hand stays
     /// as long as the repair leaves it.
-    fn frozen(grace: f64) -> Scene {
+    fn frozen(grace: f64, untangle: bool) -> Scene {
         let o: Vec<String> = [
             "model.n_cells=64".to_string(),
             "model.v0=0".into(),
@@ -527,6 +558,7 @@ mod tests {
             "run.duration=2".into(),
             "run.sanity_every=0".into(),
             format!("run.fold_grace={grace}"),
+            format!("run.untangle={untangle}"),
         ]
         .into();
         let mut scene = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
@@ -563,15 +595,45 @@ mod tests {
     }
 
     /// `run.fold_grace`: a fold that the repair leaves opens an episode at
-    /// the first topology pass (step 5: t_T1 = 0.05, dt = 0.01) and fails
-    /// the run, naming the fold, once it is `grace` old; nothing else
-    /// fails the run (no sanity checks are scheduled). Grace 0 fails at the
-    /// first pass, 0.5 and 1 time units 50 and 100 steps later.
+    /// the first topology pass (step 5: t_T1 = 0.05, dt = 0.01) and, once
+    /// it is `grace` old, is untangled (counted) and the episode closed;
+    /// stopped one step earlier, the fold is still there and nothing was
+    /// untangled;
+    /// nothing else touches the run (no sanity checks are scheduled).
+    /// Grace 0 untangles at the first pass, 0.5 and 1 time units 50 and
+    /// 100 steps later.
     #[test]
-    fn a_lasting_fold_fails_the_run_when_it_outlasts_the_grace() {
-        for (grace, fail_step) in [(0.0, 5), (0.5, 55), (1.0, 105)] {
-            let scene = frozen(grace);
+    fn a_lasting_fold_is_untangled_when_it_outlasts_the_grace() {
+        let untangles = |sim: &Simulation| sim.counter("untangles");
+        for (grace, step) in [(0.0, 5), (0.5, 55), (1.0, 105)] {
+            let scene = frozen(grace, true);
             let mut sim = with_lasting_fold(&scene);
+            let stop_before = |sim: &Simulation| match sim.steps_done() + 1 < step {
+                true => Control::Continue,
+                false => Control::Stop,
+            };
+            assert_eq!(sim.run(&mut { stop_before }).unwrap(), Outcome::Stopped);
+            assert_eq!(sim.steps_done(), step - 1, "grace {grace}");
+            assert_eq!(untangles(&sim), Some(0), "grace {grace}");
+            assert!(sim.model().sanity_check().is_err(), "grace {grace}");
+
+            let mut sim = with_lasting_fold(&scene);
+            sim.run(&mut |_| Control::Continue).unwrap();
+            assert_eq!(untangles(&sim), Some(1), "grace {grace}");
+            sim.model().sanity_check().unwrap();
+            let folds = sim.fold_episodes();
+            assert_eq!(folds.episodes, 1, "grace {grace}");
+            assert_eq!(folds.longest_steps, step - 5, "grace {grace}");
+            assert!(folds.since.is_none(), "grace {grace}");
+        }
+    }
+
+    /// `run.untangle = false`: the same fold fails the run, naming the
+    /// fold, once it is `grace` old.
+    #[test]
+    fn without_untangling_a_lasting_fold_fails_the_run_when_it_outlasts_the_grace() {
+        for (grace, fail_step) in [(0.0, 5), (0.5, 55), (1.0, 105)] {
+            let mut sim = with_lasting_fold(&frozen(grace, false));
             let err = sim
                 .run(&mut |_| Control::Continue)
                 .expect_err("the fold lasts the whole run");

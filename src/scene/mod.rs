@@ -370,12 +370,20 @@ pub struct RunSection {
     #[serde(default = "defaults::noise_substeps")]
     pub noise_substeps: u64,
     /// How long a fold the vertex models' repair has not undone may last
-    /// (time units, >= 0, default 0.5): a fold that lasts longer fails the
-    /// run at once, and sanity checks due while one lasts wait for it (see
-    /// `tissue::dynamics`). 0 fails the run at the first repair pass that
-    /// leaves a fold.
+    /// (time units, >= 0, default 0.5): a fold that lasts longer is
+    /// untangled or, if that is refused, fails the run at once, and sanity
+    /// checks due while one lasts wait for it (see `tissue::dynamics`). 0
+    /// acts at the first repair pass that leaves a fold.
     #[serde(default = "defaults::fold_grace")]
     pub fold_grace: f64,
+    /// Whether the vertex models may untangle where the run would stop
+    /// (default true): a fold older than `fold_grace` or a failed check is
+    /// first met by re-placing the vertices around the invalid cells
+    /// (counted as `untangles`); false stops the run there, as
+    /// `tissue stability` does (its trials judge the integrator, not the
+    /// rescue).
+    #[serde(default = "defaults::yes")]
+    pub untangle: bool,
     /// Steps between checkpoints (0 = none by count, default 0).
     #[serde(default)]
     pub checkpoint_every: u64,

@@ -12,8 +12,9 @@
 //! [`VertexMesh::sanity_check`] validates.
 //!
 //! Submodules: [`cycling`] (division, removal), [`forces`] (shape and
-//! motility forces), [`t1`] (neighbour exchanges), [`sanity`] (invariant
-//! checks), [`stress`] (tissue stress).
+//! motility forces), [`t1`] (neighbour exchanges), [`untangle`] (the last
+//! resort for tangled positions), [`sanity`] (invariant checks), [`stress`]
+//! (tissue stress).
 
 mod cell_lists;
 pub mod cycling;
@@ -21,6 +22,7 @@ pub mod forces;
 pub mod sanity;
 pub mod stress;
 pub mod t1;
+pub mod untangle;
 
 use crate::delaunay::{DelaunayError, PeriodicDelaunay};
 use crate::polygon;
