@@ -27,8 +27,8 @@ use nalgebra::DMatrix;
 use std::collections::HashMap;
 
 /// Rings of neighbouring cells around the invalid ones, tried in order:
-/// each larger patch has a rim farther from the tangle (measured on the
-/// traced failures: see `benchmarks/results/extreme-cycling.md`).
+/// each larger patch moves its rim farther from the tangle (on the
+/// module tests' hand-built tangles one ring mends most, two the rest).
 const RINGS: [usize; 3] = [1, 2, 3];
 
 /// What one untangling did.
@@ -151,9 +151,13 @@ impl VertexMesh {
         if m == 0 {
             return None;
         }
-        // Unwrapped positions of the free vertices and of their fixed
-        // neighbours, part by part.
+        // Unwrapped positions of the free vertices, part by part, and the
+        // equations: row `v`: 3 x_v - (free neighbours) = (fixed ones).
         let mut unwrapped: Vec<Option<Vec2>> = vec![None; m];
+        let mut laplacian = DMatrix::<f64>::zeros(m, m);
+        let mut rhs = DMatrix::<f64>::zeros(m, 2);
+        // A part's fixed vertices where it first reached them (cleared per
+        // part: two parts may sit on either side of the box's edge).
         let mut fixed: HashMap<u32, Vec2> = HashMap::new();
         let mut stack = Vec::new();
         let half = 0.5 * bx.lx().min(bx.ly());
@@ -161,43 +165,38 @@ impl VertexMesh {
             if unwrapped[start].is_some() {
                 continue;
             }
+            fixed.clear();
             unwrapped[start] = Some(self.positions[free[start]]);
             stack.push(start);
             while let Some(row) = stack.pop() {
                 let v = free[row];
                 let here = unwrapped[row]?;
+                laplacian[(row, row)] = 3.0;
                 for &u in &self.vertex_neighbours[v] {
                     let there = here + bx.delta(self.positions[v], self.positions[u as usize]);
                     let seen = match index(u as usize) {
-                        Some(col) => match unwrapped[col] {
-                            Some(seen) => seen,
-                            None => {
-                                unwrapped[col] = Some(there);
-                                stack.push(col);
-                                there
+                        Some(col) => {
+                            laplacian[(row, col)] -= 1.0;
+                            match unwrapped[col] {
+                                Some(seen) => seen,
+                                None => {
+                                    unwrapped[col] = Some(there);
+                                    stack.push(col);
+                                    there
+                                }
                             }
-                        },
-                        None => *fixed.entry(u).or_insert(there),
+                        }
+                        None => {
+                            let seen = *fixed.entry(u).or_insert(there);
+                            rhs[(row, 0)] += seen.x;
+                            rhs[(row, 1)] += seen.y;
+                            seen
+                        }
                     };
                     // Reached again by another path: the same place, or
                     // the part wraps the torus.
                     if (seen - there).norm() > 1e-9 * half {
                         return None;
-                    }
-                }
-            }
-        }
-        let mut laplacian = DMatrix::<f64>::zeros(m, m);
-        let mut rhs = DMatrix::<f64>::zeros(m, 2);
-        for (row, &v) in free.iter().enumerate() {
-            laplacian[(row, row)] = 3.0;
-            for &u in &self.vertex_neighbours[v] {
-                match index(u as usize) {
-                    Some(col) => laplacian[(row, col)] -= 1.0,
-                    None => {
-                        let p = fixed[&u];
-                        rhs[(row, 0)] += p.x;
-                        rhs[(row, 1)] += p.y;
                     }
                 }
             }
