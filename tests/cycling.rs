@@ -282,6 +282,17 @@ fn stress_case(config: &str, duration: f64, seed: u64) -> Simulation {
     sim
 }
 
+/// Runs `sim` to its last step and fails the test with the run's error,
+/// if any.
+fn run_to_the_end(sim: &mut Simulation) {
+    let outcome = sim.run(&mut |_| tissue::dynamics::Control::Continue);
+    assert!(
+        outcome.is_ok(),
+        "{:?}",
+        outcome.err().map(|e| e.to_string())
+    );
+}
+
 /// A regression on a state the protocol meets: `configs/tvm.toml` at
 /// tau_delta = 30, seed 6, failed at step 1805 (t = 18.05) when the run's
 /// fold repair flipped an edge of a folded cell and turned its folded
@@ -294,12 +305,7 @@ fn stress_case(config: &str, duration: f64, seed: u64) -> Simulation {
 #[test]
 fn the_tvm_at_tau_delta_30_seed_6_passes_the_step_that_inverted_a_daughter() {
     let mut sim = stress_case("tvm", 19.0, 6);
-    let outcome = sim.run(&mut |_| tissue::dynamics::Control::Continue);
-    assert!(
-        outcome.is_ok(),
-        "{:?}",
-        outcome.err().map(|e| e.to_string())
-    );
+    run_to_the_end(&mut sim);
     assert!(sim.cycling().unwrap().log().len() > 300);
 }
 
@@ -322,11 +328,23 @@ fn the_avm_at_tau_delta_30_seed_4_untangles_the_twisted_daughter_once() {
     sim.run(&mut { stop_before }).unwrap();
     assert_eq!(sim.steps_done(), 57004);
     assert_eq!(sim.counter("untangles"), Some(0));
-    let outcome = sim.run(&mut |_| tissue::dynamics::Control::Continue);
-    assert!(
-        outcome.is_ok(),
-        "{:?}",
-        outcome.err().map(|e| e.to_string())
-    );
+    run_to_the_end(&mut sim);
     assert_eq!(sim.counter("untangles"), Some(1));
+}
+
+/// A blow-up the untangling mends: `configs/avm-cycling.toml` at
+/// tau_delta = 30, seed 24. Around step 8855, with several dying cells
+/// side by side, the vertices of daughter 1069 and its neighbours
+/// oscillate with growing amplitude (edges of 4 length units at step
+/// 8870), five cells are invalid when the fold outlives the grace at step
+/// 8900, and some vertices have been flung so far that their edges'
+/// minimum images point the wrong way round the torus (the reason the
+/// rim, not the tangle, sets the untangling's frame). One untangling of
+/// the five cells and the run goes on valid.
+#[test]
+fn the_avm_cycling_at_tau_delta_30_seed_24_untangles_a_blow_up() {
+    let mut sim = stress_case("avm-cycling", 90.0, 24);
+    run_to_the_end(&mut sim);
+    assert_eq!(sim.counter("untangles"), Some(1));
+    assert_eq!(sim.counter("untangled_cells"), Some(5));
 }

@@ -9,7 +9,9 @@
 //! untangling keeps the topology and re-places the vertices of a patch of
 //! cells around the invalid ones at Tutte's barycentric embedding: every
 //! vertex inside the patch at the mean of its three neighbours, the
-//! patch's rim fixed. For a convex rim Tutte's theorem makes every cell of
+//! patch's rim fixed (only the rim's positions enter: a blow-up can fling
+//! a tangled vertex across the box, as in the AVM cycling at
+//! tau_delta = 30, seed 24). For a convex rim Tutte's theorem makes every cell of
 //! the patch convex and the patch a tiling; a vertex-mesh rim is a zigzag,
 //! not convex, so the result is checked: patches of one, two and three
 //! rings of neighbours are tried in turn, and one is kept only if the
@@ -79,7 +81,7 @@ impl VertexMesh {
         for rings in RINGS {
             let patch = self.patch(&bad, rings);
             let free = self.free_vertices(&patch);
-            let Some(placed) = self.barycentric(&free) else {
+            let Some(placed) = self.barycentric(&patch, &free) else {
                 continue;
             };
             let old: Vec<Vec2> = free.iter().map(|&v| self.positions[v]).collect();
@@ -137,72 +139,87 @@ impl VertexMesh {
         free
     }
 
-    /// Tutte's embedding of `free` (sorted): each at the mean of its three
-    /// neighbours, the others fixed. Positions are unwrapped along the
-    /// edges from each connected part's first vertex (edges are short where
-    /// cells are not: a frame around one point would misplace the far side
-    /// of a wide patch). `None` when there is nothing to place, a vertex
-    /// is reached at two different unwrapped places (the patch wraps the
-    /// torus), or no fixed vertex holds a part.
-    fn barycentric(&self, free: &[usize]) -> Option<Vec<Vec2>> {
+    /// Tutte's embedding of `free` (sorted; the free vertices of `patch`):
+    /// each at the mean of its three neighbours, the rim (the patch's
+    /// other vertices) fixed. Only the rim's positions enter, unwrapped
+    /// along the rim's own edges: every cell at a rim vertex is valid (an
+    /// invalid cell's vertices are all free), so those edges are short and
+    /// their minimum images true, whereas a tangle may have flung a free
+    /// vertex across the box. `None` when there is nothing to place, a rim
+    /// vertex is reached at two different places (the patch wraps the
+    /// torus), or there is no rim or a part of `free` does not touch it.
+    fn barycentric(&self, patch: &[usize], free: &[usize]) -> Option<Vec<Vec2>> {
         let bx = self.periodic_box;
         let index = |v: usize| free.binary_search(&v).ok();
         let m = free.len();
         if m == 0 {
             return None;
         }
-        // Unwrapped positions of the free vertices, part by part, and the
-        // equations: row `v`: 3 x_v - (free neighbours) = (fixed ones).
-        let mut unwrapped: Vec<Option<Vec2>> = vec![None; m];
-        let mut laplacian = DMatrix::<f64>::zeros(m, m);
-        let mut rhs = DMatrix::<f64>::zeros(m, 2);
-        // A part's fixed vertices where it first reached them (cleared per
-        // part: two parts may sit on either side of the box's edge).
-        let mut fixed: HashMap<u32, Vec2> = HashMap::new();
-        let mut stack = Vec::new();
+        let mut rim: Vec<u32> = patch
+            .iter()
+            .flat_map(|&a| self.cell(a).iter().copied())
+            .filter(|&v| index(v as usize).is_none())
+            .collect();
+        rim.sort_unstable();
+        rim.dedup();
+        // Each part of the rim unwrapped from its first vertex; a part
+        // after the first (the rim of a hole) placed by the minimum image
+        // from the first's start (the patch is far smaller than the box:
+        // the final check decides).
+        let on_rim = |v: u32| rim.binary_search(&v).is_ok();
+        let mut at: HashMap<u32, Vec2> = HashMap::with_capacity(rim.len());
+        let origin = self.positions[*rim.first()? as usize];
         let half = 0.5 * bx.lx().min(bx.ly());
-        for start in 0..m {
-            if unwrapped[start].is_some() {
+        let mut stack = Vec::new();
+        for &start in &rim {
+            if at.contains_key(&start) {
                 continue;
             }
-            fixed.clear();
-            unwrapped[start] = Some(self.positions[free[start]]);
+            at.insert(
+                start,
+                origin + bx.delta(origin, self.positions[start as usize]),
+            );
             stack.push(start);
-            while let Some(row) = stack.pop() {
-                let v = free[row];
-                let here = unwrapped[row]?;
-                laplacian[(row, row)] = 3.0;
-                for &u in &self.vertex_neighbours[v] {
-                    let there = here + bx.delta(self.positions[v], self.positions[u as usize]);
-                    let seen = match index(u as usize) {
-                        Some(col) => {
-                            laplacian[(row, col)] -= 1.0;
-                            match unwrapped[col] {
-                                Some(seen) => seen,
-                                None => {
-                                    unwrapped[col] = Some(there);
-                                    stack.push(col);
-                                    there
-                                }
-                            }
-                        }
-                        None => {
-                            let seen = *fixed.entry(u).or_insert(there);
-                            rhs[(row, 0)] += seen.x;
-                            rhs[(row, 1)] += seen.y;
-                            seen
-                        }
-                    };
+            while let Some(v) = stack.pop() {
+                let here = at[&v];
+                for &u in &self.vertex_neighbours[v as usize] {
+                    if !on_rim(u) {
+                        continue;
+                    }
+                    let there =
+                        here + bx.delta(self.positions[v as usize], self.positions[u as usize]);
+                    let seen = *at.entry(u).or_insert_with(|| {
+                        stack.push(u);
+                        there
+                    });
                     // Reached again by another path: the same place, or
-                    // the part wraps the torus.
+                    // the patch wraps the torus.
                     if (seen - there).norm() > 1e-9 * half {
                         return None;
                     }
                 }
             }
         }
+        // Row `v`: 3 x_v - (free neighbours) = (rim neighbours).
+        let mut laplacian = DMatrix::<f64>::zeros(m, m);
+        let mut rhs = DMatrix::<f64>::zeros(m, 2);
+        for (row, &v) in free.iter().enumerate() {
+            laplacian[(row, row)] = 3.0;
+            for &u in &self.vertex_neighbours[v] {
+                match index(u as usize) {
+                    Some(col) => laplacian[(row, col)] -= 1.0,
+                    None => {
+                        // A free vertex's neighbours are vertices of its
+                        // cells, all in the patch: free or on the rim.
+                        let p = at.get(&u)?;
+                        rhs[(row, 0)] += p.x;
+                        rhs[(row, 1)] += p.y;
+                    }
+                }
+            }
+        }
         // Symmetric, and positive definite exactly when every connected
-        // part of `free` touches a fixed vertex.
+        // part of `free` touches the rim.
         let solution = laplacian.cholesky()?.solve(&rhs);
         Some(
             (0..m)
@@ -278,20 +295,33 @@ mod tests {
         mesh.set_positions(&p);
     }
 
+    /// One vertex of cell `a` flung across the box (by 0.6 box lengths:
+    /// its edges' minimum images now point the wrong way round the torus,
+    /// as after a blow-up).
+    fn fling_corner(mesh: &mut VertexMesh, a: usize) {
+        let v = mesh.cell(a)[0] as usize;
+        let mut p = mesh.positions().to_vec();
+        p[v] += Vec2::new(0.6 * mesh.periodic_box().lx(), 0.1);
+        mesh.set_positions(&p);
+    }
+
     /// Each hand-built tangle, on every cell of a 100-cell mesh (those it
     /// leaves valid skipped): whatever the outcome, the discipline holds
     /// (valid, or unchanged); and nearly all are mended: measured 100 of
-    /// 100 inverted, 100 of 100 twisted, 99 of 99 and 100 of 100 corners
-    /// driven 1.3 and 2 times through, so the bounds (90) fail if the
-    /// operation stops mending these states.
+    /// 100 inverted, 99 of 100 twisted, 98 of 99 and 99 of 100 corners
+    /// driven 1.3 and 2 times through, 98 of 100 flung across the box (the
+    /// rest: in this small box a patch of two rings has a rim too wide to
+    /// unwrap), so the bounds (90) fail if the operation stops mending
+    /// these states.
     #[test]
     fn untangling_mends_hand_built_tangles_or_leaves_the_mesh_unchanged() {
         type Tangle = fn(&mut VertexMesh, usize);
-        let tangles: [(&str, Tangle); 4] = [
+        let tangles: [(&str, Tangle); 5] = [
             ("inverted", invert_cell),
             ("twisted", twist_cell),
             ("corner through", |m, a| drive_corner_through(m, a, 1.3)),
             ("corner far through", |m, a| drive_corner_through(m, a, 2.0)),
+            ("flung across the box", fling_corner),
         ];
         let mesh = voronoi_mesh(100, 7);
         for (name, tangle) in tangles {
