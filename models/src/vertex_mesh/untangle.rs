@@ -295,6 +295,42 @@ mod tests {
         mesh.set_positions(&p);
     }
 
+    /// A daughter folded across its neighbour: cell `a` divided across its
+    /// first pair of edges, then the daughter's first new corner (the
+    /// midpoint of the parent's cut edge) mirrored through the centroid of
+    /// the neighbour across that edge, to its far side (a triangle parent,
+    /// which cannot divide, is left valid and skipped by the test).
+    fn fold_daughter(mesh: &mut VertexMesh, a: usize) {
+        let Some(&(k, l)) = mesh.division_pairs(a).first() else {
+            return;
+        };
+        let tag = mesh.cell_tags().iter().max().map_or(0, |t| t + 1);
+        let Ok(split) = mesh.divide_cell(a, k, l, tag, 0.0) else {
+            return;
+        };
+        let bx = mesh.periodic_box();
+        let d = split.daughter;
+        let Some(&v) = mesh.cell(d).iter().find(|&&v| {
+            bx.delta(mesh.positions()[v as usize], split.midpoints[0])
+                .norm()
+                < 1e-12
+        }) else {
+            return;
+        };
+        let v = v as usize;
+        let Some(&n) = mesh
+            .vertex_cells(v)
+            .iter()
+            .find(|&&c| c as usize != a && c as usize != d)
+        else {
+            return;
+        };
+        let centre = mesh.centroid(n as usize);
+        let mut p = mesh.positions().to_vec();
+        p[v] = centre + bx.delta(p[v], centre);
+        mesh.set_positions(&p);
+    }
+
     /// One vertex of cell `a` flung across the box (by 0.6 box lengths:
     /// its edges' minimum images now point the wrong way round the torus,
     /// as after a blow-up).
@@ -309,19 +345,21 @@ mod tests {
     /// leaves valid skipped): whatever the outcome, the discipline holds
     /// (valid, or unchanged); and nearly all are mended: measured 100 of
     /// 100 inverted, 99 of 100 twisted, 98 of 99 and 99 of 100 corners
-    /// driven 1.3 and 2 times through, 98 of 100 flung across the box (the
-    /// rest: in this small box a patch of two rings has a rim too wide to
-    /// unwrap), so the bounds (90) fail if the operation stops mending
-    /// these states.
+    /// driven 1.3 and 2 times through, 98 of 100 flung across the box, 72
+    /// of 72 daughters folded across their neighbour (the misses: in this
+    /// small box a patch of two rings has a rim too wide to unwrap), so
+    /// the bounds (60 tangled, 90% mended) fail if the operation stops
+    /// mending these states.
     #[test]
     fn untangling_mends_hand_built_tangles_or_leaves_the_mesh_unchanged() {
         type Tangle = fn(&mut VertexMesh, usize);
-        let tangles: [(&str, Tangle); 5] = [
+        let tangles: [(&str, Tangle); 6] = [
             ("inverted", invert_cell),
             ("twisted", twist_cell),
             ("corner through", |m, a| drive_corner_through(m, a, 1.3)),
             ("corner far through", |m, a| drive_corner_through(m, a, 2.0)),
             ("flung across the box", fling_corner),
+            ("daughter folded across its neighbour", fold_daughter),
         ];
         let mesh = voronoi_mesh(100, 7);
         for (name, tangle) in tangles {
@@ -339,7 +377,7 @@ mod tests {
                 }
             }
             assert!(
-                tangled >= 90 && mended >= 90,
+                tangled >= 60 && 10 * mended >= 9 * tangled,
                 "{name}: {mended} of {tangled} mended"
             );
         }
