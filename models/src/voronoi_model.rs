@@ -699,6 +699,14 @@ mod tests {
         }
     }
 
+    /// `n` moves with components uniform in `[-amplitude, amplitude)`.
+    pub(super) fn random_moves(rng: &mut impl Rng, n: usize, amplitude: f64) -> Vec<Vec2> {
+        let mut component = || rng.random_range(-amplitude..amplitude);
+        (0..n)
+            .map(|_| Vec2::new(component(), component()))
+            .collect()
+    }
+
     /// Canonical corner triples of a triangulation (each rotated to start at
     /// its smallest corner), sorted.
     pub(super) fn triples(d: &PeriodicDelaunay) -> Vec<[u32; 3]> {
@@ -725,11 +733,7 @@ mod tests {
             let (bx, pts) = random_points(n, seed);
             let mut model = VoronoiModel::new(bx, &pts, shape, [1.0, 3.8], 0.1).unwrap();
             for _ in 0..20 {
-                let d: Vec<Vec2> = (0..n)
-                    .map(|_| {
-                        Vec2::new(rng.random_range(-0.01..0.01), rng.random_range(-0.01..0.01))
-                    })
-                    .collect();
+                let d = random_moves(&mut rng, n, 0.01);
                 model.displace(&d).unwrap();
                 model.maintain_topology();
                 let fresh = PeriodicDelaunay::new(bx, &model.points).unwrap();

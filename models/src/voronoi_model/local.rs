@@ -212,7 +212,7 @@ mod tests {
     use crate::delaunay::PeriodicDelaunay;
     use crate::shape::ShapeParams;
     use crate::tissue::Tissue;
-    use crate::voronoi_model::tests::{random_points, triples};
+    use crate::voronoi_model::tests::{random_moves, random_points, triples};
     use rand::{Rng, SeedableRng};
 
     fn model(n: usize, seed: u64) -> VoronoiModel {
@@ -228,15 +228,9 @@ mod tests {
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
         for (n, seed) in [(60, 1), (300, 2)] {
             let mut m = model(n, seed);
-            let propulsion: Vec<Vec2> = (0..n)
-                .map(|_| Vec2::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)))
-                .collect();
+            let propulsion = random_moves(&mut rng, n, 0.1);
             for round in 0..10 {
-                let d: Vec<Vec2> = (0..n)
-                    .map(|_| {
-                        Vec2::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02))
-                    })
-                    .collect();
+                let d = random_moves(&mut rng, n, 0.02);
                 m.displace(&d).unwrap();
                 let mut global = vec![Vec2::zeros(); n];
                 m.velocities(Some(&propulsion), &mut global);
