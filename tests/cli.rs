@@ -182,7 +182,8 @@ fn existing_output_is_never_overwritten() {
 /// Everything in summary.json except the timing fields.
 #[test]
 fn same_seed_same_results_with_one_or_two_threads() {
-    // Every model, with the cycling protocol on: sanity checks only at the
+    // Every model, with the cycling protocol on and the cells re-sorted
+    // every 100 steps: sanity checks only at the
     // end, so determinism is tested over every step whether or not the
     // final state passes (the status must agree too). The sizes make every
     // parallel loop split: 1200 cells (2400 vertices) for the vertex
@@ -190,7 +191,10 @@ fn same_seed_same_results_with_one_or_two_threads() {
     // (1200 triangles, 512 per task).
     let dir = tmp();
     let base = SHORT
-        .replace("sanity_every = 100", "sanity_every = 0\nmax_move = 0.01")
+        .replace(
+            "sanity_every = 100",
+            "sanity_every = 0\nmax_move = 0.01\nsort_every = 100",
+        )
         .replace("v0 = 0.1", "v0 = 0.1\nkind = \"KIND\"")
         + "[cycling]\ntau_delta = 100.0\n";
     for (kind, n) in [("avm", 1200), ("tvm", 1200), ("spv", 600)] {

@@ -1,6 +1,7 @@
 //! Checkpoints and resume: a run stopped part-way (at a step, or by SIGTERM)
 //! and resumed gives exactly the outputs of an uninterrupted run, for the
-//! AVM, the TVM and the SPV, with and without cell cycling.
+//! AVM, the TVM and the SPV, with and without cell cycling (cells re-sorted
+//! along a Hilbert curve every 700 steps, before and after each stop).
 
 mod common;
 
@@ -12,7 +13,8 @@ fn ok(o: Output) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
-const SCENE: &str = "[model]\nn_cells = 64\nv0 = 0.1\n[run]\nduration = 30.0\nrelax = 5.0\n\
+const SCENE: &str =
+    "[model]\nn_cells = 64\nv0 = 0.1\n[run]\nduration = 30.0\nrelax = 5.0\nsort_every = 700\n\
     [observe.dynamics]\nevery = 0.1\norigin_every = 1.0\n[observe.stress]\nevery = 0.1\n\
     [trajectory]\nevery = 0.5\nchunk_frames = 7\n";
 

@@ -6,6 +6,8 @@
 //!
 //! * `par`: parallel searches for the first index that satisfies a test,
 //!   returning what a serial scan would (imports nothing of this crate).
+//! * [`order`]: renumberings of per-item arrays by a permutation (imports
+//!   nothing of this crate).
 //! * [`periodic_box`]: the periodic simulation box and minimum-image vectors.
 //! * [`polygon`]: area, perimeter and centroid of a polygon with their
 //!   analytic gradients.
@@ -43,6 +45,7 @@
 pub mod delaunay;
 pub mod error;
 pub mod model;
+pub mod order;
 mod par;
 pub mod periodic_box;
 pub mod polygon;

@@ -121,6 +121,10 @@ impl Tissue for Model {
         each!(self, m => m.untangle())
     }
 
+    fn reorder_cells(&mut self, order: &[u32]) -> bool {
+        each!(self, m => m.reorder_cells(order))
+    }
+
     fn snapshot(&self) -> Snapshot {
         each!(self, m => m.snapshot())
     }

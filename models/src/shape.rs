@@ -45,4 +45,11 @@ impl Targets {
         self.a0.swap_remove(a);
         self.p0.swap_remove(a);
     }
+
+    /// The targets in a new cell numbering (new cell `i` is old cell
+    /// `order[i]`).
+    pub fn reorder(&mut self, order: &[u32]) {
+        self.a0 = crate::order::gather(&self.a0, order);
+        self.p0 = crate::order::gather(&self.p0, order);
+    }
 }

@@ -95,6 +95,18 @@ pub trait Tissue: Send {
     }
     /// The state as arrays, for output.
     fn snapshot(&self) -> Snapshot;
+    /// Renumbers the cells: new cell `i` is old cell `order[i]` (`order` a
+    /// permutation of `0..n_cells`); the model's other arrays follow in an
+    /// order derived from it (the vertex models' vertices by first
+    /// appearance along the cells, the Voronoi model's triangles by their
+    /// smallest corner), so that cells listed along a space-filling curve
+    /// keep what a step touches compact in memory as they move (the shared
+    /// layer's `run.sort_every`). Positions, tags, targets and topology are
+    /// unchanged, only indices move; the caller renumbers its per-cell
+    /// arrays the same way. Returns `false`, nothing changed, when the
+    /// model cannot (a Voronoi triangulation of the renumbered centres
+    /// failed).
+    fn reorder_cells(&mut self, order: &[u32]) -> bool;
 
     // Cell cycling: the protocol lives in
     // the shared layer, these are the geometry's operations. Cell indices

@@ -191,6 +191,12 @@ impl Tissue for VertexModel {
         }
     }
 
+    fn reorder_cells(&mut self, order: &[u32]) -> bool {
+        self.mesh.reorder_cells(order);
+        self.targets.reorder(order);
+        true
+    }
+
     fn cell_centres(&self, out: &mut Vec<Vec2>) {
         self.mesh.centroids(out);
     }

@@ -602,6 +602,23 @@ impl Tissue for VoronoiModel {
         Ok(centre)
     }
 
+    fn reorder_cells(&mut self, order: &[u32]) -> bool {
+        // The same triangulation, renamed: no new triangulation, so no
+        // choice among cocircular ones and nothing that can fail but the
+        // rings' tracing of a broken one.
+        let mut delaunay = self.delaunay.clone();
+        delaunay.reorder_points(order);
+        let Ok(rings) = delaunay.corners_around_points() else {
+            return false;
+        };
+        self.delaunay = delaunay;
+        self.rings = rings;
+        self.points = crate::order::gather(&self.points, order);
+        self.tags = crate::order::gather(&self.tags, order);
+        self.targets.reorder(order);
+        true
+    }
+
     fn snapshot(&self) -> Snapshot {
         let mut offsets = vec![0u64];
         let mut cells = Vec::new();
@@ -721,6 +738,59 @@ mod tests {
             .collect();
         v.sort();
         v
+    }
+
+    /// Renumbering the cells renames the triangulation and nothing else:
+    /// every invariant holds, each cell (by tag) keeps its targets, its
+    /// Delaunay triangles and its force (to rounding: a ring may start at
+    /// another triangle, so its sums run in another order), and the
+    /// energy is the same to rounding.
+    #[test]
+    fn a_renumbered_model_has_the_same_cells_and_forces() {
+        use rand::seq::SliceRandom;
+        let shape = ShapeParams { ka: 1.0, kp: 1.0 };
+        let (bx, pts) = random_points(200, 5);
+        let mut model = VoronoiModel::new(bx, &pts, shape, [1.0, 3.8], 0.1).unwrap();
+        model.set_targets(17, 0.0, 0.0);
+        model.set_targets(120, 0.5, 3.0);
+        let before = model.clone();
+        let mut f0 = vec![Vec2::zeros(); 200];
+        model.velocities(None, &mut f0);
+        let mut order: Vec<u32> = (0..200).collect();
+        order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(9));
+        assert!(model.reorder_cells(&order));
+        model.sanity_check().unwrap();
+        model.check_delaunay_brute_force().unwrap();
+        assert_eq!(model.rings, model.delaunay.corners_around_points().unwrap());
+        let by_tag = |m: &VoronoiModel| {
+            let mut t: Vec<[u64; 3]> = triples(&m.delaunay)
+                .into_iter()
+                .map(|c| {
+                    let mut c = c.map(|a| m.tags[a as usize]);
+                    c.sort();
+                    c
+                })
+                .collect();
+            t.sort();
+            t
+        };
+        assert_eq!(by_tag(&model), by_tag(&before));
+        let mut f1 = vec![Vec2::zeros(); 200];
+        model.velocities(None, &mut f1);
+        for (i, &o) in order.iter().enumerate() {
+            let o = o as usize;
+            assert_eq!(model.tags[i], before.tags[o]);
+            assert_eq!(model.points[i], before.points[o]);
+            assert_eq!(model.targets(i), before.targets(o));
+            assert!(
+                (f1[i] - f0[o]).norm() < 1e-12,
+                "cell {i}: {} vs {}",
+                f1[i],
+                f0[o]
+            );
+        }
+        let (e0, e1) = (before.shape_energy(), model.shape_energy());
+        assert!((e0 - e1).abs() < 1e-12 * e0, "{e0} vs {e1}");
     }
 
     /// After random moves, the repaired triangulation is the one spade

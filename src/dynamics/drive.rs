@@ -16,6 +16,7 @@
 use crate::dynamics::noise::{standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
+use tissue_models::order::gather;
 use tissue_models::Vec2;
 
 /// Cells per parallel task of the polarity update.
@@ -60,6 +61,13 @@ impl ActiveDrive {
     pub fn remove_cell(&mut self, index: usize) {
         self.polarity.swap_remove(index);
         self.propulsion.swap_remove(index);
+    }
+
+    /// The polarities in a new cell numbering (new cell `i` is old cell
+    /// `order[i]`: the models' [`tissue_models::Tissue::reorder_cells`]).
+    pub fn reorder(&mut self, order: &[u32]) {
+        self.polarity = gather(&self.polarity, order);
+        self.propulsion = gather(&self.propulsion, order);
     }
 
     /// `v0 n_a` per cell, in cell order.

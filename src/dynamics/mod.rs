@@ -1,9 +1,11 @@
 //! One run's state and its step: setup, integrators and the capped step,
-//! drives, counter-based noise, the Brownian bridge, the fold policy.
+//! drives, counter-based noise, the Brownian bridge, the fold policy, the
+//! Hilbert-curve order of the cells.
 
 pub mod bridge;
 pub mod drive;
 pub mod folds;
+pub mod hilbert;
 pub mod integrator;
 pub mod noise;
 pub mod setup;

@@ -10,6 +10,7 @@
 //! within the first ten steps in every seed we tried, before any relaxation.
 //! Two Lloyd steps remove those without making the tiling regular.
 
+use crate::dynamics::hilbert::hilbert_order;
 use crate::dynamics::noise::{Purpose, Stream};
 use crate::scene::{ModelKind, MotilityRule, Scene, SceneError};
 use rand::Rng;
@@ -24,37 +25,14 @@ use tissue_models::{Model, PeriodicBox, Tissue, Vec2};
 /// a Hilbert curve so that cells close in space are close in memory (the
 /// force loops then stay in cache; the order is deterministic).
 pub fn initial_centres(seed: u64, n: usize, bx: PeriodicBox) -> Vec<Vec2> {
-    let mut centres: Vec<Vec2> = (0..n as u64)
+    let centres: Vec<Vec2> = (0..n as u64)
         .map(|i| {
             let mut s = Stream::new(seed, 0, i, Purpose::InitialCentre);
             Vec2::new(s.random_range(0.0..bx.lx()), s.random_range(0.0..bx.ly()))
         })
         .collect();
-    centres.sort_by_cached_key(|p| hilbert_index(p.x / bx.lx(), p.y / bx.ly()));
-    centres
-}
-
-/// Position along a Hilbert curve of order 16 of a point of the unit square.
-fn hilbert_index(x: f64, y: f64) -> u64 {
-    const SIDE: u64 = 1 << 16;
-    let cell = |u: f64| ((u * SIDE as f64) as u64).min(SIDE - 1);
-    let (mut x, mut y) = (cell(x), cell(y));
-    let mut d = 0;
-    let mut s = SIDE / 2;
-    while s > 0 {
-        let rx = u64::from(x & s > 0);
-        let ry = u64::from(y & s > 0);
-        d += s * s * ((3 * rx) ^ ry);
-        if ry == 0 {
-            if rx == 1 {
-                x = SIDE - 1 - x;
-                y = SIDE - 1 - y;
-            }
-            std::mem::swap(&mut x, &mut y);
-        }
-        s /= 2;
-    }
-    d
+    let order = hilbert_order(bx, &centres);
+    order.iter().map(|&i| centres[i as usize]).collect()
 }
 
 /// The model of `scene` at its initial state, checked. Fails (as a scene

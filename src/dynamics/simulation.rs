@@ -16,6 +16,7 @@
 
 use super::drive::{ActiveDrive, ThermalDrive};
 use super::folds::FoldEpisodes;
+use super::hilbert::hilbert_order;
 use super::integrator::{cap_displacements, euler_displacement};
 use super::setup::initial_model;
 use crate::cycling::Cycling;
@@ -140,12 +141,33 @@ pub struct State {
     cycling: Option<Cycling>,
     /// Folds the repair left.
     folds: FoldEpisodes,
+    /// Re-sorts of the cells along a Hilbert curve done (`run.sort_every`).
+    #[serde(default)]
+    sorts: u64,
 }
 
 impl State {
     /// The tissue.
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// Lists the cells along a Hilbert curve of their centres (the model's
+    /// arrays and the polarities alike; everything else follows cells by
+    /// tag), unless they already are or the model refuses.
+    fn sort_cells(&mut self) {
+        let mut centres = Vec::new();
+        self.model.cell_centres(&mut centres);
+        let order = hilbert_order(self.model.periodic_box(), &centres);
+        if order.iter().enumerate().all(|(i, &o)| i == o as usize) {
+            return;
+        }
+        if self.model.reorder_cells(&order) {
+            if let Some(d) = self.drive.as_mut() {
+                d.reorder(&order);
+            }
+            self.sorts += 1;
+        }
     }
 }
 
@@ -161,6 +183,8 @@ struct Schedule {
     /// `run.untangle`: whether a failed check may be met by
     /// [`Tissue::untangle`].
     untangle: bool,
+    /// Re-sorts of the cells along a Hilbert curve (`run.sort_every`).
+    sort: Trigger,
 }
 
 impl Schedule {
@@ -170,6 +194,7 @@ impl Schedule {
             sanity: Trigger::every_steps(scene.run.sanity_every),
             fold_grace: (scene.run.fold_grace / scene.run.dt).round() as u64,
             untangle: scene.run.untangle,
+            sort: Trigger::every_steps(scene.run.sort_every),
         }
     }
 }
@@ -247,6 +272,7 @@ impl Simulation {
             trajectory: None,
             cycling,
             folds: FoldEpisodes::default(),
+            sorts: 0,
         };
         Ok(Self::resume(scene, state, None))
     }
@@ -439,6 +465,9 @@ impl Simulation {
                 self.scratch.resize(s.model.n_dof());
             }
         }
+        if self.schedule.sort.fires(step) {
+            s.sort_cells();
+        }
         s.check_pending |= self.schedule.sanity.fires(step);
         if settled {
             let folded = s.model.unresolved_folds() > 0;
@@ -478,6 +507,12 @@ impl Simulation {
     /// Folds the repair left, so far.
     pub fn fold_episodes(&self) -> FoldEpisodes {
         self.state.folds
+    }
+
+    /// Re-sorts of the cells along a Hilbert curve so far
+    /// (`run.sort_every`).
+    pub fn cell_sorts(&self) -> u64 {
+        self.state.sorts
     }
 
     /// The model's event counter `name` (see [`Tissue::counters`]), so far,

@@ -111,6 +111,9 @@ pub struct Summary {
     /// Moves of the capped steps (whole-tissue sub-steps; for the SPV the
     /// moves of each stiff block, summed over blocks).
     pub substeps: u64,
+    /// Re-sorts of the cells along a Hilbert curve (`run.sort_every`).
+    #[serde(default)]
+    pub cell_sorts: u64,
     /// Folds the vertex models' repair left that lasted past a pass
     /// (`run.fold_grace`), and the longest one (time units).
     pub fold_episodes: u64,
@@ -186,6 +189,7 @@ pub(crate) fn summarise(
         relaxation,
         capped_steps: sim.split_steps().capped_steps,
         substeps: sim.split_steps().substeps,
+        cell_sorts: sim.cell_sorts(),
         fold_episodes: sim.fold_episodes().episodes,
         longest_fold: sim.fold_episodes().longest_steps as f64 * scene.run.dt,
         t1_rate: per_step(t1 as f64 / (n as f64 * scene.run.dt)),

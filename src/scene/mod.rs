@@ -384,6 +384,14 @@ pub struct RunSection {
     /// rescue).
     #[serde(default = "defaults::yes")]
     pub untangle: bool,
+    /// Steps between re-sorts of the cells along a Hilbert curve (0 =
+    /// never, default 0): renumbers cells and what follows them (vertices,
+    /// triangles) so that a step's memory stays compact as cells move far
+    /// from their first neighbours. Changes the order of sums, so
+    /// trajectories change at rounding level and then part as any two
+    /// nearby chaotic runs do; statistics do not.
+    #[serde(default)]
+    pub sort_every: u64,
     /// Steps between checkpoints (0 = none by count, default 0).
     #[serde(default)]
     pub checkpoint_every: u64,

@@ -213,6 +213,20 @@ impl PeriodicDelaunay {
             .collect();
     }
 
+    /// Renumbers the points (new point `i` is old point `order[i]`, a
+    /// permutation) without triangulating again: the same triangles, their
+    /// corners renamed (each keeps its counter-clockwise rotation, so edge
+    /// `k` and the neighbours stay), then numbered by their smallest corner
+    /// as [`PeriodicDelaunay::sort_by_corner`] does.
+    pub fn reorder_points(&mut self, order: &[u32]) {
+        let new = crate::order::inverse(order);
+        self.points = crate::order::gather(&self.points, order);
+        for tri in &mut self.triangles {
+            tri.corners = tri.corners.map(|c| new[c as usize]);
+        }
+        self.sort_by_corner();
+    }
+
     /// For each point, the triangles around it in counter-clockwise order
     /// (the vertices of its Voronoi cell, counter-clockwise).
     pub fn triangles_around_points(&self) -> Result<Vec<Vec<u32>>, DelaunayError> {

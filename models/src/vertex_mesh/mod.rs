@@ -14,11 +14,13 @@
 //! Submodules: [`cycling`] (division, removal), [`forces`] (shape and
 //! motility forces), [`t1`] (neighbour exchanges), [`untangle`] (the last
 //! resort for tangled positions), [`sanity`] (invariant checks), [`stress`]
-//! (tissue stress).
+//! (tissue stress); `reorder` renumbers cells and vertices (the shared
+//! layer's periodic spatial sort).
 
 mod cell_lists;
 pub mod cycling;
 pub mod forces;
+mod reorder;
 pub mod sanity;
 pub mod stress;
 pub mod t1;
