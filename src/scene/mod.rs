@@ -389,7 +389,8 @@ pub struct RunSection {
     /// triangles) so that a step's memory stays compact as cells move far
     /// from their first neighbours. Changes the order of sums, so
     /// trajectories change at rounding level and then part as any two
-    /// nearby chaotic runs do; statistics do not.
+    /// nearby chaotic runs do; thermal noise, keyed by the index of a
+    /// degree of freedom, takes other streams. Statistics do not change.
     #[serde(default)]
     pub sort_every: u64,
     /// Steps between checkpoints (0 = none by count, default 0).

@@ -26,8 +26,10 @@ use anyhow::Result;
 use std::process::ExitCode;
 
 /// Builds the scene of one fork: `scene` with another integrator, step,
-/// noise grid and duration, without outputs; the T1 interval is kept at
-/// least one step.
+/// noise grid and duration, without outputs and without re-sorts of the
+/// cells (they fall on other steps at another `dt`, and a renumbering gives
+/// the TVM's vertices other noise streams, so the forks would leave their
+/// shared Brownian path); the T1 interval is kept at least one step.
 pub(crate) fn fork_scene(
     scene: &Scene,
     integrator: Integrator,
@@ -41,6 +43,7 @@ pub(crate) fn fork_scene(
     s.run.dt = dt;
     s.run.noise_substeps = substeps;
     s.run.duration = duration;
+    s.run.sort_every = 0;
     s.t1.interval = s.t1.interval.max(dt);
     s.observe = Default::default();
     s.observe.dynamics = sampling.cloned();
