@@ -18,15 +18,6 @@ pub fn inverse(order: &[u32]) -> Vec<u32> {
     new
 }
 
-/// Whether `order` is a permutation of `0..n`.
-pub fn is_permutation(order: &[u32], n: usize) -> bool {
-    let mut seen = vec![false; n];
-    order.len() == n
-        && order
-            .iter()
-            .all(|&o| (o as usize) < n && !std::mem::replace(&mut seen[o as usize], true))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -38,9 +29,6 @@ mod tests {
         let new = gather(&values, &order);
         assert_eq!(new, ['c', 'a', 'd', 'b']);
         assert_eq!(gather(&new, &inverse(&order)), values);
-        assert!(is_permutation(&order, 4));
-        assert!(!is_permutation(&[0, 0, 1, 2], 4));
-        assert!(!is_permutation(&[0, 1, 4, 2], 4));
-        assert!(!is_permutation(&[0, 1, 2], 4));
+        assert_eq!(inverse(&order), [1, 3, 0, 2]);
     }
 }

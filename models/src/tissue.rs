@@ -104,8 +104,8 @@ pub trait Tissue: Send {
     /// layer's `run.sort_every`). Positions, tags, targets and topology are
     /// unchanged, only indices move; the caller renumbers its per-cell
     /// arrays the same way. Returns `false`, nothing changed, when the
-    /// model cannot (a Voronoi triangulation of the renumbered centres
-    /// failed).
+    /// model cannot (the Voronoi model's rings cannot be traced in a
+    /// broken triangulation).
     fn reorder_cells(&mut self, order: &[u32]) -> bool;
 
     // Cell cycling: the protocol lives in

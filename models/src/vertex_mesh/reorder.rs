@@ -11,9 +11,8 @@ impl VertexMesh {
     /// Renumbers the cells (new cell `i` is old cell `order[i]`, a
     /// permutation of `0..n_cells`) and the vertices by first appearance
     /// along the new cell lists. Each cell keeps its tag, its vertex cycle
-    /// and the vertex it starts at; returns the vertex renumbering (new
-    /// vertex `j` is old vertex `returned[j]`).
-    pub fn reorder_cells(&mut self, order: &[u32]) -> Vec<u32> {
+    /// and the vertex it starts at.
+    pub fn reorder_cells(&mut self, order: &[u32]) {
         let n_vertices = self.positions.len();
         let mut new_vertex = vec![u32::MAX; n_vertices];
         let mut vertex_order = Vec::with_capacity(n_vertices);
@@ -57,7 +56,6 @@ impl VertexMesh {
             .map(|nbrs| nbrs.map(|v| new_vertex[v as usize]))
             .collect();
         self.rebuild_vertex_slots();
-        vertex_order
     }
 }
 
@@ -84,14 +82,10 @@ mod tests {
         };
         let mut order: Vec<u32> = (0..mesh.n_cells() as u32).collect();
         order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(7));
-        let vertex_order = mesh.reorder_cells(&order);
+        mesh.reorder_cells(&order);
         mesh.sanity_check().expect("valid after renumbering");
         let (shapes, shapes_before) = (mesh.areas_perimeters(), before.areas_perimeters());
         assert_eq!(mesh.n_vertices(), before.n_vertices());
-        assert!(crate::order::is_permutation(
-            &vertex_order,
-            mesh.n_vertices()
-        ));
         for (i, &a) in order.iter().enumerate() {
             assert_eq!(mesh.cell_tags()[i], before.cell_tags()[a as usize]);
             assert_eq!(polygon(&mesh, i), polygon(&before, a as usize));
