@@ -332,7 +332,10 @@ impl Simulation {
                 .map_err(|source| error(&self.scene, Phase::Relaxation, step, source))?;
             model.maintain_topology();
             progress(step.min(steps));
-            if step >= steps {
+            // A fold the repair left fails the check anyway: while one is
+            // open the (costly: a second at N = 100000) check waits, as
+            // the run's checks do, but for the last step's verdict.
+            if step >= steps && (model.unresolved_folds() == 0 || step == 2 * steps) {
                 match model.sanity_check() {
                     Ok(()) => break,
                     Err(source) if step == 2 * steps => {
