@@ -75,13 +75,9 @@ pub struct VoronoiModel {
     /// Distance between the two daughter centres of a division (the
     /// scene's `cycling.division_distance` times `sqrt(A0)`).
     division_distance: f64,
-    /// Per triangle: `dE/dh`, and the Jacobians of `h` for its 3 corners.
-    #[serde(skip)]
-    de_dh: Vec<Vec2>,
-    #[serde(skip)]
-    jacobians: Vec<[[[f64; 2]; 2]; 3]>,
     /// Per triangle and corner `k`: the gradient of corner `k`'s cell
-    /// energy with respect to the triangle's circumcentre.
+    /// energy with respect to the triangle's circumcentre (pass 1), then
+    /// the force term `J_k^T dE/dh` on corner `k`'s cell (pass 2).
     #[serde(skip)]
     corner_gradients: CornerGradients,
     /// Scratch of the Delaunay upkeep.
@@ -105,10 +101,11 @@ struct Upkeep {
     corners: Vec<(u32, u32, u8)>,
 }
 
-/// A 2-vector that cells write and triangles read in separate parallel
-/// passes: each slot is written by one task only (the cell at that corner),
-/// so relaxed atomics (plain loads and stores on x86) give safe writes by
-/// index from a pass over cells into an array over triangles.
+/// A 2-vector that cells write and triangles read and write again in
+/// separate parallel passes: within a pass each slot is touched by one task
+/// only (the cell at that corner, then the triangle), so relaxed atomics
+/// (plain loads and stores on x86) give safe writes by index from a pass
+/// over cells into an array over triangles.
 #[derive(Debug, Default)]
 struct SharedVec2([AtomicU64; 2]);
 
@@ -153,14 +150,17 @@ fn corner_jacobians(delaunay: &PeriodicDelaunay, points: &[Vec2], t: usize) -> [
 
 /// Pass 2 for triangle `t`: `dE/dh` (the slots of its three corners
 /// summed in ascending cell order, the order of a loop over cells, which
-/// the one-threaded code of earlier versions had) and the Jacobians of its
-/// circumcentre.
+/// the one-threaded code of earlier versions had), the Jacobians `J_k` of
+/// its circumcentre, and in each corner's slot the force term `J_k^T dE/dh`
+/// of that corner's cell (so pass 3 reads one 2-vector per corner, where it
+/// read `dE/dh` and a Jacobian kept per triangle: 112 bytes per triangle
+/// less to write and read back).
 fn triangle_terms(
     delaunay: &PeriodicDelaunay,
     points: &[Vec2],
     gradients: &[[SharedVec2; 3]],
     t: usize,
-) -> (Vec2, [[[f64; 2]; 2]; 3]) {
+) {
     let c = delaunay.triangles[t].corners;
     let slots = &gradients[t];
     // The corners in ascending cell order (a sorting network).
@@ -172,7 +172,12 @@ fn triangle_terms(
     }
     let [i, j, k] = o;
     let g = Vec2::zeros() + slots[i].load() + slots[j].load() + slots[k].load();
-    (g, corner_jacobians(delaunay, points, t))
+    for (slot, j) in slots.iter().zip(corner_jacobians(delaunay, points, t)) {
+        slot.store(Vec2::new(
+            j[0][0] * g.x + j[1][0] * g.y,
+            j[0][1] * g.x + j[1][1] * g.y,
+        ));
+    }
 }
 
 impl VoronoiModel {
@@ -201,8 +206,6 @@ impl VoronoiModel {
             rebuilds: 0,
             flips: 0,
             division_distance,
-            de_dh: Vec::new(),
-            jacobians: Vec::new(),
             corner_gradients: CornerGradients::default(),
             upkeep: Upkeep::default(),
             local: local::Local::default(),
@@ -267,9 +270,8 @@ impl VoronoiModel {
         self.delaunay.locally_delaunay(&self.points, &u.touched)
     }
 
-    /// Each cell's velocity from `de_dh` and the Jacobians of its
-    /// triangles, plus its self-propulsion (in parallel, one cell per
-    /// element).
+    /// Each cell's velocity from the force terms pass 2 left in its corner
+    /// slots, plus its self-propulsion (in parallel, one cell per element).
     fn forces_through_triangles(&self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
         out.par_iter_mut()
             .enumerate()
@@ -277,14 +279,12 @@ impl VoronoiModel {
             .for_each(|(a, v)| *v = self.velocity_of(a, propulsion));
     }
 
-    /// Pass 3 for cell `a`: its force through its triangles (their `de_dh`
-    /// and Jacobians, current), plus its self-propulsion.
+    /// Pass 3 for cell `a`: its force through its triangles (the terms pass
+    /// 2 left in its corner slots, current), plus its self-propulsion.
     fn velocity_of(&self, a: usize, propulsion: Option<&[Vec2]>) -> Vec2 {
         let mut f = Vec2::zeros();
         for &(t, k) in &self.rings[a] {
-            let g = self.de_dh[t as usize];
-            let j = self.jacobians[t as usize][k as usize];
-            f -= Vec2::new(j[0][0] * g.x + j[1][0] * g.y, j[0][1] * g.x + j[1][1] * g.y);
+            f -= self.corner_gradients.0[t as usize][k as usize].load();
         }
         f + propulsion.map_or(Vec2::zeros(), |p| p[a])
     }
@@ -325,8 +325,6 @@ impl VoronoiModel {
     /// Sizes the per-triangle scratch of the force passes.
     fn size_force_scratch(&mut self) {
         let nt = self.delaunay.triangles.len();
-        self.de_dh.resize(nt, Vec2::zeros());
-        self.jacobians.resize(nt, [[[0.0; 2]; 2]; 3]);
         self.corner_gradients.0.resize_with(nt, Default::default);
     }
 
@@ -394,11 +392,11 @@ impl Tissue for VoronoiModel {
         // result does not depend on the thread count: (1) per cell, its
         // polygon, pressure and tension, and the gradient of its energy
         // with respect to each of its vertices, written to that triangle
-        // corner's slot; (2) per triangle, the Jacobians of its circumcentre
-        // and dE/dh, the slots of its three corners summed in ascending cell
-        // order (the order of a loop over cells, which the one-threaded code
-        // of earlier versions had); (3) per cell, the force through its
-        // triangles.
+        // corner's slot; (2) per triangle, dE/dh, the slots of its three
+        // corners summed in ascending cell order (the order of a loop over
+        // cells, which the one-threaded code of earlier versions had), and
+        // in each slot the force term J_k^T dE/dh of that corner's cell;
+        // (3) per cell, the sum of the terms in its slots.
         let n = self.points.len();
         self.size_force_scratch();
         let model = &*self;
@@ -414,12 +412,10 @@ impl Tissue for VoronoiModel {
             });
         let (delaunay, points, gradients) =
             (&self.delaunay, &self.points, &self.corner_gradients.0);
-        self.de_dh
-            .par_iter_mut()
-            .zip(self.jacobians.par_iter_mut())
-            .enumerate()
+        (0..gradients.len())
+            .into_par_iter()
             .with_min_len(TRIANGLE_CHUNK)
-            .for_each(|(t, (g, jac))| (*g, *jac) = triangle_terms(delaunay, points, gradients, t));
+            .for_each(|t| triangle_terms(delaunay, points, gradients, t));
         self.forces_through_triangles(propulsion, out);
     }
 

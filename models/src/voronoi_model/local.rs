@@ -132,10 +132,12 @@ impl LocalMoves for VoronoiModel {
             self.write_corner_gradients(c as usize, &mut stack, &mut heap);
         }
         for &t in &local.triangles {
-            let t = t as usize;
-            let (g, j) = triangle_terms(&self.delaunay, &self.points, &self.corner_gradients.0, t);
-            self.de_dh[t] = g;
-            self.jacobians[t] = j;
+            triangle_terms(
+                &self.delaunay,
+                &self.points,
+                &self.corner_gradients.0,
+                t as usize,
+            );
         }
         for &a in cells {
             out[a] = self.velocity_of(a, propulsion);
