@@ -72,6 +72,11 @@ pub struct VoronoiModel {
     rings: Vec<Vec<(u32, u8)>>,
     rebuilds: u64,
     flips: u64,
+    /// Changes of the triangulation (flip repairs, triangulations,
+    /// renumberings) since the model was made or read: the key of the
+    /// block lists kept in `local`, which are not read back either.
+    #[serde(skip)]
+    topology_changes: u64,
     /// Distance between the two daughter centres of a division (the
     /// scene's `cycling.division_distance` times `sqrt(A0)`).
     division_distance: f64,
@@ -205,6 +210,7 @@ impl VoronoiModel {
             rings: Vec::new(),
             rebuilds: 0,
             flips: 0,
+            topology_changes: 0,
             division_distance,
             corner_gradients: CornerGradients::default(),
             upkeep: Upkeep::default(),
@@ -236,6 +242,7 @@ impl VoronoiModel {
             .corners_around_points()
             .map_err(|e| MeshError::Triangulation(e.to_string()))?;
         self.delaunay = delaunay;
+        self.topology_changes += 1;
         Ok(())
     }
 
@@ -245,6 +252,8 @@ impl VoronoiModel {
     /// (the only rings a flip changes). `false` (and a triangulation that
     /// must be rebuilt) when the flips cannot repair it.
     fn repair_by_flips(&mut self) -> bool {
+        // Counted first: a repair that fails part-way has flipped too.
+        self.topology_changes += 1;
         let u = &mut self.upkeep;
         u.touched.clear();
         let Some(flips) = self
@@ -609,6 +618,7 @@ impl Tissue for VoronoiModel {
         };
         self.delaunay = delaunay;
         self.rings = rings;
+        self.topology_changes += 1;
         self.points = crate::order::gather(&self.points, order);
         self.tags = crate::order::gather(&self.tags, order);
         self.targets.reorder(order);

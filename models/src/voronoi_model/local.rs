@@ -23,6 +23,11 @@ pub(super) struct Local {
     /// Per cell, the fast cell whose neighbourhood claimed it while
     /// [`LocalMoves::blocks`] runs; `u32::MAX` otherwise.
     owner: Vec<u32>,
+    /// The block that `triangles` and `corners` are listed for, and the
+    /// model's topology count then: a block's moves reuse the lists until
+    /// a flip changes the triangulation.
+    listed: Vec<usize>,
+    listed_at: u64,
 }
 
 impl VoronoiModel {
@@ -58,6 +63,27 @@ impl VoronoiModel {
         }
         local.triangles.sort_unstable();
         local.triangles.dedup();
+    }
+
+    /// The triangles around the block `cells` and the cells at their
+    /// corners (each sorted, distinct) into `local`, unless they are
+    /// listed there already for this block and this triangulation.
+    fn list_around(&self, cells: &[usize], local: &mut Local) {
+        if local.listed == cells && local.listed_at == self.topology_changes {
+            return;
+        }
+        self.triangles_around(cells, local);
+        local.corners.clear();
+        for &t in &local.triangles {
+            local
+                .corners
+                .extend(self.delaunay.triangles[t as usize].corners);
+        }
+        local.corners.sort_unstable();
+        local.corners.dedup();
+        local.listed.clear();
+        local.listed.extend_from_slice(cells);
+        local.listed_at = self.topology_changes;
     }
 }
 
@@ -117,15 +143,7 @@ impl LocalMoves for VoronoiModel {
         // element computed as in the global passes, so bit for bit equal.
         self.size_force_scratch();
         let mut local = std::mem::take(&mut self.local);
-        self.triangles_around(cells, &mut local);
-        local.corners.clear();
-        for &t in &local.triangles {
-            local
-                .corners
-                .extend(self.delaunay.triangles[t as usize].corners);
-        }
-        local.corners.sort_unstable();
-        local.corners.dedup();
+        self.list_around(cells, &mut local);
         let mut stack = [Vec2::zeros(); 32];
         let mut heap = Vec::new();
         for &c in &local.corners {
@@ -170,7 +188,7 @@ impl LocalMoves for VoronoiModel {
         // only their edges can fail: an edge's test involves its two ends
         // and the two corners across it, and each triangle beside the edge
         // has a moved corner if any of the four moved.
-        self.triangles_around(cells, &mut local);
+        self.list_around(cells, &mut local);
         self.refresh_circles(&local.triangles);
         self.upkeep.queue.clear();
         for &t in &local.triangles {
@@ -255,6 +273,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// One block moved again and again, as a capped step moves it: the
+    /// lists around it are kept between moves and listed again after a
+    /// flip, and after every move its velocities equal the global ones bit
+    /// for bit (a stale list would miss a triangle). The moves flip edges
+    /// now and then, so both ways are taken.
+    #[test]
+    fn a_block_moved_again_and_again_keeps_exact_forces() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let n = 200;
+        let mut m = model(n, 6);
+        let propulsion = random_moves(&mut rng, n, 0.1);
+        let mut blocks = Vec::new();
+        m.blocks(&[17, 18], &mut blocks);
+        let (mut kept, mut listed) = (0, 0);
+        for block in &blocks {
+            for _ in 0..60 {
+                let d = random_moves(&mut rng, n, 0.03);
+                let before = m.topology_changes;
+                assert!(m.displace_cells(block, &d, true).unwrap());
+                if m.topology_changes == before {
+                    kept += 1;
+                } else {
+                    listed += 1;
+                }
+                let mut global = vec![Vec2::zeros(); n];
+                m.velocities(Some(&propulsion), &mut global);
+                let mut local = vec![Vec2::zeros(); n];
+                m.velocities_of(block, Some(&propulsion), &mut local);
+                for &a in block {
+                    assert_eq!(local[a], global[a], "cell {a}");
+                }
+            }
+        }
+        assert!(
+            kept > 10 && listed > 10,
+            "{kept} kept, {listed} listed again"
+        );
     }
 
     /// Moving a block alone leaves the triangulation of a fresh rebuild
