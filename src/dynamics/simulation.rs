@@ -333,8 +333,8 @@ impl Simulation {
             model.maintain_topology();
             progress(step.min(steps));
             // A fold the repair left fails the check anyway: while one is
-            // open the (costly: a second at N = 100000) check waits, as
-            // the run's checks do, but for the last step's verdict.
+            // open the check (a quarter second at N = 100000) waits, as the
+            // run's checks do, but for the last step's verdict.
             if step >= steps && (model.unresolved_folds() == 0 || step == 2 * steps) {
                 match model.sanity_check() {
                     Ok(()) => break,
