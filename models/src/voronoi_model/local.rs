@@ -52,9 +52,13 @@ impl VoronoiModel {
         }
     }
 
-    /// The triangles around `cells` (sorted, distinct) into
-    /// `local.triangles`.
-    fn triangles_around(&self, cells: &[usize], local: &mut Local) {
+    /// The triangles around the block `cells` and the cells at their
+    /// corners (each sorted, distinct) into `local`, unless they are
+    /// listed there already for this block and this triangulation.
+    fn list_around(&self, cells: &[usize], local: &mut Local) {
+        if local.listed == cells && local.listed_at == self.topology_changes {
+            return;
+        }
         local.triangles.clear();
         for &a in cells {
             local
@@ -63,16 +67,6 @@ impl VoronoiModel {
         }
         local.triangles.sort_unstable();
         local.triangles.dedup();
-    }
-
-    /// The triangles around the block `cells` and the cells at their
-    /// corners (each sorted, distinct) into `local`, unless they are
-    /// listed there already for this block and this triangulation.
-    fn list_around(&self, cells: &[usize], local: &mut Local) {
-        if local.listed == cells && local.listed_at == self.topology_changes {
-            return;
-        }
-        self.triangles_around(cells, local);
         local.corners.clear();
         for &t in &local.triangles {
             local
