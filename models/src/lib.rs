@@ -4,8 +4,9 @@
 //! none imports back, and this crate never depends on the shared layer, the
 //! `tissue` crate):
 //!
-//! * `par`: parallel searches for the first index that satisfies a test,
-//!   returning what a serial scan would (imports nothing of this crate).
+//! * [`par`]: parallel searches for the first index that satisfies a test
+//!   and element-wise updates, returning what a serial loop would (imports
+//!   nothing of this crate).
 //! * [`order`]: renumberings of per-item arrays by a permutation (imports
 //!   nothing of this crate).
 //! * [`periodic_box`]: the periodic simulation box and minimum-image vectors.
@@ -46,7 +47,7 @@ pub mod delaunay;
 pub mod error;
 pub mod model;
 pub mod order;
-mod par;
+pub mod par;
 pub mod periodic_box;
 pub mod polygon;
 pub mod shape;

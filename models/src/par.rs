@@ -1,8 +1,10 @@
-//! Parallel searches that return what a serial scan would: the first index
-//! (in order) that satisfies a predicate. Work is split into fixed chunks,
-//! each scanned by a plain loop (a per-item parallel search costs several
-//! times the test itself: measured 33 M against 10 M instructions for the
-//! finiteness check of 100 AVM steps at N = 3000).
+//! Parallel loops that return what a serial loop would: searches for the
+//! first index (in order) that satisfies a predicate, and element-wise
+//! updates. Work is split into fixed chunks, each a plain loop: rayon's
+//! per-item adaptors cost several times the work of these loops (measured:
+//! 33 M against 10 M instructions for the finiteness check of 100 AVM steps
+//! at N = 3000; 228 M against 120 M for 1000 moves and wraps). With one
+//! thread the searches are one serial scan.
 
 use rayon::prelude::*;
 
@@ -30,6 +32,11 @@ pub(crate) fn first_map<S, T: Send>(
     if from >= to {
         return None;
     }
+    if rayon::current_num_threads() == 1 {
+        // The same first hit; `map` only uses its scratch as a buffer.
+        let mut scratch = init();
+        return (from..to).find_map(|i| map(&mut scratch, i));
+    }
     let chunk = chunk.max(1);
     (0..(to - from).div_ceil(chunk))
         .into_par_iter()
@@ -40,20 +47,61 @@ pub(crate) fn first_map<S, T: Send>(
         })
 }
 
+/// `f(&mut out[i], &input[i])` for every `i` (the shorter length), in
+/// parallel over chunks of `chunk` elements, each a plain zipped loop. One
+/// writer per element, so the result is the serial loop's for any number
+/// of threads.
+pub fn zip_apply<A: Send, B: Sync>(
+    out: &mut [A],
+    input: &[B],
+    chunk: usize,
+    f: impl Fn(&mut A, &B) + Sync,
+) {
+    let chunk = chunk.max(1);
+    out.par_chunks_mut(chunk)
+        .zip(input.par_chunks(chunk))
+        .for_each(|(o, i)| o.iter_mut().zip(i).for_each(|(a, b)| f(a, b)));
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn pools() -> [rayon::ThreadPool; 2] {
+        [1, 2].map(|n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("pool")
+        })
+    }
+
     #[test]
-    fn the_first_hit_in_order_whatever_the_chunks() {
+    fn the_first_hit_in_order_whatever_the_chunks_and_threads() {
         let hits = [17usize, 18, 600, 4095];
-        for chunk in [1, 7, 64, 5000] {
-            let f = |from| first_index(from, 5000, chunk, || (), |_, i| hits.contains(&i));
-            assert_eq!(f(0), Some(17), "chunk {chunk}");
-            assert_eq!(f(18), Some(18));
-            assert_eq!(f(19), Some(600));
-            assert_eq!(f(4096), None);
-            assert_eq!(f(5000), None);
+        for pool in pools() {
+            for chunk in [1, 7, 64, 5000] {
+                let f = |from| {
+                    pool.install(|| first_index(from, 5000, chunk, || (), |_, i| hits.contains(&i)))
+                };
+                assert_eq!(f(0), Some(17), "chunk {chunk}");
+                assert_eq!(f(18), Some(18));
+                assert_eq!(f(19), Some(600));
+                assert_eq!(f(4096), None);
+                assert_eq!(f(5000), None);
+            }
+        }
+    }
+
+    #[test]
+    fn zip_apply_writes_every_element_once() {
+        let input: Vec<u64> = (0..1001).collect();
+        for pool in pools() {
+            for chunk in [1, 7, 1000, 5000] {
+                let mut out = vec![1u64; 1001];
+                pool.install(|| zip_apply(&mut out, &input, chunk, |o, i| *o += 2 * i));
+                assert!(out.iter().enumerate().all(|(i, &o)| o == 2 * i as u64 + 1));
+            }
         }
     }
 }

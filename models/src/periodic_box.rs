@@ -1,7 +1,6 @@
 //! The periodic rectangular box `[0, lx) x [0, ly)`.
 
 use crate::Vec2;
-use rayon::prelude::*;
 
 /// A periodic rectangular box with sides `lx` and `ly` (lengths in units of
 /// `1/sqrt(density)`), lower-left corner at the origin.
@@ -64,11 +63,7 @@ impl PeriodicBox {
     /// parallel: each point alone, so the result is the serial one).
     pub fn displace_wrapped(&self, points: &mut [Vec2], displacement: &[Vec2]) {
         let bx = *self;
-        points
-            .par_iter_mut()
-            .zip(displacement)
-            .with_min_len(2048)
-            .for_each(|(r, d)| *r = bx.wrap(*r + d));
+        crate::par::zip_apply(points, displacement, 2048, |r, d| *r = bx.wrap(*r + d));
     }
 
     /// True when `r` lies in `[0, lx) x [0, ly)`.

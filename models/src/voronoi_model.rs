@@ -282,10 +282,13 @@ impl VoronoiModel {
     /// Each cell's velocity from the force terms pass 2 left in its corner
     /// slots, plus its self-propulsion (in parallel, one cell per element).
     fn forces_through_triangles(&self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
-        out.par_iter_mut()
+        out.par_chunks_mut(CELL_CHUNK)
             .enumerate()
-            .with_min_len(CELL_CHUNK)
-            .for_each(|(a, v)| *v = self.velocity_of(a, propulsion));
+            .for_each(|(c, chunk)| {
+                for (k, v) in chunk.iter_mut().enumerate() {
+                    *v = self.velocity_of(c * CELL_CHUNK + k, propulsion);
+                }
+            });
     }
 
     /// Pass 3 for cell `a`: its force through its triangles (the terms pass

@@ -21,7 +21,7 @@
 use super::bridge::{split, BridgeOf, MAX_SUBSTEPS};
 use super::simulation::Simulation;
 use rayon::prelude::*;
-use tissue_models::{LocalMoves, ModelError, Tissue, Vec2};
+use tissue_models::{par, LocalMoves, ModelError, Tissue, Vec2};
 
 /// Degrees of freedom per parallel task of the element-wise moves.
 const MOVE_CHUNK: usize = 2048;
@@ -59,21 +59,20 @@ impl std::fmt::Display for Integrator {
 #[inline]
 pub fn heun_correction(v1: &[Vec2], v2: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
     displacement
-        .par_iter_mut()
-        .zip(v1)
-        .zip(v2)
-        .with_min_len(MOVE_CHUNK)
-        .for_each(|((d, a), b)| *d = (b - a) * (0.5 * dt));
+        .par_chunks_mut(MOVE_CHUNK)
+        .zip(v1.par_chunks(MOVE_CHUNK))
+        .zip(v2.par_chunks(MOVE_CHUNK))
+        .for_each(|((d, a), b)| {
+            for ((d, a), b) in d.iter_mut().zip(a).zip(b) {
+                *d = (b - a) * (0.5 * dt);
+            }
+        });
 }
 
 /// Euler-Maruyama displacement of the deterministic part: `d = v dt`.
 #[inline]
 pub fn euler_displacement(velocity: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
-    displacement
-        .par_iter_mut()
-        .zip(velocity)
-        .with_min_len(MOVE_CHUNK)
-        .for_each(|(d, v)| *d = v * dt);
+    par::zip_apply(displacement, velocity, MOVE_CHUNK, |d, v| *d = v * dt);
 }
 
 /// Scales every displacement longer than `cap` down to length `cap`.

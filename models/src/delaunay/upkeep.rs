@@ -41,9 +41,12 @@ impl PeriodicDelaunay {
     pub fn update_circumcentres(&mut self, points: &[Vec2]) {
         let bx = self.periodic_box;
         self.triangles
-            .par_iter_mut()
-            .with_min_len(TRIANGLE_CHUNK)
-            .for_each(|tri| tri.circumcentre = circumcentre_at(bx, points, tri.corners));
+            .par_chunks_mut(TRIANGLE_CHUNK)
+            .for_each(|chunk| {
+                for tri in chunk {
+                    tri.circumcentre = circumcentre_at(bx, points, tri.corners);
+                }
+            });
     }
 
     /// The squared circumradius of triangle `t` (from its stored

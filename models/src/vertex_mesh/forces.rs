@@ -109,14 +109,9 @@ impl VertexMesh {
                 }
             });
         let slot_force = &ws.slot_force;
-        out.par_iter_mut()
-            .zip(self.vertex_slots.par_iter())
-            .with_min_len(VERTEX_CHUNK)
-            .for_each(|(v, s)| {
-                *v = slot_force[s[0] as usize]
-                    + slot_force[s[1] as usize]
-                    + slot_force[s[2] as usize];
-            });
+        crate::par::zip_apply(out, &self.vertex_slots, VERTEX_CHUNK, |v, s| {
+            *v = slot_force[s[0] as usize] + slot_force[s[1] as usize] + slot_force[s[2] as usize];
+        });
     }
 
     /// Writes the force of cell `a` on each of its vertices into `out[k]`
