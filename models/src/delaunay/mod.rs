@@ -53,7 +53,48 @@ pub struct Triangle {
     pub circumcentre: Vec2,
     /// For each edge `k` (corner `k` to corner `k+1`): the triangle on its
     /// other side and the index of the same edge (reversed) in that triangle.
-    pub neighbours: [(u32, u8); 3],
+    pub neighbours: [Side; 3],
+}
+
+/// An edge of a triangle named from across it: triangle `t`, edge `k`,
+/// packed as `t << 2 | k` in 4 bytes where `(u32, u8)` takes 8 (a triangle
+/// is 40 bytes instead of 56; the SPV's step reads every triangle several
+/// times, and at N = 100000 its data no longer fits the cache). Written to
+/// and read from checkpoints as the pair `(t, k)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Side(u32);
+
+impl Side {
+    /// Edge `k` (0, 1 or 2) of triangle `t` (below 2^30).
+    #[inline]
+    pub fn new(t: u32, k: u8) -> Self {
+        debug_assert!(t < 1 << 30 && k < 3);
+        Side(t << 2 | u32::from(k))
+    }
+
+    /// `(triangle, edge)`.
+    #[inline]
+    pub fn get(self) -> (u32, u8) {
+        (self.0 >> 2, (self.0 & 3) as u8)
+    }
+}
+
+impl serde::Serialize for Side {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        self.get().serialize(serializer)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Side {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let (t, k) = <(u32, u8)>::deserialize(deserializer)?;
+        if t >= 1 << 30 || k > 2 {
+            return Err(serde::de::Error::custom(format!(
+                "triangle side ({t}, {k}): the triangle must be below 2^30, the edge 0, 1 or 2"
+            )));
+        }
+        Ok(Side::new(t, k))
+    }
 }
 
 /// A periodic Delaunay triangulation: `2 N` triangles for `N` points.
@@ -170,7 +211,7 @@ impl PeriodicDelaunay {
             triangles.push(Triangle {
                 corners: s.map(|t| t.id),
                 circumcentre: bx.wrap(w),
-                neighbours: [(u32::MAX, 0); 3],
+                neighbours: [Side::new(0, 0); 3],
             });
         }
         if triangles.len() != 2 * points.len() {
@@ -205,8 +246,9 @@ impl PeriodicDelaunay {
             .iter()
             .map(|&old| {
                 let mut tri = self.triangles[old as usize].clone();
-                for (t, _) in &mut tri.neighbours {
-                    *t = number[*t as usize];
+                for side in &mut tri.neighbours {
+                    let (t, k) = side.get();
+                    *side = Side::new(number[t as usize], k);
                 }
                 tri
             })
@@ -281,7 +323,7 @@ impl PeriodicDelaunay {
             // Next triangle counter-clockwise around corner k of t: across
             // the edge from corner k+2 to corner k; in the neighbour that
             // edge runs from our point, so our point is its start corner.
-            (t, k) = self.triangles[t as usize].neighbours[(k as usize + 2) % 3];
+            (t, k) = self.triangles[t as usize].neighbours[(k as usize + 2) % 3].get();
             if (t, k) == from {
                 break;
             }
@@ -337,7 +379,7 @@ fn link_neighbours(
             let other = edges
                 .get(&reverse)
                 .ok_or_else(|| DelaunayError::Invalid(format!("edge {i}->{j} has no reverse")))?;
-            tri.neighbours[k] = *other;
+            tri.neighbours[k] = Side::new(other.0, other.1);
         }
     }
     Ok(())

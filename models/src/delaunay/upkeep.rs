@@ -3,7 +3,7 @@
 //! and Lawson's edge flips. The points are the caller's (the Voronoi model's
 //! centres, in cell order); the triangulation holds only their indices.
 
-use super::{circumcentre, PeriodicDelaunay};
+use super::{circumcentre, PeriodicDelaunay, Side};
 use crate::par::{first_index, first_map};
 use crate::periodic_box::PeriodicBox;
 use crate::polygon;
@@ -77,7 +77,7 @@ impl PeriodicDelaunay {
     /// The corner of the neighbouring triangle across edge `k` of `t`.
     #[inline]
     fn opposite(&self, t: usize, k: usize) -> usize {
-        let (nt, ne) = self.triangles[t].neighbours[k];
+        let (nt, ne) = self.triangles[t].neighbours[k].get();
         self.triangles[nt as usize].corners[(ne as usize + 2) % 3] as usize
     }
 
@@ -185,7 +185,7 @@ impl PeriodicDelaunay {
                 return None;
             }
             flips += 1;
-            let u = self.triangles[t].neighbours[2].0 as usize;
+            let u = self.triangles[t].neighbours[2].get().0 as usize;
             touched.extend([t as u32, u as u32]);
             for x in [t, u] {
                 for e in 0..3 {
@@ -206,7 +206,7 @@ impl PeriodicDelaunay {
         touched.iter().all(|&t| {
             let t = t as usize;
             (0..3).all(|k| {
-                let (u, m) = self.triangles[t].neighbours[k];
+                let (u, m) = self.triangles[t].neighbours[k].get();
                 !self.edge_fails(points, t, k) && !self.edge_fails(points, u as usize, m as usize)
             })
         })
@@ -219,7 +219,7 @@ impl PeriodicDelaunay {
     /// neighbours include `t` or `u`.
     pub fn flip(&mut self, points: &[Vec2], t: usize, k: usize) -> bool {
         let tri = self.triangles[t].clone();
-        let (u, m) = tri.neighbours[k];
+        let (u, m) = tri.neighbours[k].get();
         let (u, m) = (u as usize, m as usize);
         if u == t {
             return false;
@@ -237,7 +237,7 @@ impl PeriodicDelaunay {
         let n_db = other.neighbours[(m + 2) % 3];
         if [n_bc, n_ca, n_ad, n_db]
             .iter()
-            .any(|&(x, _)| x as usize == t || x as usize == u)
+            .any(|side| [t, u].contains(&(side.get().0 as usize)))
         {
             return false;
         }
@@ -256,15 +256,16 @@ impl PeriodicDelaunay {
         {
             let t_new = &mut self.triangles[t];
             t_new.corners = [c, a, d];
-            t_new.neighbours = [n_ca, n_ad, (u as u32, 2)];
+            t_new.neighbours = [n_ca, n_ad, Side::new(u as u32, 2)];
         }
         {
             let u_new = &mut self.triangles[u];
             u_new.corners = [d, b, c];
-            u_new.neighbours = [n_db, n_bc, (t as u32, 2)];
+            u_new.neighbours = [n_db, n_bc, Side::new(t as u32, 2)];
         }
-        for (owner, edge, (x, e)) in [(t, 0u8, n_ca), (t, 1, n_ad), (u, 0, n_db), (u, 1, n_bc)] {
-            self.triangles[x as usize].neighbours[e as usize] = (owner as u32, edge);
+        for (owner, edge, side) in [(t, 0u8, n_ca), (t, 1, n_ad), (u, 0, n_db), (u, 1, n_bc)] {
+            let (x, e) = side.get();
+            self.triangles[x as usize].neighbours[e as usize] = Side::new(owner as u32, edge);
         }
         for x in [t, u] {
             self.triangles[x].circumcentre = self.circumcentre_of(points, x);

@@ -96,7 +96,7 @@ impl VertexMesh {
             positions: (0..order.len()).map(|v| tri(v).circumcentre).collect(),
             vertex_cells: (0..order.len()).map(|v| tri(v).corners).collect(),
             vertex_neighbours: (0..order.len())
-                .map(|v| tri(v).neighbours.map(|(nt, _)| number[nt as usize]))
+                .map(|v| tri(v).neighbours.map(|side| number[side.get().0 as usize]))
                 .collect(),
             cell_vertices,
             cell_len,
