@@ -441,6 +441,19 @@ mod tests {
     }
 
     #[test]
+    fn a_side_is_written_as_its_pair_and_a_bad_one_is_refused() {
+        let side = Side::new(123_456, 2);
+        assert_eq!(side.get(), (123_456, 2));
+        let text = serde_json::to_string(&side).unwrap();
+        assert_eq!(text, "[123456,2]");
+        assert_eq!(serde_json::from_str::<Side>(&text).unwrap(), side);
+        for bad in ["[1073741824,0]", "[5,3]"] {
+            let e = serde_json::from_str::<Side>(bad).unwrap_err().to_string();
+            assert!(e.contains("triangle side"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
     fn rectangular_box() {
         let bx = PeriodicBox::new(20.0, 5.0);
         let mut rng = rand::rngs::StdRng::seed_from_u64(9);
