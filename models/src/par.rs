@@ -21,7 +21,10 @@ pub(crate) fn first_index<S>(
 }
 
 /// The first `Some(map(scratch, i))` for `i` in `from..to`, in order,
-/// searched in chunks of `chunk` in parallel.
+/// searched in chunks of `chunk` in parallel (with one thread, one serial
+/// scan). The scratch is a buffer: `map`'s answer must not depend on what
+/// an earlier call left in it, since how many calls share one depends on
+/// the chunks and the thread count.
 pub(crate) fn first_map<S, T: Send>(
     from: usize,
     to: usize,
