@@ -361,10 +361,13 @@ fn link_neighbours(
         let d = [sh[j][0] - sh[i][0], sh[j][1] - sh[i][1]];
         (tri.corners[i], tri.corners[j], d)
     };
-    let mut edges: HashMap<EdgeKey, (u32, u8)> = HashMap::with_capacity(3 * triangles.len());
+    let mut edges: HashMap<EdgeKey, Side> = HashMap::with_capacity(3 * triangles.len());
     for (t, tri) in triangles.iter().enumerate() {
         for k in 0..3 {
-            if edges.insert(key(t, tri, k), (t as u32, k as u8)).is_some() {
+            if edges
+                .insert(key(t, tri, k), Side::new(t as u32, k as u8))
+                .is_some()
+            {
                 return Err(DelaunayError::Invalid(format!(
                     "directed edge {:?} appears twice",
                     key(t, tri, k)
@@ -379,7 +382,7 @@ fn link_neighbours(
             let other = edges
                 .get(&reverse)
                 .ok_or_else(|| DelaunayError::Invalid(format!("edge {i}->{j} has no reverse")))?;
-            tri.neighbours[k] = Side::new(other.0, other.1);
+            tri.neighbours[k] = *other;
         }
     }
     Ok(())
