@@ -14,8 +14,8 @@
 //! Run: `cargo bench --bench model_step`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use tissue::dynamics::Simulation;
 use tissue::scene::Scene;
+use tissue::simulation::Simulation;
 
 fn scene(n: usize, motility: &str) -> Scene {
     let mut overrides: Vec<String> = vec![

@@ -11,8 +11,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use tissue::dynamics::drive::ActiveDrive;
 use tissue::dynamics::integrator::euler_displacement;
-use tissue::dynamics::Simulation;
 use tissue::scene::{DynamicsSection, Scene, StressSection};
+use tissue::simulation::Simulation;
 use tissue::trigger::Trigger;
 use tissue_models::Tissue;
 use tissue_models::Vec2;

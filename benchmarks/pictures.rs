@@ -6,12 +6,12 @@
 //! Run: `cargo bench --bench pictures`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use tissue::dynamics::Simulation;
 use tissue::io::frames::{RunMarks, TissueFrame};
 use tissue::io::movie::{gif_frame, png_bytes};
 use tissue::io::picture::{render_rgb, shape_fills, Picture, BOX_PIXELS};
 use tissue::io::plot::write_pictures;
 use tissue::scene::Scene;
+use tissue::simulation::Simulation;
 use tissue_models::Tissue;
 
 fn frame(n: u64) -> TissueFrame {

@@ -16,8 +16,8 @@
 //! `SCALING_MODELS=avm,spv`, rounds with `SCALING_ROUNDS` (default 7).
 
 use std::time::Instant;
-use tissue::dynamics::Simulation;
 use tissue::scene::Scene;
+use tissue::simulation::Simulation;
 
 fn scene(kind: &str, n: usize) -> Scene {
     let mut o: Vec<String> = vec![

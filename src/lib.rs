@@ -5,27 +5,32 @@
 //! # Layers
 //!
 //! Data flows one way: scene -> initial state -> steps -> run directory.
+//! Each layer below imports only the layers above it in this list
+//! (`tests/layering.rs` checks it, and that no folder's files import one
+//! another in a circle):
 //!
+//! * [`noise`], [`trigger`]: leaves (Philox4x32-10 streams; "every N steps /
+//!   t time / s seconds").
+//! * [`stats`], [`tracers`]: mean and standard error, the least-squares
+//!   line, replica seeds; which cells are a cycling run's tracers.
 //! * [`scene`]: the TOML description of one run (types, defaults,
 //!   validation, `--set`).
-//! * [`trigger`], [`stats`]: leaves every layer may use ("every N steps /
-//!   t time / s seconds"; mean and standard error, the least-squares line,
-//!   replica seeds).
-//! * [`dynamics`]: one run's parameters, [`dynamics::State`] (its own
-//!   checkpoint) and step: setup, integrators and the capped step, drives,
-//!   counter-based noise, the Brownian bridge, the fold policy.
+//! * [`dynamics`]: the pieces of a step: setup, the integrators' kernels,
+//!   drives, the Brownian bridge, the fold policy, the Hilbert order.
 //! * [`cycling`]: the mitosis/apoptosis protocol shared by every model.
+//! * [`io`]: the formats a run leaves on disk (run directory, `.npy`,
+//!   `meta.json`, trajectory, plots, pictures, ParaView).
 //! * [`observe`]: observers built only when a scene asks (unwrapping,
 //!   MSD/Q, tau_alpha, D, stress, the multiple-tau correlator).
-//! * [`io`]: what a run leaves on disk (run directory, `.npy`, `meta.json`,
-//!   trajectory, plots).
+//! * [`simulation`]: one run's [`simulation::State`] (its own checkpoint)
+//!   and its step loop, which puts the layers above together.
 //! * [`runner`]: one run from scene to run directory (the loop with
 //!   checkpoints and signals, the summary), and replicas.
 //! * [`commands`]: one module per command of the program.
 //!
-//! Rules: commands never import each other, and no layer imports a command;
-//! `tissue_models` never imports this crate; the step loop reaches a model
-//! only through [`tissue_models::Model`] and its trait.
+//! Rules: commands never import each other; `tissue_models` never imports
+//! this crate; the step loop reaches a model only through
+//! [`tissue_models::Model`] and its trait.
 //!
 //! # Design notes
 //!
@@ -53,8 +58,11 @@ pub mod commands;
 pub mod cycling;
 pub mod dynamics;
 pub mod io;
+pub mod noise;
 pub mod observe;
 pub mod runner;
 pub mod scene;
+pub mod simulation;
 pub mod stats;
+pub mod tracers;
 pub mod trigger;

@@ -1,7 +1,7 @@
 //! What several commands share: mean and standard error, the least-squares
 //! line, and the seeds of replicas.
 
-use crate::dynamics::noise::{Purpose, Stream};
+use crate::noise::{Purpose, Stream};
 use rand::RngCore;
 use serde::Serialize;
 

@@ -5,7 +5,8 @@
 mod common;
 
 use common::tissue;
-use tissue::commands::accuracy::stationary::{report, Config, Request};
+use tissue::commands::accuracy::config::{Config, Request};
+use tissue::commands::accuracy::report;
 use tissue::scene::Scene;
 
 /// The thermal vertex model of `configs/tvm.toml` at N = 64.
@@ -20,7 +21,7 @@ fn request(horizon: f64, durations: Vec<f64>, target: Option<f64>) -> Request {
         replicas: 4,
         equilibrate: 5.0,
         lags: Vec::new(),
-        integrators: vec![tissue::dynamics::integrator::Integrator::Euler],
+        integrators: vec![tissue::scene::Integrator::Euler],
         durations,
         weak: true,
         target,

@@ -1,8 +1,8 @@
 //! Physics and invariants of the vertex models (AVM, TVM) through the shared layer (run with
 //! `cargo test --release`).
 
-use tissue::dynamics::Simulation;
 use tissue::scene::{Scene, DEFAULT_SCENE};
+use tissue::simulation::Simulation;
 use tissue_models::Tissue;
 
 fn scene(overrides: &[&str]) -> Scene {

@@ -183,9 +183,8 @@ fn existing_output_is_never_overwritten() {
 #[test]
 fn same_seed_same_results_with_one_or_two_threads() {
     // Every model, with the cycling protocol on and the cells re-sorted
-    // every 100 steps: sanity checks only at the
-    // end, so determinism is tested over every step whether or not the
-    // final state passes (the status must agree too). The sizes make every
+    // every 100 steps, sanity checks only at the end; every run must
+    // complete (a failed run ends early and would compare less). The sizes make every
     // parallel loop split: 1200 cells (2400 vertices) for the vertex
     // models, whose vertex passes take 2048 per task, 600 for the SPV
     // (1200 triangles, 512 per task).
@@ -226,8 +225,8 @@ fn same_seed_same_results_with_one_or_two_threads() {
                 Some(threads),
             );
             assert!(
-                matches!(o.status.code(), Some(0 | 1)),
-                "{kind}: {}",
+                o.status.success(),
+                "{kind}, {threads} threads: {}",
                 String::from_utf8_lossy(&o.stderr)
             );
             outs.push(out);
@@ -237,6 +236,7 @@ fn same_seed_same_results_with_one_or_two_threads() {
             summary_without_timings(&outs[1]),
         );
         assert_eq!(a, b, "{kind}");
+        assert_eq!(a["status"].as_str(), Some("completed"), "{kind}");
         let events = a["cycling"]["divisions"].as_u64().unwrap_or(0);
         assert!(events > 0, "{kind}: the run should include divisions: {a}");
         if kind != "spv" {

@@ -6,10 +6,11 @@
 mod common;
 
 use common::tissue;
-use tissue::cycling::{event_times, tracer_tags};
-use tissue::dynamics::Simulation;
+use tissue::cycling::event_times;
 use tissue::io::run_dir::read_npy;
 use tissue::scene::Scene;
+use tissue::simulation::Simulation;
+use tissue::tracers::tracer_tags;
 use tissue_models::Tissue;
 
 /// A cycling scene of 300 cells: the vertex models at the stress
@@ -285,7 +286,7 @@ fn stress_case(config: &str, duration: f64, seed: u64) -> Simulation {
 /// Runs `sim` to its last step and fails the test with the run's error,
 /// if any.
 fn run_to_the_end(sim: &mut Simulation) {
-    let outcome = sim.run(&mut |_| tissue::dynamics::Control::Continue);
+    let outcome = sim.run(&mut |_| tissue::simulation::Control::Continue);
     assert!(
         outcome.is_ok(),
         "{:?}",
@@ -322,8 +323,8 @@ fn the_tvm_at_tau_delta_30_seed_6_passes_the_step_that_inverted_a_daughter() {
 fn the_avm_at_tau_delta_30_seed_4_untangles_the_twisted_daughter_once() {
     let mut sim = stress_case("avm", 571.0, 4);
     let stop_before = |sim: &Simulation| match sim.steps_done() < 57004 {
-        true => tissue::dynamics::Control::Continue,
-        false => tissue::dynamics::Control::Stop,
+        true => tissue::simulation::Control::Continue,
+        false => tissue::simulation::Control::Stop,
     };
     sim.run(&mut { stop_before }).unwrap();
     assert_eq!(sim.steps_done(), 57004);

@@ -5,9 +5,9 @@
 //! resumes to exactly the outputs of an uninterrupted run.
 //!
 //! Each test mounts its own small tmpfs in a private mount namespace
-//! (`unshare -rm`, Linux). Where namespaces are not allowed the tests say so
-//! and pass, unless `TISSUE_REQUIRE_FAULT_TESTS` is set (`.ci/run` sets it,
-//! so CI can never skip them).
+//! (`unshare -rm`, Linux). Where namespaces are not allowed the tests fail,
+//! unless the skip is asked for explicitly with `TISSUE_SKIP_FAULT_TESTS=1`:
+//! then each prints that it was skipped and why.
 
 mod common;
 
@@ -20,7 +20,7 @@ const SCENE: &str = "[model]\nn_cells = 100\nv0 = 0.1\n[run]\nduration = 40.0\nr
     checkpoint_every = 1000\n[observe.dynamics]\nevery = 0.1\norigin_every = 1.0\n";
 
 /// Whether a private mount namespace can be made here; panics if it cannot
-/// and the tests are required.
+/// and the skip was not asked for.
 fn namespaces() -> bool {
     let ok = Command::new("unshare")
         .args(["-rm", "true"])
@@ -28,10 +28,11 @@ fn namespaces() -> bool {
         .is_ok_and(|s| s.success());
     if !ok {
         assert!(
-            std::env::var_os("TISSUE_REQUIRE_FAULT_TESTS").is_none(),
-            "unshare -rm failed, and TISSUE_REQUIRE_FAULT_TESTS is set"
+            std::env::var_os("TISSUE_SKIP_FAULT_TESTS").is_some_and(|v| v == "1"),
+            "unshare -rm failed: no private mount namespace here, so the fault tests cannot \
+             run (set TISSUE_SKIP_FAULT_TESTS=1 to skip them)"
         );
-        eprintln!("skipped: no private mount namespace here (unshare -rm)");
+        eprintln!("SKIPPED (TISSUE_SKIP_FAULT_TESTS=1): no private mount namespace here");
     }
     ok
 }

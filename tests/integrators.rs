@@ -3,8 +3,8 @@
 //! disabled (threshold 0), so nothing but the ODE is integrated. Theory:
 //! Euler's global error is O(dt), Heun's O(dt^2).
 
-use tissue::dynamics::{Simulation, State};
 use tissue::scene::{Scene, DEFAULT_SCENE};
+use tissue::simulation::{Simulation, State};
 use tissue_models::{Tissue, Vec2};
 
 fn scene(integrator: &str, dt: f64, horizon: f64) -> Scene {
@@ -142,7 +142,7 @@ fn displacement_cap_survives_a_stiff_case() {
         scene.observe = Default::default();
         let mut sim = Simulation::new(&scene).unwrap();
         sim.relax(&mut |_| {}).unwrap();
-        let r = sim.run(&mut |_| tissue::dynamics::Control::Continue);
+        let r = sim.run(&mut |_| tissue::simulation::Control::Continue);
         (r.is_ok(), sim.split_steps(), scene.steps())
     };
     let (plain_ok, _, _) = run("0");

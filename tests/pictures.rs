@@ -8,7 +8,7 @@ mod common;
 use common::tissue;
 use std::path::Path;
 use tissue::io::frames::{RunMarks, TissueFrame};
-use tissue::io::picture::{bar_colour, render_rgb, shape_fills, Picture, BACKGROUND, SHAPE_RANGE};
+use tissue::io::picture::{render_rgb, shape_fills, Picture, BACKGROUND, SHAPE_RANGE};
 use tissue::io::plot::write_pictures;
 use tissue_models::{Snapshot, Vec2};
 
@@ -90,10 +90,14 @@ fn each_cell_has_its_shape_colour_at_its_centroid_and_the_rest_is_background() {
     };
     let (layout, rgb) = render_rgb(&picture).unwrap();
     assert_eq!(rgb.len(), 3 * (layout.size.0 * layout.size.1) as usize);
-    let colour = |i: usize| {
-        let c = bar_colour(p[i], SHAPE_RANGE.0, SHAPE_RANGE.1);
-        [c.0, c.1, c.2]
-    };
+    // The expected fills, worked out by hand from the nine viridis stops
+    // of `picture::viridis` on the shape bar 3.7-4.3 (not by the code under
+    // test): p = 4 is the middle stop (33, 144, 141); p = 6 / sqrt(2) =
+    // 4.2426 is 0.235 of the way from (170, 220, 50) to (253, 231, 37);
+    // p = 3.7224 is 0.299 of the way from (68, 1, 84) to (71, 44, 122).
+    assert_eq!(SHAPE_RANGE, (3.7, 4.3));
+    let expected_fill = [[33, 144, 141], [190, 223, 47], [33, 144, 141], [69, 14, 95]];
+    let colour = |i: usize| expected_fill[i];
     let at = |x: f64, y: f64| pixel(&rgb, layout.size.0, layout.pixel(x, y));
     for (i, c) in frame.cells.iter().enumerate().filter(|(i, _)| *i != 2) {
         let m = c.centroid();

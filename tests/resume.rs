@@ -160,7 +160,15 @@ fn sigkill_leaves_every_complete_chunk_readable() {
         );
     std::fs::write(&scene, text).unwrap();
     let run = dir.path().join("killed");
-    run_and_signal(&scene, &run, "chunk_000003", "-KILL");
+    let status = run_and_signal(&scene, &run, "chunk_000003", "-KILL");
+    // The kill must land before the run's end (600 time units; the fourth
+    // chunk is written after 8): a run that completed tested nothing.
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(
+        status.signal(),
+        Some(9),
+        "the run was not killed: {status:?}"
+    );
     let chunks: Vec<_> = std::fs::read_dir(run.join("trajectory"))
         .unwrap()
         .map(|e| e.unwrap().path())

@@ -63,6 +63,12 @@ fn mean_field_points_out_for_mitosis_and_in_for_apoptosis() {
                 .filter(|u| u.is_finite())
                 .take(2)
                 .collect();
+            assert_eq!(
+                inner.len(),
+                2,
+                "{model} {kind:?}: fewer than two radial bins with a value: {:?}",
+                rep.u_radial
+            );
             let sign = if kind == SingleKind::Mitosis {
                 1.0
             } else {

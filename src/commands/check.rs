@@ -2,7 +2,7 @@
 //! nothing, write nothing.
 
 use super::{input_error, load};
-use crate::dynamics::Simulation;
+use crate::simulation::Simulation;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use tissue_models::Tissue;

@@ -6,13 +6,13 @@
 //! table is about those observables.
 
 use super::{failure, fresh_out, input_error};
-use crate::dynamics::Simulation;
 use crate::io::plot::{write_pictures, write_plot, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::io::snapshot::{run_last_frame, snapshot_picture};
 use crate::observe::write::log10_points;
 use crate::runner::{run_scene_with, RunOptions, Status};
 use crate::scene::{DynamicsSection, Scene};
+use crate::simulation::Simulation;
 use anyhow::Result;
 use serde::Serialize;
 use std::path::Path;

@@ -33,11 +33,11 @@
 
 use super::{fresh_out, input_error, report_table};
 use crate::cycling::{Cycling, SingleKind};
-use crate::dynamics::Simulation;
 use crate::io::plot::{write_arrows, write_plot, ArrowPlot, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_json, write_npy};
 use crate::observe::unwrap::Unwrapper;
 use crate::scene::{CyclingSection, Scene, SceneError};
+use crate::simulation::Simulation;
 use crate::stats::replica_seed;
 use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
@@ -953,7 +953,7 @@ mod tests {
     /// component) over ~40000 cells; the tolerances are 5 standard errors.
     #[test]
     fn pure_noise_has_flat_w2_and_no_mean_field() {
-        use crate::dynamics::noise::{standard_normal, Purpose, Stream};
+        use crate::noise::{standard_normal, Purpose, Stream};
         let s = 0.1;
         let mut f = Field::new(6.0, 0.5, 6, 1.5);
         let n = 40_000;

@@ -2,10 +2,10 @@
 //! or a stopped run continued from its checkpoint (`--resume`).
 
 use super::{failure, fresh_out, input_error};
-use crate::dynamics::Simulation;
 use crate::runner::replicas;
 use crate::runner::{run_scene, Resumable, RunOptions, Status, Summary, INTERRUPTED};
 use crate::scene::Scene;
+use crate::simulation::Simulation;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

@@ -9,9 +9,9 @@
 //! times (a final bracket ratio of (DT_MAX / DT_MIN)^(1/2^ITERATIONS) = 1.05).
 
 use super::{fresh_out, input_error, report_table};
-use crate::dynamics::integrator::Integrator;
-use crate::dynamics::{Control, Failure, RunError, Simulation};
+use crate::scene::Integrator;
 use crate::scene::{ModelKind, Scene};
+use crate::simulation::{Control, Failure, RunError, Simulation};
 use anyhow::Result;
 use rayon::prelude::*;
 use serde::Serialize;

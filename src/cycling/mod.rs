@@ -35,8 +35,9 @@
 //! summary says how many are dying at the end and the oldest one's age.
 
 use crate::dynamics::drive::ActiveDrive;
-use crate::dynamics::noise::{Purpose, Stream};
+use crate::noise::{Purpose, Stream};
 use crate::scene::CyclingSection;
+use crate::tracers::tracer_tags;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -44,31 +45,11 @@ use std::io::Write;
 use std::path::Path;
 use tissue_models::Tissue;
 
-/// Number of tracers among `n` cells.
-pub fn tracer_count(n: u64, fraction: f64) -> u64 {
-    ((fraction * n as f64).round() as u64).min(n)
-}
-
 /// How long the daughters of a division get their topology maintained
 /// every step (time units): they start at half the target area and expand
 /// fast (measured: vertex speeds up to 10 at kA = kP = 1 in the first tenth
 /// of a time unit), too fast for T1s every `t1.interval` only.
 pub const GROWTH_TIME: f64 = 1.0;
-
-/// The tags of the tracer cells among the initial tags `0..n`, sorted: a
-/// uniform random subset of size [`tracer_count`], drawn for `seed`.
-pub fn tracer_tags(seed: u64, n: u64, fraction: f64) -> Vec<u64> {
-    let k = tracer_count(n, fraction) as usize;
-    let mut tags: Vec<u64> = (0..n).collect();
-    let mut stream = Stream::new(seed, 0, 0, Purpose::Tracers);
-    for i in 0..k {
-        let j = stream.random_range(i..tags.len());
-        tags.swap(i, j);
-    }
-    tags.truncate(k);
-    tags.sort_unstable();
-    tags
-}
 
 /// The `i`-th waiting time of the schedule of `seed` at rate `rate`
 /// (exponential, mean `1 / rate`).
@@ -557,19 +538,4 @@ impl Cycling {
 /// Sum of the target areas of all cells.
 fn target_area(model: &dyn Tissue) -> f64 {
     (0..model.n_cells()).map(|a| model.targets(a).0).sum()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn tracers_are_a_fixed_random_subset() {
-        let t = tracer_tags(5, 300, 0.1);
-        assert_eq!(t.len(), 30);
-        assert!(t.windows(2).all(|w| w[0] < w[1]) && t.iter().all(|&x| x < 300));
-        assert_eq!(t, tracer_tags(5, 300, 0.1));
-        assert_ne!(t, tracer_tags(6, 300, 0.1));
-        assert!(tracer_tags(5, 300, 0.0).is_empty());
-    }
 }

@@ -8,7 +8,7 @@
 //! conditioned on their sum (each of variance `s2 dt / m (1 - 1/m)` given
 //! `W`). So splitting a step keeps the noise statistics of the unsplit run.
 
-use crate::dynamics::noise::{standard_normal, Purpose, Stream};
+use crate::noise::{standard_normal, Purpose, Stream};
 
 /// Largest number of sub-steps of one step.
 pub const MAX_SUBSTEPS: u64 = 1024;

@@ -3,7 +3,7 @@
 //! * [`ActiveDrive`]: each cell carries a polarity
 //!   `n_a = (cos theta_a, sin theta_a)` with `d theta = sqrt(2 Dr dt) xi` and
 //!   pushes with `v0 n_a`. Noise is keyed by the cell's stable tag
-//!   ([`crate::dynamics::noise`]), so it does not depend on threads or array order.
+//!   ([`crate::noise`]), so it does not depend on threads or array order.
 //! * [`ThermalDrive`]: Brownian noise `sqrt(2 T dt / gamma) xi` on every
 //!   degree of freedom (vertices of a vertex model, centres of a Voronoi
 //!   model), keyed by the degree of freedom's index.
@@ -13,7 +13,7 @@
 //! this costs a third of evaluating `sin_cos(theta)` each step (measured:
 //! libm's sincos was 13% of a single-threaded AVM step at N = 3000).
 
-use crate::dynamics::noise::{standard_normal, Purpose, Stream, LANES};
+use crate::noise::{standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
 use tissue_models::order::gather;

@@ -11,7 +11,7 @@
 //! Two Lloyd steps remove those without making the tiling regular.
 
 use crate::dynamics::hilbert::hilbert_order;
-use crate::dynamics::noise::{Purpose, Stream};
+use crate::noise::{Purpose, Stream};
 use crate::scene::{ModelKind, MotilityRule, Scene, SceneError};
 use rand::Rng;
 use tissue_models::delaunay::PeriodicDelaunay;

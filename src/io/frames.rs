@@ -8,10 +8,10 @@
 //! event log, from which "dying at time t" follows (an `apoptosis` row at or
 //! before t and no `removal` of the same tag at or before t).
 
-use crate::cycling::tracer_tags;
 use crate::io::run_dir::{read_npy, unflatten};
 use crate::io::trajectory::{chunk_dirs, read_chunk_shapes};
 use crate::scene::Scene;
+use crate::tracers::tracer_tags;
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use tissue_models::{polygon, PeriodicBox, Snapshot, Vec2};

@@ -294,7 +294,7 @@ where
     DB::ErrorType: 'static,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("picture {}: {e}", p.title);
-    crate::io::plot::register_font();
+    crate::io::font::register_font();
     area.fill(&WHITE).map_err(err)?;
     let [l, t, r, b] = layout.box_px;
     let [lx, ly] = p.frame.box_sides;

@@ -10,7 +10,6 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
-use std::sync::Once;
 use tissue_models::Vec2;
 
 /// One curve: legend label and points.
@@ -33,20 +32,6 @@ pub struct Plot {
     pub y_label: String,
     /// Curves.
     pub series: Vec<Series>,
-}
-
-static FONT: Once = Once::new();
-
-/// Registers the embedded font as "sans-serif" (once).
-pub(crate) fn register_font() {
-    FONT.call_once(|| {
-        // The embedded font always parses; a failure would only lose text.
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        );
-    });
 }
 
 /// An arrow map: title, axis labels, arrows `(x, y, dx, dy)` centred at
@@ -146,7 +131,7 @@ pub fn write_pictures(stem: &Path, pictures: &[Picture]) -> Result<()> {
 }
 
 fn write_figure(stem: &Path, figure: &Figure) -> Result<()> {
-    register_font();
+    crate::io::font::register_font();
     // Names are `stem` plus an extension, never a replaced one (a stem may
     // hold a dot: `msd_family-v0=0.02`). Temporary names keep the
     // extension: the bitmap encoder picks the format from it.

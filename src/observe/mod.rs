@@ -185,7 +185,7 @@ impl Observers {
 pub fn tracked_cells(scene: &Scene) -> TrackedCells {
     TrackedCells::new(
         scene.cycling.as_ref().map(|c| {
-            crate::cycling::tracer_tags(scene.seed, scene.model.n_cells, c.tracer_fraction)
+            crate::tracers::tracer_tags(scene.seed, scene.model.n_cells, c.tracer_fraction)
         }),
     )
 }

@@ -14,7 +14,6 @@ use summary::summarise;
 pub use summary::{read_summary, status_in, Status, Summary};
 use tissue_models::Tissue;
 
-use crate::dynamics::{Control, Failure, Outcome, RunError, Simulation, State};
 use crate::io::meta::write_meta;
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy, write_state};
 use crate::io::snapshot::write_snapshot;
@@ -22,6 +21,7 @@ use crate::io::trajectory::TrajectoryWriter;
 use crate::observe::write::write_observables;
 use crate::observe::Observables;
 use crate::scene::Scene;
+use crate::simulation::{Control, Failure, Outcome, RunError, Simulation, State};
 use crate::trigger::{Trigger, WallTrigger};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};

@@ -9,7 +9,6 @@
 //! `*_se.npy`), which is how the paper averages its 10 systems per state
 //! point.
 
-use crate::dynamics::Simulation;
 use crate::io::meta::write_meta;
 use crate::io::plot::{write_plot, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy};
@@ -19,6 +18,7 @@ use crate::observe::write::log10_points;
 use crate::observe::{Observables, ObservablesSummary};
 use crate::runner::{run_scene_with, RunOptions, Status, Summary};
 use crate::scene::{Scene, SceneError};
+use crate::simulation::Simulation;
 use crate::stats::{mean_se, replica_seed, MeanSe};
 use anyhow::Result;
 use rayon::prelude::*;

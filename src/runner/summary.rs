@@ -1,9 +1,9 @@
 //! `summary.json`: how a run ended, its sizes, timings, counters and the
 //! scalars of its observers.
 
-use crate::dynamics::{RunError, Simulation};
 use crate::observe::ObservablesSummary;
 use crate::scene::Scene;
+use crate::simulation::{RunError, Simulation};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;

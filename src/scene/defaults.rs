@@ -44,8 +44,8 @@ pub fn duration() -> f64 {
 pub fn sanity_every() -> u64 {
     1000
 }
-pub fn integrator() -> crate::dynamics::integrator::Integrator {
-    crate::dynamics::integrator::Integrator::Euler
+pub fn integrator() -> crate::scene::Integrator {
+    crate::scene::Integrator::Euler
 }
 pub fn fold_grace() -> f64 {
     0.5

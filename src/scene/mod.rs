@@ -113,6 +113,35 @@ impl ModelKind {
     }
 }
 
+/// The time-stepping scheme.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integrator {
+    /// Euler-Maruyama.
+    Euler,
+    /// Stochastic Heun predictor-corrector.
+    Heun,
+}
+
+impl Integrator {
+    /// Both schemes, Euler first.
+    pub const ALL: [Integrator; 2] = [Integrator::Euler, Integrator::Heun];
+
+    /// The scene's word for the scheme.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Euler => "euler",
+            Integrator::Heun => "heun",
+        }
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// The motility rule of the vertex models (see `tissue_models::vertex_mesh::Motility`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -357,7 +386,7 @@ pub struct RunSection {
     /// `"euler"` (Euler-Maruyama, default) or `"heun"` (stochastic Heun);
     /// see `tissue::dynamics::integrator`.
     #[serde(default = "defaults::integrator")]
-    pub integrator: crate::dynamics::integrator::Integrator,
+    pub integrator: Integrator,
     /// Largest move of a degree of freedom in one step (>= 0, default 0 =
     /// no cap): a step whose moves exceed it is split into equal Euler
     /// sub-steps, its noise increments by a Brownian bridge (for stiff

@@ -52,9 +52,7 @@ impl Scene {
         non_negative("run.checkpoint_seconds", self.run.checkpoint_seconds)?;
         non_negative("run.max_move", self.run.max_move)?;
         non_negative("run.fold_grace", self.run.fold_grace)?;
-        if self.run.max_move > 0.0
-            && self.run.integrator != crate::dynamics::integrator::Integrator::Euler
-        {
+        if self.run.max_move > 0.0 && self.run.integrator != crate::scene::Integrator::Euler {
             return Err(invalid(
                 "run.max_move",
                 self.run.max_move,
@@ -163,7 +161,7 @@ impl Scene {
                 ));
             }
             if self.observe.dynamics.is_some()
-                && crate::cycling::tracer_count(self.model.n_cells, c.tracer_fraction) == 0
+                && crate::tracers::tracer_count(self.model.n_cells, c.tracer_fraction) == 0
             {
                 return Err(invalid(
                     "cycling.tracer_fraction",

@@ -681,3 +681,346 @@ impl VertexMesh {
         self.positions[j] = bx.wrap(mid + 0.5 * factor * d);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::vertex_mesh::test_support::voronoi_mesh;
+    use crate::Vec2;
+    use proptest::prelude::*;
+
+    /// The random-sequence property below is not vacuous: on a fixed mesh
+    /// a good share of flips of arbitrary edges is performed (99 of 200 here;
+    /// the rest would fold a cell).
+    #[test]
+    fn most_arbitrary_flips_are_performed() {
+        let mut mesh = voronoi_mesh(60, 11);
+        let mut performed = 0;
+        for step in 0..200usize {
+            let i = (step * 7919) % mesh.n_vertices();
+            let j = mesh.vertex_neighbours(i)[step % 3] as usize;
+            if mesh.flip(i, j, 1.5).is_ok() {
+                performed += 1;
+            }
+        }
+        assert!(performed >= 60, "only {performed} of 200 flips performed");
+        mesh.check_topology().unwrap();
+    }
+
+    /// An edge that passed through zero length between two T1 passes (its
+    /// ends swapped sides) folds its cells; the fold repair undoes it with
+    /// the T1 the protocol missed.
+    #[test]
+    fn fold_repair_undoes_an_inverted_edge() {
+        let mut folded = 0;
+        for seed in 0..20 {
+            let mut mesh = voronoi_mesh(60, seed);
+            let i = (seed as usize * 37) % mesh.n_vertices();
+            let j = mesh.vertex_neighbours(i)[0] as usize;
+            let before = mesh.clone();
+            mesh.shrink_edge(i, j, 0.05);
+            if mesh.check_geometry().is_err() {
+                continue; // shrinking alone folded a neighbour
+            }
+            mesh = before;
+            mesh.shrink_edge(i, j, -0.05);
+            if mesh.check_geometry().is_ok() {
+                continue;
+            }
+            folded += 1;
+            let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+            let (repaired, failed) = (pass.repaired, pass.failed);
+            assert_eq!((repaired, failed), (1, 0), "seed {seed}");
+            mesh.sanity_check().unwrap();
+        }
+        assert!(folded >= 10, "only {folded} meshes folded");
+    }
+
+    /// A four-sided cell one of whose edges passed through zero length is a
+    /// bow-tie whose two opposite edges cross (what a thin daughter becomes
+    /// within a few steps of its division at high division rates). The
+    /// run's repair either leaves every cell valid, that one included, or
+    /// says it failed and leaves the mesh as it found it: never a
+    /// "repaired" cell that is still folded or inverted (a triangle, which
+    /// no later repair can reach). Relaxation's repair, which accepts a
+    /// flip when the cells valid before stay valid, does leave one (seed
+    /// 13, cell 2: a triangle of area -0.00028): what failed the AVM at
+    /// tau_delta = 30.
+    #[test]
+    fn fold_repair_of_a_four_sided_cell_leaves_it_valid_or_unchanged() {
+        let (mut repaired, mut folded, mut partial) = (0, 0, 0);
+        for seed in 0..40 {
+            let base = voronoi_mesh(60, seed);
+            for a in (0..base.n_cells()).filter(|&a| base.cell(a).len() == 4) {
+                let c = base.cell(a).to_vec();
+                for k in 0..4 {
+                    let (i, j) = (c[k] as usize, c[(k + 1) % 4] as usize);
+                    // A T1 on the edge must be possible (both its cells keep
+                    // three sides): the exchange the protocol missed.
+                    let triangle = (0..base.n_cells()).any(|x| {
+                        let cx = base.cell(x);
+                        cx.len() == 3 && cx.contains(&(i as u32)) && cx.contains(&(j as u32))
+                    });
+                    if triangle {
+                        continue;
+                    }
+                    let mut mesh = base.clone();
+                    mesh.shrink_edge(i, j, -0.05);
+                    if mesh.check_geometry().is_ok() {
+                        continue;
+                    }
+                    folded += 1;
+                    let mut relaxation = mesh.clone();
+                    if relaxation.fold_repair_pass(2.0, None).failed == 0
+                        && relaxation.sanity_check().is_err()
+                    {
+                        partial += 1;
+                    }
+                    let before = mesh.clone();
+                    let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+                    let (r, failed) = (pass.repaired, pass.failed);
+                    if failed == 0 {
+                        assert!(
+                            mesh.sanity_check().is_ok(),
+                            "seed {seed} cell {a} edge {k}: {r} repaired but {:?}",
+                            mesh.sanity_check()
+                        );
+                        repaired += 1;
+                    } else if r == 0 {
+                        assert_eq!(mesh.compressed_cells(), before.compressed_cells());
+                        assert_eq!(mesh.positions(), before.positions());
+                    } else {
+                        assert_partial_repair(&before, &mesh, r);
+                    }
+                }
+            }
+        }
+        // Measured: 990 of 1007 repaired, 17 refused unchanged; relaxation's
+        // repair reported 2 repairs that left a cell invalid.
+        assert!(
+            folded >= 500 && 10 * repaired >= 9 * folded,
+            "{repaired} of {folded}"
+        );
+        assert!(partial > 0, "relaxation's repair left no invalid cell");
+    }
+
+    /// A corner driven past the far end of the next edge of its cell (a
+    /// needle corner crossed by the motion: its two edges cross the cell's
+    /// edge after next, and the edge between is long). A repair that fails
+    /// leaves the mesh as it found it, and the run's repair, which places
+    /// the exchange at the crossing when the protocol's rotated flip folds
+    /// a neighbour, makes more such cells valid than relaxation's (measured
+    /// over seeds 0..10: 3197 and 2094 of 3350, 1009 of them by the
+    /// exchange at the crossing).
+    #[test]
+    fn fold_repair_of_a_needle_corner_leaves_it_valid_or_unchanged() {
+        let (mut folded, mut repaired, mut without, mut placed) = (0, 0, 0, 0);
+        for seed in 0..10 {
+            let base = voronoi_mesh(60, seed);
+            for a in (0..base.n_cells()).filter(|&a| base.cell(a).len() >= 5) {
+                let c = base.cell(a).to_vec();
+                let n = c.len();
+                for m in 0..n {
+                    let [p, v, w, q] = [n - 1, 0, 1, 2].map(|d| c[(m + d) % n] as usize);
+                    let bx = base.periodic_box();
+                    let pos = |i: usize| base.positions()[i];
+                    // The point a third of the way along w - q, and the
+                    // corner v moved past it on the ray from p.
+                    let x = pos(w) + bx.delta(pos(w), pos(q)) / 3.0;
+                    let from_p = bx.delta(pos(p), x);
+                    let mut moved = base.positions().to_vec();
+                    moved[v] = bx.wrap(x + 0.3 * from_p);
+                    let mut mesh = base.clone();
+                    mesh.set_positions(&moved);
+                    if mesh.check_geometry().is_ok() {
+                        continue;
+                    }
+                    folded += 1;
+                    let before = mesh.clone();
+                    let mut plain = mesh.clone();
+                    if plain.fold_repair_pass(2.0, None).failed == 0 && plain.sanity_check().is_ok()
+                    {
+                        without += 1;
+                    }
+                    let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+                    let (r, failed) = (pass.repaired, pass.failed);
+                    placed += pass.at_crossing;
+                    if failed == 0 && mesh.sanity_check().is_ok() {
+                        repaired += 1;
+                    } else if r == 0 {
+                        assert_eq!(mesh.compressed_cells(), before.compressed_cells());
+                        assert_eq!(mesh.positions(), before.positions());
+                    } else {
+                        assert_partial_repair(&before, &mesh, r);
+                    }
+                }
+            }
+        }
+        assert!(placed > 0 && placed <= repaired);
+        assert!(
+            folded >= 1000 && 10 * repaired >= 12 * without,
+            "{repaired} ({without}) of {folded}"
+        );
+    }
+
+    /// A pass that repaired `r > 0` cells and failed others keeps the
+    /// partial repairs' contract: the topology stays valid, the mesh
+    /// changed, no triangle is left invalid and no cell of positive signed
+    /// area is turned inside out (none is dying here).
+    fn assert_partial_repair(before: &super::VertexMesh, after: &super::VertexMesh, r: u64) {
+        after.check_topology().unwrap();
+        assert!(
+            after.compressed_cells() != before.compressed_cells()
+                || after.positions() != before.positions(),
+            "{r} repairs reported, the mesh unchanged"
+        );
+        let mut poly = Vec::new();
+        for a in (0..after.n_cells()).filter(|&a| after.cell(a).len() == 3) {
+            assert!(
+                after.check_cell(a, &mut poly).is_ok(),
+                "triangle {a} left invalid"
+            );
+        }
+        // Cells keep their indices through flips.
+        for (a, (x, y)) in signed_areas(before)
+            .iter()
+            .zip(signed_areas(after))
+            .enumerate()
+        {
+            assert!(
+                !(*x > 0.0 && y < 0.0),
+                "cell {a} turned inside out: {x} -> {y}"
+            );
+        }
+    }
+
+    /// Signed area of every cell.
+    fn signed_areas(mesh: &super::VertexMesh) -> Vec<f64> {
+        let mut poly = Vec::new();
+        (0..mesh.n_cells())
+            .map(|a| {
+                mesh.cell_polygon(a, &mut poly);
+                crate::polygon::area(&poly)
+            })
+            .collect()
+    }
+
+    /// Two folds side by side, the state that failed the AVM and the TVM at
+    /// tau_delta = 30 after the run's repair was made strict: a needle
+    /// corner of cell `a` (as in the test above) and a second one on the
+    /// neighbour across `a`'s edge after it. A partial repair of one fold,
+    /// which may leave its cells folded, once turned the other folded cell
+    /// inside out (a quadrilateral of area -0.006 in `tvm` seed 6: no T1
+    /// reaches it again). The run's repair never makes a cell of positive
+    /// signed area negative; relaxation's does (measured over seeds 0..6:
+    /// in 505 of 1870 folded meshes), so the check is not vacuous; without
+    /// the run's veto on the partial repair, or on the double flip, this
+    /// test fails (checked for each).
+    #[test]
+    fn fold_repair_of_two_adjacent_folds_never_turns_a_cell_inside_out() {
+        let (mut folded, mut inverted_by_relaxation) = (0, 0);
+        for seed in 0..6 {
+            let base = voronoi_mesh(60, seed);
+            let bx = base.periodic_box();
+            for a in (0..base.n_cells()).filter(|&a| base.cell(a).len() >= 5) {
+                let c = base.cell(a).to_vec();
+                let n = c.len();
+                for m in 0..n {
+                    let mut moved = base.positions().to_vec();
+                    let needle = |cell: &[u32], m: usize, moved: &mut Vec<Vec2>| {
+                        let n = cell.len();
+                        let [p, v, w, q] = [n - 1, 0, 1, 2].map(|d| cell[(m + d) % n] as usize);
+                        let x = moved[w] + bx.delta(moved[w], moved[q]) / 3.0;
+                        let from_p = bx.delta(moved[p], x);
+                        moved[v] = bx.wrap(x + 0.3 * from_p);
+                    };
+                    needle(&c, m, &mut moved);
+                    // The neighbour across the edge after the moved corner.
+                    let (w, q) = (c[(m + 1) % n], c[(m + 2) % n]);
+                    let Some(b) = (0..base.n_cells()).find(|&x| {
+                        let cx = base.cell(x);
+                        x != a && cx.len() >= 5 && cx.contains(&w) && cx.contains(&q)
+                    }) else {
+                        continue;
+                    };
+                    let cb = base.cell(b).to_vec();
+                    let mb = cb.iter().position(|&x| x == q).unwrap_or(0);
+                    needle(&cb, mb, &mut moved);
+                    let mut mesh = base.clone();
+                    mesh.set_positions(&moved);
+                    if mesh.check_geometry().is_ok() {
+                        continue;
+                    }
+                    folded += 1;
+                    let before = signed_areas(&mesh);
+                    let mut relaxation = mesh.clone();
+                    relaxation.fold_repair_pass(2.0, None);
+                    let after = signed_areas(&relaxation);
+                    if before
+                        .iter()
+                        .zip(&after)
+                        .any(|(&x, &y)| x > 0.0 && y <= 0.0)
+                    {
+                        inverted_by_relaxation += 1;
+                    }
+                    mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+                    for (x, (&s, &t)) in before.iter().zip(&signed_areas(&mesh)).enumerate() {
+                        assert!(
+                            s <= 0.0 || t > 0.0,
+                            "seed {seed} cell {a} corner {m}: cell {x} turned inside out ({s} -> {t})"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(
+            folded >= 500 && inverted_by_relaxation > 0,
+            "{inverted_by_relaxation} of {folded}"
+        );
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        /// Long random sequences of T1s on arbitrary edges keep every
+        /// topological invariant. (A T1 on a long edge can fold the mesh
+        /// geometrically, so the geometric invariants are checked after every
+        /// step of dynamic runs instead, where T1s act on short edges.)
+        #[test]
+        fn random_t1_sequences_keep_topology(seed in 0u64..1000, picks in proptest::collection::vec((0usize..10_000, 0usize..3), 1..300)) {
+            let mut mesh = voronoi_mesh(30 + (seed % 50) as usize, seed);
+            for (v, k) in picks {
+                let i = v % mesh.n_vertices();
+                let j = mesh.vertex_neighbours(i)[k] as usize;
+                let before = mesh.clone();
+                if mesh.flip(i, j, 1.5).is_err() {
+                    // A refused flip leaves the mesh exactly as it was.
+                    prop_assert_eq!(mesh.compressed_cells(), before.compressed_cells());
+                    prop_assert_eq!(mesh.positions(), before.positions());
+                }
+                prop_assert!(mesh.check_topology().is_ok(), "{:?}", mesh.check_topology());
+            }
+        }
+
+        /// A T1 on a short edge of a valid mesh gives a valid mesh, geometry
+        /// included; sequences of them too.
+        #[test]
+        fn t1_on_short_edges_keeps_geometry(seed in 0u64..1000, picks in proptest::collection::vec((0usize..10_000, 0usize..3), 1..60)) {
+            let mut mesh = voronoi_mesh(60, seed);
+            for (v, k) in picks {
+                let i = v % mesh.n_vertices();
+                let j = mesh.vertex_neighbours(i)[k] as usize;
+                // Shrink the edge to 1/20 of its length about its midpoint,
+                // as the dynamics would before a T1, then flip it.
+                let before = mesh.clone();
+                mesh.shrink_edge(i, j, 0.05);
+                if mesh.check_geometry().is_err() {
+                    // Shrinking alone folded a neighbour: not a T1 matter.
+                    mesh = before;
+                    continue;
+                }
+                // A flip that would fold a cell is refused and undone.
+                let _ = mesh.flip(i, j, 2.0);
+                prop_assert!(mesh.sanity_check().is_ok(), "{:?}", mesh.sanity_check());
+            }
+        }
+    }
+}

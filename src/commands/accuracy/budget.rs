@@ -23,9 +23,10 @@
 //! local exponent there (a time shift that keeps Q's crossing of 1/e in
 //! place). The budget says which source it used.
 
-use super::stationary::{Config, Weak};
+use super::config::Config;
+use super::stationary::Weak;
 use super::statistics::Statistics;
-use crate::dynamics::integrator::Integrator;
+use crate::scene::Integrator;
 use crate::scene::Scene;
 use serde::Serialize;
 
@@ -139,7 +140,7 @@ pub fn plan(
                     note: Some(format!(
                         "no measured duration defines it on every replica with a spread \
                          (longest {}): measure longer --durations",
-                        super::stationary::time(longest)
+                        super::forks::time(longest)
                     )),
                 };
             };

@@ -14,50 +14,117 @@
 //!   minimum, with strong errors before the first topology change.
 
 pub mod budget;
+pub mod config;
+pub mod forks;
 pub mod stationary;
 pub mod statistics;
 pub mod theory;
 pub mod transient;
 
 use super::{fresh_out, input_error, report_table};
-use crate::dynamics::integrator::Integrator;
-use crate::scene::{DynamicsSection, Scene};
+use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
+use crate::scene::{Integrator, Scene};
 use anyhow::Result;
+use config::Config;
+use forks::time;
+use serde::Serialize;
+use stationary::Weak;
+use std::path::Path;
 use std::process::ExitCode;
 
-/// Builds the scene of one fork: `scene` with another integrator, step,
-/// noise grid and duration, without outputs and without re-sorts of the
-/// cells (they fall on other steps at another `dt`, and a renumbering gives
-/// the TVM's vertices other noise streams, so the forks would leave their
-/// shared Brownian path); the T1 interval is kept at least one step.
-pub(crate) fn fork_scene(
-    scene: &Scene,
-    integrator: Integrator,
-    dt: f64,
-    substeps: u64,
-    duration: f64,
-    sampling: Option<&DynamicsSection>,
-) -> Result<Scene> {
-    let mut s = scene.clone();
-    s.run.integrator = integrator;
-    s.run.dt = dt;
-    s.run.noise_substeps = substeps;
-    s.run.duration = duration;
-    s.run.sort_every = 0;
-    s.t1.interval = s.t1.interval.max(dt);
-    s.observe = Default::default();
-    s.observe.dynamics = sampling.cloned();
-    s.trajectory = None;
-    s.validate()?;
-    Ok(s)
+/// The weak errors with the harmonic theory of their energy bias.
+#[derive(Clone, Debug, Serialize)]
+pub struct WeakReport {
+    /// The ladder's errors.
+    #[serde(flatten)]
+    pub weak: Weak,
+    /// The harmonic theory of the energy bias, when the scene is thermal.
+    pub theory: Option<theory::EnergyBias>,
 }
 
-/// Mean and standard error of the paired differences `values - reference`,
-/// relative to the mean of the reference values (NaN when empty).
-pub(crate) fn relative_difference(values: &[f64], reference: &[f64]) -> (f64, f64) {
-    let d: Vec<f64> = values.iter().zip(reference).map(|(a, b)| a - b).collect();
-    let scale = reference.iter().sum::<f64>() / reference.len() as f64;
-    crate::stats::mean_se(&d).map_or((f64::NAN, f64::NAN), |m| (m.mean / scale, m.se / scale))
+/// The whole stationary report.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// The settings.
+    pub config: Config,
+    /// Cells.
+    pub n_cells: usize,
+    /// The scene's own integrator and step (what the statistics use).
+    pub scene_integrator: Integrator,
+    /// The scene's step.
+    pub scene_dt: f64,
+    /// Weak errors (unless skipped).
+    pub weak: Option<WeakReport>,
+    /// Statistical errors (with `--durations`).
+    pub statistics: Option<statistics::Statistics>,
+    /// The budget (with `--target`).
+    pub budget: Option<budget::Budget>,
+}
+
+/// The stationary report for `scene`, written into `out`.
+pub fn report(scene: &Scene, config: &Config, out: &Path) -> Result<Report> {
+    let starts = forks::equilibrated(scene, config.replicas, config.equilibrate)?;
+    let weak = if config.horizon > 0.0 {
+        let weak = stationary::weak(scene, config, &starts)?;
+        let theory = if scene.model.temperature > 0.0 {
+            Some(theory::energy_bias(scene, config, &starts, &weak)?)
+        } else {
+            None
+        };
+        Some(WeakReport { weak, theory })
+    } else {
+        None
+    };
+    let statistics = if config.durations.is_empty() {
+        None
+    } else {
+        Some(statistics::measure(scene, config, &starts)?)
+    };
+    let budget = match (config.target, &weak, &statistics) {
+        (Some(target), Some(w), Some(s)) => Some(budget::plan(scene, config, target, &w.weak, s)),
+        _ => None,
+    };
+    let report = Report {
+        config: config.clone(),
+        n_cells: scene.model.n_cells as usize,
+        scene_integrator: scene.run.integrator,
+        scene_dt: scene.run.dt,
+        weak,
+        statistics,
+        budget,
+    };
+    create_run_dir(out)?;
+    write_json(&out.join("accuracy.json"), &report)?;
+    write_atomic(&out.join("accuracy.md"), markdown(&report).as_bytes())?;
+    Ok(report)
+}
+
+/// The report as Markdown tables.
+pub fn markdown(r: &Report) -> String {
+    let c = &r.config;
+    let mut t = format!(
+        "stationary report: {} replicas relaxed, then {} time units at the scene's drive \
+         (dt = {}, {}); samples every {}, time origins every {}\n",
+        c.replicas,
+        time(c.equilibrate),
+        r.scene_dt,
+        r.scene_integrator,
+        c.weak_sampling.every,
+        c.weak_sampling.origin_every
+    );
+    if let Some(w) = &r.weak {
+        t.push_str(&stationary::markdown(&w.weak, c));
+        if let Some(th) = &w.theory {
+            t.push_str(&theory::markdown(th));
+        }
+    }
+    if let Some(s) = &r.statistics {
+        t.push_str(&statistics::markdown(s));
+    }
+    if let Some(b) = &r.budget {
+        t.push_str(&budget::markdown(b));
+    }
+    t
 }
 
 /// `5%` or `0.05` as a fraction in (0, 1).
@@ -159,9 +226,9 @@ pub fn main(args: Args) -> ExitCode {
             transient::markdown,
         );
     }
-    let config = match stationary::Config::new(
+    let config = match Config::new(
         &scene,
-        stationary::Request {
+        config::Request {
             horizon: args.horizon.unwrap_or(200.0),
             replicas: args.replicas as usize,
             equilibrate: args.equilibrate,
@@ -180,9 +247,5 @@ pub fn main(args: Args) -> ExitCode {
         Ok(o) => o,
         Err(code) => return code,
     };
-    report_table(
-        &out,
-        stationary::report(&scene, &config, &out),
-        stationary::markdown,
-    )
+    report_table(&out, report(&scene, &config, &out), markdown)
 }

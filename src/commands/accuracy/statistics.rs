@@ -15,10 +15,10 @@
 //! defines the quantity (p = -1/2 for independent windows; measured, not
 //! assumed, unless a single duration qualifies).
 
-use super::fork_scene;
-use super::stationary::{across_replicas, quantities, run_fork, time, Config, Named};
-use crate::dynamics::State;
+use super::config::Config;
+use super::forks::{across_replicas, fork_scene, quantities, run_fork, time, Named};
 use crate::scene::Scene;
+use crate::simulation::State;
 use crate::stats::{linear_fit, mean_se};
 use anyhow::{anyhow, Result};
 use serde::Serialize;

@@ -19,10 +19,11 @@
 //! perimeter term's nonlinearity), so this is the leading-order prediction
 //! the measurement is checked against, not an identity.
 
-use super::stationary::{Config, Weak};
-use crate::dynamics::integrator::Integrator;
-use crate::dynamics::State;
+use super::config::Config;
+use super::stationary::Weak;
+use crate::scene::Integrator;
 use crate::scene::Scene;
+use crate::simulation::State;
 use crate::stats::mean_se;
 use anyhow::Result;
 use rayon::prelude::*;

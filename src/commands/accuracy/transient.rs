@@ -18,13 +18,13 @@
 //! independent replicas, as paired differences with the reference on each
 //! replica's own path, with their standard errors.
 
-use super::relative_difference;
-use crate::dynamics::integrator::Integrator;
-use crate::dynamics::{Simulation, State};
+use super::forks::{fork_scene, relative_difference};
 use crate::io::plot::{write_plot, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::observe::write::log10_points;
+use crate::scene::Integrator;
 use crate::scene::Scene;
+use crate::simulation::{Simulation, State};
 use crate::stats::linear_fit;
 use anyhow::{bail, Result};
 use serde::Serialize;
@@ -85,7 +85,7 @@ fn with(
     substeps: u64,
     horizon: f64,
 ) -> Result<Scene> {
-    super::fork_scene(scene, integrator, dt, substeps, horizon, None)
+    fork_scene(scene, integrator, dt, substeps, horizon, None)
 }
 
 /// What one run from a start state gives.

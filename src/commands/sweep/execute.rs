@@ -11,12 +11,12 @@
 
 use super::file::{Point, Sweep};
 use crate::commands::count_bar;
-use crate::dynamics::Simulation;
 use crate::io::run_dir::{write_atomic, write_json};
 use crate::runner::{
     continue_from_checkpoint, read_summary, run_scene_with, status_in, RunOptions, Status,
     INTERRUPTED,
 };
+use crate::simulation::Simulation;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

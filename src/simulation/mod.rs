@@ -14,12 +14,14 @@
 //! [`State`], which serialises whole, and the step is a function of the
 //! parameters and that state. Scratch arrays hold nothing between steps.
 
-use super::drive::{ActiveDrive, ThermalDrive};
-use super::folds::FoldEpisodes;
-use super::hilbert::hilbert_order;
-use super::integrator::{cap_displacements, euler_displacement};
-use super::setup::initial_model;
+mod step;
+
 use crate::cycling::Cycling;
+use crate::dynamics::drive::{ActiveDrive, ThermalDrive};
+use crate::dynamics::folds::FoldEpisodes;
+use crate::dynamics::hilbert::hilbert_order;
+use crate::dynamics::integrator::{cap_displacements, euler_displacement};
+use crate::dynamics::setup::initial_model;
 use crate::io::trajectory::TrajectoryWriter;
 use crate::observe::{Observables, Observers};
 use crate::scene::{Scene, SceneError};
@@ -126,13 +128,13 @@ pub struct State {
     /// The topology was settled after the last step.
     settled: bool,
     /// Steps split by the displacement cap.
-    pub(super) split: SplitCounts,
+    split: SplitCounts,
     /// The model's counters when relaxation ended.
     relax_counters: Vec<(String, u64)>,
     /// The tissue.
-    pub(super) model: Model,
+    model: Model,
     /// Polarities, for active models.
-    pub(super) drive: Option<ActiveDrive>,
+    drive: Option<ActiveDrive>,
     /// The observers the scene asked for.
     observers: Observers,
     /// The trajectory writer, when the run writes one.
@@ -202,15 +204,15 @@ impl Schedule {
 /// Arrays the step fills and uses within itself, sized to the degrees of
 /// freedom (kept to avoid allocation in the step loop).
 #[derive(Clone, Default)]
-pub(super) struct Scratch {
-    pub(super) velocity: Vec<Vec2>,
+struct Scratch {
+    velocity: Vec<Vec2>,
     /// Heun's velocities at the predicted point; a stiff block's moves.
-    pub(super) predicted: Vec<Vec2>,
-    pub(super) displacement: Vec<Vec2>,
+    predicted: Vec<Vec2>,
+    displacement: Vec<Vec2>,
     /// The cells moving faster than the cap, and their blocks (with their
     /// neighbours: [`super::integrator`]'s capped step).
-    pub(super) fast: Vec<usize>,
-    pub(super) blocks: Vec<Vec<usize>>,
+    fast: Vec<usize>,
+    blocks: Vec<Vec<usize>>,
 }
 
 impl Scratch {
@@ -234,12 +236,12 @@ impl Scratch {
 /// A model being stepped: parameters, state, scratch.
 #[derive(Clone)]
 pub struct Simulation {
-    pub(super) scene: Scene,
+    scene: Scene,
     schedule: Schedule,
     /// The thermal drive, when `model.temperature > 0` (stateless).
-    pub(super) thermal: Option<ThermalDrive>,
-    pub(super) state: State,
-    pub(super) scratch: Scratch,
+    thermal: Option<ThermalDrive>,
+    state: State,
+    scratch: Scratch,
     /// The last state that passed a full check (after relaxation, then at
     /// every check), written out instead of an invalid one when a run
     /// fails. A record, not part of the dynamics: a resumed run starts
@@ -459,7 +461,7 @@ impl Simulation {
 
     /// Topology maintenance, the cell-cycling protocol and the sanity check
     /// when due, after the moves of step `step`.
-    pub(super) fn finish_step(&mut self, step: u64) -> Result<(), ModelError> {
+    fn finish_step(&mut self, step: u64) -> Result<(), ModelError> {
         let s = &mut self.state;
         let settled = s.model.after_step(self.schedule.topology.fires(step));
         if let Some(c) = s.cycling.as_mut() {
