@@ -17,37 +17,51 @@ struct Cli {
     command: Command,
 }
 
+/// The first paragraph of each command's doc is its one-line summary in
+/// `tissue --help` and the first line of its own help; the README's command
+/// table says the same (`tests/readme.rs` compares them).
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scene (the embedded default AVM scene when none is given).
+    /// One run (or run.replicas in parallel) into a run directory.
+    ///
+    /// The scene is a TOML file, or the embedded default AVM scene when none
+    /// is given; --resume continues a stopped or interrupted run from its
+    /// checkpoint, bit for bit.
     Run(commands::run::Args),
-    /// Run several scenes (for example configs/avm.toml configs/spv.toml) one
-    /// after the other, single-threaded, and write one comparison table and
-    /// overlaid MSD and Q(t) plots.
+    /// Several scenes one after the other, one table and overlaid MSD and Q(t).
+    ///
+    /// For example configs/avm.toml configs/spv.toml, each single-threaded.
     Compare(commands::compare::Args),
-    /// Work-precision report: strong error of each integrator at a ladder of
-    /// time steps against a fine reference on the same Brownian path.
+    /// Weak errors of each integrator and dt in the stationary state,
+    /// statistical errors against run length, the cheapest run for a target
+    /// error; --transient: strong errors from the relaxed minimum.
     Accuracy(commands::accuracy::Args),
-    /// Largest stable time step per model, integrator and stiff or extreme
-    /// case (bisection), and what breaks first above it.
+    /// Largest stable dt per model, integrator and stiff case.
+    ///
+    /// Found by bisection, with what breaks first above it.
     Stability(commands::stability::Args),
-    /// Single-event experiments: equilibrate the scene's bare model, make one
-    /// random cell divide or die, follow the others, and bin their
-    /// displacements around the event (mean field, fluctuations, and the
-    /// cycling diffusion they predict), over many realisations.
+    /// Single-event experiments: one division or death, the displacement
+    /// field around it, the cycling diffusion it predicts.
+    ///
+    /// Equilibrates the scene's bare model, makes one random cell divide or
+    /// die, follows the others, and bins their displacements around the
+    /// event (mean field and fluctuations) over many realisations.
     Events(commands::events::Args),
-    /// Recompute the dynamics observables of a run from its trajectory.
+    /// The dynamics observables again, from a run's trajectory.
     Analyze(commands::analyze::Args),
-    /// Pictures of a run's trajectory: a PNG per frame and an animated GIF,
-    /// coloured by shape, area, tracer, neighbours or displacement.
+    /// A PNG per frame of a run's trajectory and an animated GIF.
+    ///
+    /// Cells coloured by shape, area, tracer, neighbours or displacement.
     Render(commands::render::Args),
-    /// Export a run's trajectory for other programs: ParaView (.vtp frames
-    /// and a .pvd time series).
+    /// The trajectory as ParaView files: a .vtp per frame and a .pvd time
+    /// series.
     Export(commands::export::Args),
-    /// Validate a scene and build its initial state; run nothing, write nothing.
+    /// Validate a scene and build its initial state; run nothing, write
+    /// nothing.
     Check(commands::check::Args),
-    /// Many runs over axes of scene parameters, here or on a Slurm cluster:
-    /// plan, run, slurm, collect.
+    /// Many runs over axes of scene parameters, here or on a Slurm cluster.
+    ///
+    /// Actions: plan, run, slurm, collect.
     Sweep(commands::sweep::Args),
 }
 

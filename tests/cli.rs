@@ -2,18 +2,8 @@
 
 mod common;
 
-use common::summary_without_timings;
+use common::{summary_without_timings, tissue_with_threads as tissue};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn tissue(args: &[&str], threads: Option<&str>) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_tissue"));
-    cmd.args(args);
-    if let Some(t) = threads {
-        cmd.env("RAYON_NUM_THREADS", t);
-    }
-    cmd.output().expect("the binary runs")
-}
 
 fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().expect("temporary directory")
@@ -236,7 +226,7 @@ fn same_seed_same_results_with_one_or_two_threads() {
             summary_without_timings(&outs[1]),
         );
         assert_eq!(a, b, "{kind}");
-        assert_eq!(a["status"].as_str(), Some("completed"), "{kind}");
+        assert_eq!(a["status"].as_str(), Some("complete"), "{kind}");
         let events = a["cycling"]["divisions"].as_u64().unwrap_or(0);
         assert!(events > 0, "{kind}: the run should include divisions: {a}");
         if kind != "spv" {

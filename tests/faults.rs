@@ -11,7 +11,7 @@
 
 mod common;
 
-use common::{assert_same_outputs, files, tissue};
+use common::{assert_same_outputs, files, run_ok};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -98,20 +98,8 @@ fn setup(checkpoint: &str, trajectory: &str) -> Option<(tempfile::TempDir, PathB
     let text = SCENE.replace("checkpoint_every = 1000\n", checkpoint);
     std::fs::write(&scene, format!("{text}[trajectory]\n{trajectory}")).unwrap();
     let whole = tmp.path().join("whole");
-    run(&scene, &whole, &[]);
+    run_ok(&scene, &whole, &[]);
     Some((tmp, scene, whole))
-}
-
-fn run(scene: &Path, out: &Path, extra: &[&str]) {
-    let mut args = vec![
-        "run",
-        scene.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    let o = tissue(&args);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// Runs `$DIR/scene.toml` into `$M/run` on an 8 MiB tmpfs with `room`
@@ -151,7 +139,7 @@ fn full_disk_then_resume(
     cause: &str,
 ) -> String {
     let first = dir.join("first");
-    run(scene, &first, &["--stop-after", &kept.to_string()]);
+    run_ok(scene, &first, &["--stop-after", &kept.to_string()]);
     let size = std::fs::metadata(first.join("checkpoint.json"))
         .unwrap()
         .len();

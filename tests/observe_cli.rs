@@ -3,22 +3,13 @@
 
 mod common;
 
-use common::tissue;
+use common::{run_ok, tissue};
 use std::path::Path;
 
 /// `tissue run SCENE --out OUT --set ...`, asserting success.
 fn run(scene: &Path, out: &Path, sets: &[&str]) {
-    let mut args = vec![
-        "run",
-        scene.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    for s in sets {
-        args.extend(["--set", s]);
-    }
-    let o = tissue(&args);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let extra: Vec<&str> = sets.iter().flat_map(|s| ["--set", s]).collect();
+    run_ok(scene, out, &extra);
 }
 
 fn json(path: &Path) -> serde_json::Value {

@@ -80,3 +80,60 @@ fn the_readme_scene_table_gives_the_code_defaults() {
         assert!(same, "README gives {key} = {literal}, the code {v}");
     }
 }
+
+/// A help line or README cell in one form: backticks, the README's
+/// "(below)" pointers and a final full stop dropped, the first letter
+/// small, runs of white space one space.
+fn normalised(text: &str) -> String {
+    let t = text.replace('`', "").replace(" (below)", "");
+    let t = t.trim().trim_end_matches('.');
+    let mut c = t.chars();
+    let first = c.next().map(|f| f.to_lowercase().to_string()).unwrap_or_default();
+    (first + c.as_str()).split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// Every command's first help line says what the README's command table
+/// says it does (the first row of a command listed twice).
+#[test]
+fn each_commands_help_opens_with_its_readme_row() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let table = readme
+        .split("| command | what it does |")
+        .nth(1)
+        .expect("the README has a command table");
+    let mut rows: Vec<(String, String)> = Vec::new();
+    for line in table.lines().skip(2) {
+        let Some(rest) = line.strip_prefix("| `tissue ") else {
+            if line.starts_with("| `cargo") {
+                continue;
+            }
+            break;
+        };
+        let command = rest.split([' ', '`']).next().unwrap().to_string();
+        let cell = rest.split("` | ").nth(1).unwrap().trim_end_matches('|');
+        if !rows.iter().any(|(c, _)| *c == command) {
+            rows.push((command, normalised(cell)));
+        }
+    }
+    let commands = [
+        "run", "compare", "accuracy", "stability", "events", "analyze", "render", "export",
+        "check", "sweep",
+    ];
+    for c in commands {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_tissue"))
+            .args([c, "--help"])
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let help = String::from_utf8_lossy(&o.stdout);
+        // The first paragraph (clap wraps nothing at this width).
+        let first = help.split("\n\n").next().unwrap().replace('\n', " ");
+        let row = rows
+            .iter()
+            .find(|(r, _)| r == c)
+            .unwrap_or_else(|| panic!("the README's command table has no row for {c}"));
+        assert_eq!(normalised(&first), row.1, "tissue {c} --help against the README");
+    }
+    assert_eq!(rows.len(), commands.len(), "{rows:?}");
+}

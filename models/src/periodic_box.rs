@@ -4,21 +4,47 @@ use crate::Vec2;
 
 /// A periodic rectangular box with sides `lx` and `ly` (lengths in units of
 /// `1/sqrt(density)`), lower-left corner at the origin.
+/// A box read back from a file goes through [`PeriodicBox::try_new`], so a
+/// checkpoint with a damaged box is refused when it is parsed.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "BoxSides")]
 pub struct PeriodicBox {
     lx: f64,
     ly: f64,
 }
 
+/// The serialised form of a box, checked on the way in.
+#[derive(serde::Deserialize)]
+struct BoxSides {
+    lx: f64,
+    ly: f64,
+}
+
+impl TryFrom<BoxSides> for PeriodicBox {
+    type Error = String;
+    fn try_from(b: BoxSides) -> Result<Self, String> {
+        PeriodicBox::try_new(b.lx, b.ly)
+    }
+}
+
 impl PeriodicBox {
-    /// A box with sides `lx`, `ly`; both must be finite and positive (the
-    /// scene validation guarantees it; this constructor asserts it).
+    /// A box with sides `lx`, `ly`, which must be finite and positive; for
+    /// sides that are known to be (a validated scene's). Panics otherwise:
+    /// sides read from a file go through [`PeriodicBox::try_new`].
     pub fn new(lx: f64, ly: f64) -> Self {
-        assert!(
-            lx.is_finite() && ly.is_finite() && lx > 0.0 && ly > 0.0,
-            "box sides must be positive and finite, got {lx} x {ly}"
-        );
-        Self { lx, ly }
+        Self::try_new(lx, ly).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// A box with sides `lx`, `ly`, or why there is none (a side that is
+    /// not a finite positive number).
+    pub fn try_new(lx: f64, ly: f64) -> Result<Self, String> {
+        if lx.is_finite() && ly.is_finite() && lx > 0.0 && ly > 0.0 {
+            Ok(Self { lx, ly })
+        } else {
+            Err(format!(
+                "box sides must be positive and finite, got {lx} x {ly}"
+            ))
+        }
     }
 
     /// Side along x.
@@ -125,6 +151,14 @@ mod tests {
     #[test]
     fn wrap_lands_in_box() {
         let b = PeriodicBox::new(3.0, 2.0);
+        assert!(PeriodicBox::try_new(0.0, 2.0).is_err());
+        assert!(PeriodicBox::try_new(3.0, f64::NAN).is_err());
+        let back: Result<PeriodicBox, _> = serde_json::from_str(r#"{"lx": -1.0, "ly": 2.0}"#);
+        assert!(back.is_err());
+        assert_eq!(
+            serde_json::from_str::<PeriodicBox>(&serde_json::to_string(&b).unwrap()).unwrap(),
+            b
+        );
         for r in [
             Vec2::new(-1e-17, 2.0),
             Vec2::new(3.0, -0.5),

@@ -5,7 +5,7 @@
 //! Frames are read one chunk at a time, so memory stays at one chunk plus
 //! the accumulator.
 
-use super::input_error;
+use super::{input_error, read_or_write_error};
 use crate::io::run_dir::{check_fresh_run_dir, create_run_dir, write_json};
 use crate::io::trajectory::{chunk_dirs, read_chunk};
 use crate::observe::write::write_observables;
@@ -71,7 +71,13 @@ pub fn analyze(run_dir: &Path, out: &Path) -> Result<Observables> {
         for f in read_chunk(c)? {
             tracked
                 .sample(bx, &f.tags, &f.centres, &mut acc)
-                .map_err(anyhow::Error::msg)?;
+                .map_err(|e| {
+                    anyhow::anyhow!(
+                        "{}: tags.npy and centres.npy of the frame at t = {}: {e}",
+                        c.display(),
+                        f.time
+                    )
+                })?;
         }
     }
     let mut obs = Observables::default();
@@ -122,6 +128,6 @@ pub fn main(args: Args) -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Err(e) => input_error(format!("{e:#}")),
+        Err(e) => read_or_write_error(e),
     }
 }

@@ -4,7 +4,7 @@
 //! `RUN_DIR/vtk`), assembled under a hidden name and renamed when complete.
 //! Open `tissue.pvd` in ParaView to get the run as a time series.
 
-use super::{failure, input_error};
+use super::{input_error, read_or_write_error};
 use crate::io::frames::RunTrajectory;
 use crate::io::run_dir::{check_fresh_run_dir, PartialDir};
 use crate::io::vtk::{collection, polydata};
@@ -47,7 +47,7 @@ pub fn main(args: Args) -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Err(e) => failure(e),
+        Err(e) => read_or_write_error(e),
     }
 }
 

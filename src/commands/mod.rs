@@ -119,3 +119,19 @@ pub(crate) fn failure(e: anyhow::Error) -> ExitCode {
     eprintln!("error: {e:#}");
     ExitCode::from(1)
 }
+
+/// An error of a command that reads what a user gave it (a run or sweep
+/// directory) and writes results: one line, exit status 1 when the machine
+/// failed (a read or write the system refused: no space, no permission),
+/// 2 when the input is at fault (a missing, damaged or foreign file).
+pub(crate) fn read_or_write_error(e: anyhow::Error) -> ExitCode {
+    let system = e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() != std::io::ErrorKind::NotFound)
+    });
+    if system {
+        failure(e)
+    } else {
+        input_error(format!("{e:#}"))
+    }
+}

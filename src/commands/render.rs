@@ -11,7 +11,7 @@
 //! drawn). Events of `events.csv` since the previous drawn frame are marked
 //! where they happened.
 
-use super::{count_bar, failure, input_error};
+use super::{count_bar, input_error, read_or_write_error};
 use crate::io::frames::{RunTrajectory, TissueFrame};
 use crate::io::movie::{gif_frame, png_bytes};
 use crate::io::picture::{
@@ -99,7 +99,7 @@ pub fn main(args: Args) -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Err(e) => failure(e),
+        Err(e) => read_or_write_error(e),
     }
 }
 

@@ -1,7 +1,7 @@
 //! `tissue run [SCENE]`: one scene (or its replicas) into a run directory,
 //! or a stopped run continued from its checkpoint (`--resume`).
 
-use super::{failure, fresh_out, input_error};
+use super::{failure, fresh_out, input_error, read_or_write_error};
 use crate::runner::replicas;
 use crate::runner::{run_scene, Resumable, RunOptions, Status, Summary, INTERRUPTED};
 use crate::scene::Scene;
@@ -34,7 +34,7 @@ pub fn main(args: Args) -> ExitCode {
     if let Some(run_dir) = args.resume {
         let resumable = match Resumable::open(&run_dir) {
             Ok(r) => r,
-            Err(e) => return input_error(format!("{e:#}")),
+            Err(e) => return read_or_write_error(e),
         };
         return match resumable.run(options) {
             Ok((s, _)) => report(&s, &run_dir),

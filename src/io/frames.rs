@@ -91,9 +91,13 @@ impl TissueFrame {
             || snap.cell_offsets.len() != n + 1
             || polarity.is_some_and(|p| p.len() != n)
         {
-            bail!("frame at t = {time}: the cell arrays have different lengths");
+            bail!(
+                "frame at t = {time}: tags.npy, centres.npy, cell_offsets.npy and polarity.npy \
+                 do not hold one entry per cell"
+            );
         }
-        let bx = PeriodicBox::new(box_sides[0], box_sides[1]);
+        let bx = PeriodicBox::try_new(box_sides[0], box_sides[1])
+            .map_err(|e| anyhow::anyhow!("frame at t = {time}: {e}"))?;
         let dying = marks.dying_at(time);
         let mut cells = Vec::with_capacity(n);
         for a in 0..n {
@@ -105,12 +109,21 @@ impl TissueFrame {
                 .cell_vertices
                 .get(lo..hi)
                 .filter(|ids| ids.len() >= 3)
-                .with_context(|| format!("frame at t = {time}: cell {a} has a bad corner range"))?;
+                .with_context(|| {
+                    format!(
+                        "frame at t = {time}: cell {a}'s corners in cell_offsets.npy are fewer \
+                         than 3 or outside cell_vertices.npy"
+                    )
+                })?;
             let centre = snap.centres[a];
             let mut corners = Vec::with_capacity(ids.len());
             for &v in ids {
                 let p = *snap.vertices.get(v as usize).with_context(|| {
-                    format!("frame at t = {time}: cell {a} names a missing corner {v}")
+                    format!(
+                        "frame at t = {time}: cell_vertices.npy names corner {v} of cell {a}, \
+                         which vertices.npy (in a trajectory: the frame's block of it, by \
+                         frame_vertices.npy) does not hold"
+                    )
                 })?;
                 let q = match corners.last() {
                     None => centre + bx.delta(centre, p),
@@ -173,10 +186,10 @@ impl RunMarks {
         };
         let tracers = tracer_tags(scene.seed, scene.model.n_cells, c.tracer_fraction);
         let path = run_dir.join("events.csv");
-        let events = match std::fs::read_to_string(&path) {
-            Ok(text) => parse_events(&text).with_context(|| format!("{}", path.display()))?,
-            Err(_) => Vec::new(),
-        };
+        // A cycling run always writes its event log.
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {} of a cycling run", path.display()))?;
+        let events = parse_events(&text).with_context(|| format!("{}", path.display()))?;
         Ok(Self { tracers, events })
     }
 
@@ -341,8 +354,16 @@ impl RunTrajectory {
     /// Calls `visit(index, frame)` for every frame in order, one chunk in
     /// memory at a time.
     pub fn for_each(&self, mut visit: impl FnMut(usize, TissueFrame) -> Result<()>) -> Result<()> {
+        let m = &self.scene.model;
+        let polar = m.kind.is_active() && (m.v0 > 0.0 || m.dr > 0.0);
         let mut index = 0;
         for c in &self.chunks {
+            if polar && !c.join("polarity.npy").exists() {
+                bail!(
+                    "{}: polarity.npy is missing (the scene's cells have polarities)",
+                    c.display()
+                );
+            }
             for f in read_chunk_shapes(c)? {
                 let frame = TissueFrame::new(
                     f.time,
@@ -420,6 +441,6 @@ pub(crate) mod tests {
             tags: vec![0],
         };
         let e = TissueFrame::new(0.0, [4.0, 4.0], &snap, None, &RunMarks::default());
-        assert!(e.unwrap_err().to_string().contains("missing corner"));
+        assert!(e.unwrap_err().to_string().contains("which vertices.npy"));
     }
 }

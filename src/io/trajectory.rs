@@ -69,6 +69,11 @@ impl TrajectoryWriter {
         })
     }
 
+    /// The chunks written so far (complete, renamed into place).
+    pub fn chunks_written(&self) -> usize {
+        self.chunk
+    }
+
     /// Writes into `run_dir/trajectory` from now on (after a resume).
     pub fn set_run_dir(&mut self, run_dir: &Path) {
         self.dir = run_dir.join("trajectory");
@@ -204,17 +209,70 @@ pub fn chunk_dirs(run_dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(chunks)
 }
 
-/// Reads the frames of one chunk.
+/// The directory of chunk `k` of the trajectory in `run_dir`.
+pub fn chunk_dir(run_dir: &Path, k: usize) -> PathBuf {
+    run_dir.join("trajectory").join(format!("chunk_{k:06}"))
+}
+
+/// Checks that `offsets` (of the array `name` of `chunk`) start at 0, never
+/// decrease and end at `end`, the length of what they index (`of`).
+fn check_offsets(chunk: &Path, name: &str, offsets: &[u64], end: usize, of: &str) -> Result<()> {
+    let ordered = offsets.first() == Some(&0) && offsets.windows(2).all(|w| w[0] <= w[1]);
+    if !ordered || offsets.last().copied() != Some(end as u64) {
+        anyhow::bail!(
+            "{}: {name}.npy does not fit {of}.npy: its offsets must rise from 0 to {end}",
+            chunk.display()
+        );
+    }
+    Ok(())
+}
+
+/// Checks that an array `name` of `chunk` holds `expected` values, which
+/// `why` explains.
+fn check_len(chunk: &Path, name: &str, len: usize, expected: usize, why: &str) -> Result<()> {
+    if len != expected {
+        anyhow::bail!(
+            "{}: {name}.npy holds {len} values, {expected} expected ({why})",
+            chunk.display()
+        );
+    }
+    Ok(())
+}
+
+/// Reads the frames of one chunk. Errors name the chunk and its arrays
+/// that do not fit together or hold impossible values (a damaged file);
+/// never panics.
 pub fn read_chunk(chunk: &Path) -> Result<Vec<Frame>> {
     let (_, time) = read_npy::<f64>(&chunk.join("time.npy"))?;
     let (_, offsets) = read_npy::<u64>(&chunk.join("frame_cells.npy"))?;
     let (_, tags) = read_npy::<u64>(&chunk.join("tags.npy"))?;
     let (_, centres) = read_npy::<f64>(&chunk.join("centres.npy"))?;
-    if offsets.len() != time.len() + 1
-        || offsets.last().copied() != Some(tags.len() as u64)
-        || centres.len() != 2 * tags.len()
+    if time.is_empty()
+        || !time.iter().all(|t| t.is_finite())
+        || time.windows(2).any(|w| w[0] >= w[1])
     {
-        anyhow::bail!("{}: inconsistent array lengths", chunk.display());
+        anyhow::bail!(
+            "{}: time.npy does not hold increasing finite times",
+            chunk.display()
+        );
+    }
+    check_len(
+        chunk,
+        "frame_cells",
+        offsets.len(),
+        time.len() + 1,
+        "one more than the frames of time.npy",
+    )?;
+    check_offsets(chunk, "frame_cells", &offsets, tags.len(), "tags")?;
+    check_len(
+        chunk,
+        "centres",
+        centres.len(),
+        2 * tags.len(),
+        "two per cell of tags.npy",
+    )?;
+    if let Some(k) = centres.iter().position(|c| !c.is_finite()) {
+        anyhow::bail!("{}: centres.npy value {k} is not finite", chunk.display());
     }
     Ok(time
         .iter()
@@ -245,7 +303,6 @@ pub struct ShapeFrame {
 /// Reads the frames of one chunk with their polygons. Errors name the chunk
 /// when its arrays do not fit together.
 pub fn read_chunk_shapes(chunk: &Path) -> Result<Vec<ShapeFrame>> {
-    let bad = || format!("{}: inconsistent array lengths", chunk.display());
     let frames = read_chunk(chunk)?;
     let f64s = |n: &str| read_npy::<f64>(&chunk.join(format!("{n}.npy"))).map(|r| r.1);
     let u64s = |n: &str| read_npy::<u64>(&chunk.join(format!("{n}.npy"))).map(|r| r.1);
@@ -260,14 +317,64 @@ pub fn read_chunk_shapes(chunk: &Path) -> Result<Vec<ShapeFrame>> {
         .then(|| f64s("polarity"))
         .transpose()?;
     let n_cells: usize = frames.iter().map(|f| f.tags.len()).sum();
-    if frame_vertices.len() != frames.len() + 1
-        || cell_offsets.len() != n_cells + 1
-        || box_sides.len() != 2
-        || 2 * frame_vertices.last().copied().unwrap_or(0) as usize != vertices.len()
-        || polarity.as_ref().is_some_and(|p| p.len() != n_cells)
+    check_len(
+        chunk,
+        "frame_vertices",
+        frame_vertices.len(),
+        frames.len() + 1,
+        "one more than the frames of time.npy",
+    )?;
+    check_len(chunk, "vertices", vertices.len() % 2, 0, "two per vertex")?;
+    check_offsets(
+        chunk,
+        "frame_vertices",
+        &frame_vertices,
+        vertices.len() / 2,
+        "vertices",
+    )?;
+    check_len(
+        chunk,
+        "cell_offsets",
+        cell_offsets.len(),
+        n_cells + 1,
+        "one more than the cells of tags.npy",
+    )?;
+    check_offsets(
+        chunk,
+        "cell_offsets",
+        &cell_offsets,
+        cell_vertices.len(),
+        "cell_vertices",
+    )?;
+    check_len(chunk, "box", box_sides.len(), 2, "the two box sides")?;
+    let bx = tissue_models::PeriodicBox::try_new(box_sides[0], box_sides[1])
+        .map_err(|e| anyhow::anyhow!("{}: box.npy: {e}", chunk.display()))?;
+    let inside = |x: f64, side: f64| (0.0..=side).contains(&x);
+    if let Some(k) = (0..vertices.len() / 2)
+        .find(|&k| !inside(vertices[2 * k], bx.lx()) || !inside(vertices[2 * k + 1], bx.ly()))
     {
-        anyhow::bail!(bad());
+        anyhow::bail!(
+            "{}: vertices.npy: vertex {k} at ({}, {}) is not in the box of box.npy",
+            chunk.display(),
+            vertices[2 * k],
+            vertices[2 * k + 1]
+        );
     }
+    if let Some(p) = &polarity {
+        check_len(
+            chunk,
+            "polarity",
+            p.len(),
+            n_cells,
+            "one per cell of tags.npy",
+        )?;
+    }
+    let bad = || {
+        format!(
+            "{}: frame_vertices.npy, cell_offsets.npy and cell_vertices.npy do not fit together",
+            chunk.display()
+        )
+    };
     let mut first_cell = 0;
     let mut out = Vec::with_capacity(frames.len());
     for (f, frame) in frames.into_iter().enumerate() {

@@ -11,13 +11,13 @@ pub mod replicas;
 mod summary;
 
 use summary::summarise;
-pub use summary::{read_summary, status_in, Status, Summary};
+pub use summary::{read_summary, Status, Summary, SummaryRecord};
 use tissue_models::Tissue;
 
-use crate::io::meta::write_meta;
+use crate::io::meta::{scene_hash, write_meta};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy, write_state};
 use crate::io::snapshot::write_snapshot;
-use crate::io::trajectory::TrajectoryWriter;
+use crate::io::trajectory::{chunk_dir, read_chunk_shapes, TrajectoryWriter};
 use crate::observe::write::write_observables;
 use crate::observe::Observables;
 use crate::scene::Scene;
@@ -52,6 +52,11 @@ pub struct RunOptions {
 struct CheckpointFile<S> {
     /// [`CHECKPOINT_FORMAT`].
     format: u32,
+    /// The hash of the scene the state was written for
+    /// ([`crate::io::meta::scene_hash`]; absent in checkpoints written
+    /// before it was recorded).
+    #[serde(default)]
+    scene_hash: Option<String>,
     relax_seconds: f64,
     loop_seconds: f64,
     state: S,
@@ -107,7 +112,14 @@ impl Resumable {
     /// has no summary: killed, or stopped by a write error before it),
     /// with its scene and checkpoint.
     pub fn open(run_dir: &Path) -> Result<Self> {
-        match read_summary(run_dir).as_ref().and_then(status_in) {
+        if !run_dir.is_dir() {
+            bail!(
+                "{} does not exist or is not a directory: --resume takes the directory of a \
+                 stopped run",
+                run_dir.display()
+            );
+        }
+        match read_summary(run_dir)?.map(|s| s.status) {
             Some(s) if s.resumable() => {}
             Some(other) => bail!(
                 "{}: the run is {other}, there is nothing to resume",
@@ -126,7 +138,8 @@ impl Resumable {
     /// summary says (a run killed outright has none): what a sweep does
     /// with a point that was running when it was killed.
     pub fn open_checkpoint(run_dir: &Path) -> Result<Self> {
-        let scene = Scene::from_file(&run_dir.join("scene.toml"), &[])?;
+        let scene_file = run_dir.join("scene.toml");
+        let scene = Scene::from_file(&scene_file, &[])?;
         let path = run_dir.join("checkpoint.json");
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
@@ -138,6 +151,33 @@ impl Resumable {
                 path.display(),
                 file.format
             );
+        }
+        let expected = scene_hash(&scene);
+        if file.scene_hash.as_ref().is_some_and(|h| *h != expected) {
+            bail!(
+                "{} was written for another scene than {} (scene hash {}, this scene's {expected})",
+                path.display(),
+                scene_file.display(),
+                file.scene_hash.unwrap_or_default()
+            );
+        }
+        if let Err(why) = file.state.check_against(&scene) {
+            bail!(
+                "{} does not fit {}: {why}",
+                path.display(),
+                scene_file.display()
+            );
+        }
+        // The chunks written before the checkpoint stay as they are: each
+        // must be there and whole (its arrays fit together).
+        let written = file.state.trajectory().map_or(0, |w| w.chunks_written());
+        for k in 0..written {
+            read_chunk_shapes(&chunk_dir(run_dir, k)).with_context(|| {
+                format!(
+                    "{} needs the {written} trajectory chunks written before it",
+                    path.display()
+                )
+            })?;
         }
         Ok(Self {
             run_dir: run_dir.to_path_buf(),
@@ -196,6 +236,7 @@ fn run_loop(
     }
     let pool = builder.build()?;
     let threads = pool.current_num_threads();
+    let hash = scene_hash(scene);
     let by_steps = Trigger::every_steps(scene.run.checkpoint_every);
     let mut by_wall = WallTrigger::every_seconds(scene.run.checkpoint_seconds);
     let mut checkpoint_error: Option<anyhow::Error> = None;
@@ -223,6 +264,7 @@ fn run_loop(
                 if due {
                     let file = CheckpointFile {
                         format: CHECKPOINT_FORMAT,
+                        scene_hash: Some(hash.clone()),
                         relax_seconds,
                         loop_seconds: loop_before + loop_start.elapsed().as_secs_f64(),
                         state: s.checkpoint(),

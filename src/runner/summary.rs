@@ -9,16 +9,76 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 use tissue_models::Tissue;
 
-/// The `summary.json` of the run directory `run`, if it has a readable one
-/// (any run: single, replicated, or a sweep point's).
-pub fn read_summary(run: &std::path::Path) -> Option<serde_json::Value> {
-    let text = std::fs::read_to_string(run.join("summary.json")).ok()?;
-    serde_json::from_str(&text).ok()
+/// What the readers of a `summary.json` use of it (sweep tables, resume),
+/// typed: a file whose fields are not of these types is refused, unknown
+/// fields are ignored.
+#[derive(Clone, Debug, Deserialize)]
+pub struct SummaryRecord {
+    /// How the run ended.
+    pub status: Status,
+    /// Why it failed.
+    #[serde(default)]
+    pub error: Option<String>,
+    /// Cells of the scene (read as any JSON number).
+    #[serde(default)]
+    pub n_cells: Option<f64>,
+    /// tau_alpha (drift removed), when reached.
+    #[serde(default)]
+    pub tau_alpha: Option<f64>,
+    /// Raw tau_alpha, when reached.
+    #[serde(default)]
+    pub tau_alpha_raw: Option<f64>,
+    /// tau_alpha D.
+    #[serde(default)]
+    pub tau_alpha_d: Option<f64>,
+    /// Mean shape index at the end.
+    #[serde(default)]
+    pub mean_shape_index: Option<f64>,
+    /// T1s per cell per time.
+    #[serde(default)]
+    pub t1_rate: Option<f64>,
+    /// Wall seconds of the run.
+    #[serde(default)]
+    pub wall_seconds: Option<f64>,
+    /// The diffusive fit, when made.
+    #[serde(default)]
+    pub diffusion_fit: Option<DiffusionRecord>,
+    /// The cycling protocol's counts, when cycling.
+    #[serde(default)]
+    pub cycling: Option<CyclingRecord>,
 }
 
-/// The status a `summary.json` records, if it records one.
-pub fn status_in(summary: &serde_json::Value) -> Option<Status> {
-    serde_json::from_value(summary["status"].clone()).ok()
+/// `summary.json`'s `diffusion_fit`, as read back.
+#[derive(Clone, Debug, Deserialize)]
+pub struct DiffusionRecord {
+    /// D.
+    pub diffusion: Option<f64>,
+    /// Long-time MSD exponent.
+    pub long_time_alpha: Option<f64>,
+    /// `long_time_alpha < 0.9`.
+    pub subdiffusive: Option<bool>,
+}
+
+/// `summary.json`'s `cycling`, as read back.
+#[derive(Clone, Debug, Deserialize)]
+pub struct CyclingRecord {
+    /// Events applied (read as any JSON number).
+    pub events: Option<f64>,
+}
+
+/// The `summary.json` of the run directory `run` (any run: single,
+/// replicated, or a sweep point's): `None` when there is none, an error
+/// naming the file when it cannot be read or is not a run summary.
+pub fn read_summary(run: &std::path::Path) -> anyhow::Result<Option<SummaryRecord>> {
+    let path = run.join("summary.json");
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(anyhow::anyhow!("cannot read {}: {e}", path.display())),
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| anyhow::anyhow!("{} is not a run summary: {e}", path.display()))
 }
 
 /// How a run ended (`summary.json`'s `status`).

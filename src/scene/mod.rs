@@ -103,6 +103,12 @@ impl ModelKind {
         self != ModelKind::Tvm
     }
 
+    /// Whether the model's cells are a vertex mesh (AVM, TVM) rather than
+    /// the Voronoi polygons of their centres (SPV).
+    pub fn is_vertex(self) -> bool {
+        self != ModelKind::Spv
+    }
+
     /// The name used in scenes and outputs.
     pub fn name(self) -> &'static str {
         match self {

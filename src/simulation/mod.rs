@@ -154,6 +154,80 @@ impl State {
         &self.model
     }
 
+    /// The trajectory writer, when the run writes one.
+    pub fn trajectory(&self) -> Option<&TrajectoryWriter> {
+        self.trajectory.as_ref()
+    }
+
+    /// Whether this state (read back from a checkpoint) can be a state of a
+    /// run of `scene`: the model's geometry, box and drive, the protocol,
+    /// observers and trajectory the scene asks for, a step within the run,
+    /// and, where no fold is open (a check would wait for it), the model's
+    /// full sanity check. The message says what does not fit.
+    pub fn check_against(&self, scene: &Scene) -> Result<(), String> {
+        let m = &scene.model;
+        let vertex = matches!(self.model, Model::Vertex(_));
+        if vertex != m.kind.is_vertex() {
+            return Err(format!(
+                "it holds a {} model, the scene a {} one",
+                if vertex { "vertex" } else { "Voronoi" },
+                m.kind.name()
+            ));
+        }
+        let bx = self.model.periodic_box();
+        let (lx, ly) = scene.box_sides();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
+        if !close(bx.lx(), lx) || !close(bx.ly(), ly) {
+            return Err(format!(
+                "its box is {} x {}, the scene's {lx} x {ly} ({} cells)",
+                bx.lx(),
+                bx.ly(),
+                m.n_cells
+            ));
+        }
+        let active = m.kind.is_active() && (m.v0 > 0.0 || m.dr > 0.0);
+        if self.drive.is_some() != active {
+            return Err("its polarities do not fit the scene's drive".into());
+        }
+        if let Some(d) = &self.drive {
+            if d.angles().len() != self.model.n_cells() {
+                return Err(format!(
+                    "it holds {} polarities for {} cells",
+                    d.angles().len(),
+                    self.model.n_cells()
+                ));
+            }
+        }
+        let parts = [
+            ("[cycling]", self.cycling.is_some(), scene.cycling.is_some()),
+            (
+                "[trajectory]",
+                self.trajectory.is_some(),
+                scene.trajectory.is_some(),
+            ),
+        ];
+        if let Some((name, _, wanted)) = parts.iter().find(|(_, has, wanted)| has != wanted) {
+            return Err(format!(
+                "the scene {} {name} and the state {}",
+                if *wanted { "has" } else { "has no" },
+                if *wanted { "none" } else { "one" }
+            ));
+        }
+        if self.steps_done > scene.steps() {
+            return Err(format!(
+                "it is at step {}, after the run's last ({})",
+                self.steps_done,
+                scene.steps()
+            ));
+        }
+        if self.model.unresolved_folds() == 0 {
+            self.model
+                .sanity_check()
+                .map_err(|e| format!("its tissue is invalid: {e}"))?;
+        }
+        Ok(())
+    }
+
     /// Lists the cells along a Hilbert curve of their centres (the model's
     /// arrays and the polarities alike; everything else follows cells by
     /// tag), unless they already are or the model refuses.

@@ -6,10 +6,49 @@ use std::process::{Command, Output};
 
 /// Runs the `tissue` binary with `args`.
 pub fn tissue(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tissue"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
+    tissue_with_threads(args, None)
+}
+
+/// Runs the `tissue` binary with `args` and, when given, that many worker
+/// threads (`RAYON_NUM_THREADS`).
+pub fn tissue_with_threads(args: &[&str], threads: Option<&str>) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_tissue"));
+    cmd.args(args);
+    if let Some(t) = threads {
+        cmd.env("RAYON_NUM_THREADS", t);
+    }
+    cmd.output().expect("the binary runs")
+}
+
+/// `tissue run SCENE --out OUT EXTRA...`, asserting success.
+pub fn run_ok(scene: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = tissue(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Every file under `dir`, as paths relative to it, sorted.
+pub fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push(p.strip_prefix(dir).unwrap().to_path_buf());
+            }
+        }
+    }
+    out.sort();
+    out
 }
 
 /// A run directory's `summary.json` without the fields that hold timings
@@ -34,22 +73,12 @@ pub fn summary_without_timings(dir: &Path) -> serde_json::Value {
 /// Every file under `dir` (relative paths, sorted) but the ones that hold
 /// timings or dates.
 pub fn files(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if !["summary.json", "meta.json"]
-                .contains(&p.file_name().unwrap().to_str().unwrap())
-            {
-                out.push(p.strip_prefix(dir).unwrap().to_path_buf());
-            }
-        }
-    }
-    out.sort();
-    out
+    walk(dir)
+        .into_iter()
+        .filter(|p| {
+            !["summary.json", "meta.json"].contains(&p.file_name().unwrap().to_str().unwrap())
+        })
+        .collect()
 }
 
 /// Asserts that runs `a` and `b` wrote the same files with the same bytes

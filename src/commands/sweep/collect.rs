@@ -69,12 +69,13 @@ pub struct RunRow {
     pub curves: Option<[Vec<f64>; 3]>,
 }
 
-/// Reads point `k`'s run.
-fn read_run(dir: &Path, m: &Manifest, k: usize) -> RunRow {
+/// Reads point `k`'s run: a complete point's summary and curves; an error
+/// names a file that is there but cannot be read.
+fn read_run(dir: &Path, m: &Manifest, k: usize) -> Result<RunRow> {
     let e = &m.points[k];
     let p = &e.point;
     let run = point_dir(dir, p);
-    let (status, error) = status_of(&run);
+    let (status, error) = status_of(&run)?;
     let mut r = RunRow {
         index: p.index,
         name: p.name.clone(),
@@ -95,31 +96,40 @@ fn read_run(dir: &Path, m: &Manifest, k: usize) -> RunRow {
         ..Default::default()
     };
     if status != PointStatus::Complete {
-        return r;
+        return Ok(r);
     }
-    let Some(s) = read_summary(&run) else {
-        return r;
+    let Some(s) = read_summary(&run)? else {
+        return Ok(r);
     };
-    let f = |v: &serde_json::Value| v.as_f64();
-    r.tau_alpha = f(&s["tau_alpha"]);
-    r.tau_alpha_raw = f(&s["tau_alpha_raw"]);
-    r.diffusion = f(&s["diffusion_fit"]["diffusion"]);
-    r.long_time_alpha = f(&s["diffusion_fit"]["long_time_alpha"]);
-    r.subdiffusive = s["diffusion_fit"]["subdiffusive"].as_bool();
-    r.tau_alpha_d = f(&s["tau_alpha_d"]);
-    r.mean_shape_index = f(&s["mean_shape_index"]);
-    r.t1_rate = f(&s["t1_rate"]);
-    r.wall_seconds = f(&s["wall_seconds"]);
-    if let Some(events) = f(&s["cycling"]["events"]) {
+    r.tau_alpha = s.tau_alpha;
+    r.tau_alpha_raw = s.tau_alpha_raw;
+    if let Some(d) = &s.diffusion_fit {
+        r.diffusion = d.diffusion;
+        r.long_time_alpha = d.long_time_alpha;
+        r.subdiffusive = d.subdiffusive;
+    }
+    r.tau_alpha_d = s.tau_alpha_d;
+    r.mean_shape_index = s.mean_shape_index;
+    r.t1_rate = s.t1_rate;
+    r.wall_seconds = s.wall_seconds;
+    if let Some(events) = s.cycling.as_ref().and_then(|c| c.events) {
         r.events = Some(events);
-        r.events_per_cell = f(&s["n_cells"]).map(|n| events / n);
+        r.events_per_cell = s.n_cells.map(|n| events / n);
     }
     let obs = run.join("observables");
-    if let (Ok((_, lag)), Ok((_, q)), Ok((_, msd))) = (
-        read_npy::<f64>(&obs.join("lag.npy")),
-        read_npy::<f64>(&obs.join("overlap_com_removed.npy")),
-        read_npy::<f64>(&obs.join("msd_com_removed.npy")),
-    ) {
+    if obs.join("lag.npy").exists() {
+        let read = |name: &str| read_npy::<f64>(&obs.join(name)).map(|r| r.1);
+        let (lag, q, msd) = (
+            read("lag.npy")?,
+            read("overlap_com_removed.npy")?,
+            read("msd_com_removed.npy")?,
+        );
+        if q.len() != lag.len() || msd.len() != lag.len() {
+            anyhow::bail!(
+                "{}: lag.npy, overlap_com_removed.npy and msd_com_removed.npy differ in length",
+                obs.display()
+            );
+        }
         if r.tau_alpha.is_none() {
             let e = (-1.0f64).exp();
             r.tau_alpha_lower_bound = lag
@@ -131,7 +141,7 @@ fn read_run(dir: &Path, m: &Manifest, k: usize) -> RunRow {
         }
         r.curves = Some([lag, q, msd]);
     }
-    r
+    Ok(r)
 }
 
 fn value_text(v: &toml::Value) -> String {
@@ -375,7 +385,9 @@ pub fn collect(dir: &Path) -> Result<String> {
     if m.points.is_empty() {
         bail!("{}: the sweep has no points", dir.display());
     }
-    let runs: Vec<RunRow> = (0..m.points.len()).map(|k| read_run(dir, &m, k)).collect();
+    let runs: Vec<RunRow> = (0..m.points.len())
+        .map(|k| read_run(dir, &m, k))
+        .collect::<Result<_>>()?;
     let mut t = String::from("index,name");
     for k in &m.keys {
         write!(t, ",{k}")?;

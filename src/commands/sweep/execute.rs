@@ -13,8 +13,7 @@ use super::file::{Point, Sweep};
 use crate::commands::count_bar;
 use crate::io::run_dir::{write_atomic, write_json};
 use crate::runner::{
-    continue_from_checkpoint, read_summary, run_scene_with, status_in, RunOptions, Status,
-    INTERRUPTED,
+    continue_from_checkpoint, read_summary, run_scene_with, RunOptions, Status, INTERRUPTED,
 };
 use crate::simulation::Simulation;
 use anyhow::{Context, Result};
@@ -71,16 +70,24 @@ pub fn point_dir(dir: &Path, p: &Point) -> PathBuf {
 }
 
 /// The status (and error) of the point whose run directory is `run`.
-pub fn status_of(run: &Path) -> (PointStatus, Option<String>) {
-    match read_summary(run) {
+pub fn status_of(run: &Path) -> Result<(PointStatus, Option<String>)> {
+    Ok(match read_summary(run)? {
+        None if run.join("final").exists() || run.join("last_valid").exists() => {
+            anyhow::bail!(
+                "{} is missing: {} holds a finished run's state but no summary; remove the \
+                 directory to run the point again",
+                run.join("summary.json").display(),
+                run.display()
+            )
+        }
         None if run.exists() => (PointStatus::Unfinished, None),
         None => (PointStatus::Pending, None),
-        Some(v) => match status_in(&v) {
-            Some(Status::Complete) => (PointStatus::Complete, None),
-            Some(Status::Failed) => (PointStatus::Failed, v["error"].as_str().map(str::to_string)),
+        Some(s) => match s.status {
+            Status::Complete => (PointStatus::Complete, None),
+            Status::Failed => (PointStatus::Failed, s.error),
             _ => (PointStatus::Unfinished, None),
         },
-    }
+    })
 }
 
 /// Reads `dir/manifest.json`, or writes it for `sweep` if there is none.
@@ -106,7 +113,9 @@ pub fn prepare(dir: &Path, sweep: &Sweep) -> Result<Manifest, String> {
         && std::fs::read_dir(dir).map_or(true, |d| d.filter_map(|e| e.ok()).any(foreign))
     {
         return Err(format!(
-            "{} exists, is not empty and holds no sweep manifest; choose another --out",
+            "{} is missing: {} exists and is not empty, and without its manifest it is no \
+             sweep directory; choose another --out",
+            path.display(),
             dir.display()
         ));
     }
@@ -139,13 +148,18 @@ pub fn prepare(dir: &Path, sweep: &Sweep) -> Result<Manifest, String> {
 /// The manifest in `dir`, checked against `sweep`, if there is one.
 fn read_manifest(dir: &Path, sweep: &Sweep) -> Result<Option<Manifest>, String> {
     let path = dir.join("manifest.json");
-    if let Ok(text) = std::fs::read_to_string(&path) {
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+    };
+    {
         let m: Manifest = serde_json::from_str(&text)
             .map_err(|e| format!("{} is not a sweep manifest: {e}", path.display()))?;
         if m.points.len() != sweep.points.len() {
             return Err(format!(
                 "{} was made by another sweep: it has {} points, this sweep {}",
-                dir.display(),
+                path.display(),
                 m.points.len(),
                 sweep.points.len()
             ));
@@ -158,23 +172,22 @@ fn read_manifest(dir: &Path, sweep: &Sweep) -> Result<Option<Manifest>, String> 
         {
             return Err(format!(
                 "{} was made by another sweep: point {} ({}) has scene hash {} there, {} here",
-                dir.display(),
+                path.display(),
                 new.index,
                 new.name,
                 old.point.scene_hash,
                 new.scene_hash
             ));
         }
-        return Ok(Some(m));
+        Ok(Some(m))
     }
-    Ok(None)
 }
 
 /// The manifest with every point's status read again from its directory,
 /// written back atomically.
 pub fn refresh(dir: &Path, mut m: Manifest) -> Result<Manifest> {
     for e in &mut m.points {
-        (e.status, e.error) = status_of(&point_dir(dir, &e.point));
+        (e.status, e.error) = status_of(&point_dir(dir, &e.point))?;
     }
     write_json(&dir.join("manifest.json"), &m)?;
     Ok(m)
@@ -199,14 +212,14 @@ pub fn run_point(dir: &Path, p: &Point, retry: bool) -> Result<PointStatus> {
         quiet: true,
         ..Default::default()
     };
-    let (status, _) = status_of(&run);
+    let (status, _) = status_of(&run)?;
     match status {
         PointStatus::Complete => return Ok(status),
         PointStatus::Failed if !retry => return Ok(status),
         PointStatus::Unfinished if run.join("checkpoint.json").exists() => {
             continue_from_checkpoint(&run, options)
                 .with_context(|| format!("point {} ({})", p.index, p.name))?;
-            return Ok(status_of(&run).0);
+            return Ok(status_of(&run)?.0);
         }
         _ => {}
     }
@@ -231,7 +244,7 @@ pub fn run_point(dir: &Path, p: &Point, retry: bool) -> Result<PointStatus> {
             )?;
         }
     }
-    Ok(status_of(&run).0)
+    Ok(status_of(&run)?.0)
 }
 
 /// What a pool of workers did.
@@ -290,16 +303,17 @@ pub enum Workers<'a> {
 /// failed, unless `retry`) with `workers`, with one progress bar over
 /// points, then refreshes the manifest.
 pub fn run_all(dir: &Path, manifest: Manifest, workers: Workers, retry: bool) -> Result<Outcome> {
-    let todo: Vec<Point> = manifest
-        .points
-        .iter()
-        .map(|e| e.point.clone())
-        .filter(|p| match status_of(&point_dir(dir, p)).0 {
+    let mut todo: Vec<Point> = Vec::new();
+    for e in &manifest.points {
+        let wanted = match status_of(&point_dir(dir, &e.point))?.0 {
             PointStatus::Complete => false,
             PointStatus::Failed => retry,
             _ => true,
-        })
-        .collect();
+        };
+        if wanted {
+            todo.push(e.point.clone());
+        }
+    }
     let skipped = manifest.points.len() - todo.len();
     let bar = count_bar(todo.len() as u64, "points");
     let next = AtomicUsize::new(0);

@@ -9,7 +9,7 @@ mod execute;
 mod file;
 mod slurm;
 
-use super::{failure, input_error};
+use super::{failure, input_error, read_or_write_error};
 use crate::scene::{ModelKind, MotilityRule, Scene};
 use execute::{prepare, run_all, run_point, PointStatus, Workers};
 pub use file::{Point, Sweep, SweepFile};
@@ -151,7 +151,7 @@ pub fn main(args: Args) -> ExitCode {
                         println!("point {k} ({}): {status:?}", s.points[k].name);
                         ExitCode::SUCCESS
                     }
-                    Err(e) => failure(e),
+                    Err(e) => read_or_write_error(e),
                 };
             }
             let jobs =
@@ -187,7 +187,7 @@ pub fn main(args: Args) -> ExitCode {
                         ExitCode::from(1)
                     }
                 }
-                Err(e) => failure(e),
+                Err(e) => read_or_write_error(e),
             }
         }
         Action::Slurm {
@@ -231,7 +231,7 @@ pub fn main(args: Args) -> ExitCode {
                 println!("results in {}", dir.display());
                 ExitCode::SUCCESS
             }
-            Err(e) => input_error(format!("{e:#}")),
+            Err(e) => read_or_write_error(e),
         },
     }
 }
