@@ -36,7 +36,7 @@ fn scene(n: usize, motility: &str) -> Scene {
     }
     let mut scene = Scene::from_text(tissue::scene::DEFAULT_SCENE, "benchmark", &overrides)
         .expect("valid benchmark scene");
-    // The bare step: no observers (see benches/observers.rs for their cost).
+    // The bare step: no observers (see benchmarks/observers.rs for their cost).
     scene.observe = Default::default();
     scene
 }

@@ -3,19 +3,15 @@
 
 use tissue::scene::{Scene, DEFAULT_SCENE};
 use tissue::simulation::Simulation;
-use tissue_models::Tissue;
+use tissue_models::{Counter, Tissue};
 
 fn scene(overrides: &[&str]) -> Scene {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     Scene::from_text(DEFAULT_SCENE, "test", &o).expect("valid test scene")
 }
 
-fn counter(sim: &Simulation, name: &str) -> u64 {
-    sim.model()
-        .counters()
-        .into_iter()
-        .find(|(k, _)| *k == name)
-        .map_or(0, |(_, v)| v)
+fn counter(sim: &Simulation, which: Counter) -> u64 {
+    sim.counter(which).unwrap_or(0)
 }
 
 /// At v0 = 0 the dynamics are gradient descent on the shape energy, so with a
@@ -41,7 +37,9 @@ fn energy_never_increases_without_motility() {
         let e0 = e;
         let mut compared = 0;
         for step in 1..=3000 {
-            let flips = |sim: &Simulation| counter(sim, "t1_count") + counter(sim, "t1_repairs");
+            let flips = |sim: &Simulation| {
+                counter(sim, Counter::T1Count) + counter(sim, Counter::T1Repairs)
+            };
             let flips_before = flips(&sim);
             sim.step(step).unwrap();
             let next = sim.model().shape_energy();
@@ -90,7 +88,7 @@ fn mesh_stays_valid_after_every_step_with_motility() {
             }
         }
         assert!(
-            counter(&sim, "t1_count") > 20,
+            counter(&sim, Counter::T1Count) > 20,
             "{rule}: too few T1s to exercise them"
         );
     }

@@ -11,7 +11,7 @@ use tissue::io::run_dir::read_npy;
 use tissue::scene::Scene;
 use tissue::simulation::Simulation;
 use tissue::tracers::tracer_tags;
-use tissue_models::Tissue;
+use tissue_models::{Counter, Tissue};
 
 /// A cycling scene of 300 cells: the vertex models at the stress
 /// rate, `tau_delta = 30` (100 times the paper's fastest, 10 events per
@@ -298,8 +298,8 @@ fn run_to_the_end(sim: &mut Simulation) {
 /// tau_delta = 30, seed 6, failed at step 1805 (t = 18.05) when the run's
 /// fold repair flipped an edge of a folded cell and turned its folded
 /// neighbour, a daughter born 14 steps before, inside out (a quadrilateral
-/// of area -0.006 that no T1 reaches). The repair now refuses flips that
-/// invert a cell that is not dying, and the run passes that step with full
+/// of area -0.006 that no T1 reaches). The repair refuses flips that
+/// invert a cell that is not dying, so the run passes that step with full
 /// checks every 100 steps and at the end. (Any change of this trajectory
 /// can make it pass for other reasons: the hand-built test of two adjacent
 /// folds in `tissue_models` is the general check.)
@@ -328,9 +328,9 @@ fn the_avm_at_tau_delta_30_seed_4_untangles_the_twisted_daughter_once() {
     };
     sim.run(&mut { stop_before }).unwrap();
     assert_eq!(sim.steps_done(), 57004);
-    assert_eq!(sim.counter("untangles"), Some(0));
+    assert_eq!(sim.counter(Counter::Untangles), Some(0));
     run_to_the_end(&mut sim);
-    assert_eq!(sim.counter("untangles"), Some(1));
+    assert_eq!(sim.counter(Counter::Untangles), Some(1));
 }
 
 /// A blow-up the untangling mends: `configs/avm-cycling.toml` at
@@ -346,6 +346,6 @@ fn the_avm_at_tau_delta_30_seed_4_untangles_the_twisted_daughter_once() {
 fn the_avm_cycling_at_tau_delta_30_seed_24_untangles_a_blow_up() {
     let mut sim = stress_case("avm-cycling", 90.0, 24);
     run_to_the_end(&mut sim);
-    assert_eq!(sim.counter("untangles"), Some(1));
-    assert_eq!(sim.counter("untangled_cells"), Some(5));
+    assert_eq!(sim.counter(Counter::Untangles), Some(1));
+    assert_eq!(sim.counter(Counter::UntangledCells), Some(5));
 }

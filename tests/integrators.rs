@@ -42,7 +42,7 @@ fn positions(start: &State, integrator: &str, dt: f64, horizon: f64) -> Vec<Vec2
         .model()
         .counters()
         .iter()
-        .filter(|(k, _)| k.starts_with("t1"))
+        .filter(|(k, _)| k.is_t1())
         .map(|c| c.1)
         .sum::<u64>();
     assert_eq!(repairs, 0, "a topology change in the horizon");

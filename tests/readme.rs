@@ -88,8 +88,14 @@ fn normalised(text: &str) -> String {
     let t = text.replace('`', "").replace(" (below)", "");
     let t = t.trim().trim_end_matches('.');
     let mut c = t.chars();
-    let first = c.next().map(|f| f.to_lowercase().to_string()).unwrap_or_default();
-    (first + c.as_str()).split_whitespace().collect::<Vec<_>>().join(" ")
+    let first = c
+        .next()
+        .map(|f| f.to_lowercase().to_string())
+        .unwrap_or_default();
+    (first + c.as_str())
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Every command's first help line says what the README's command table
@@ -117,8 +123,16 @@ fn each_commands_help_opens_with_its_readme_row() {
         }
     }
     let commands = [
-        "run", "compare", "accuracy", "stability", "events", "analyze", "render", "export",
-        "check", "sweep",
+        "run",
+        "compare",
+        "accuracy",
+        "stability",
+        "events",
+        "analyze",
+        "render",
+        "export",
+        "check",
+        "sweep",
     ];
     for c in commands {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_tissue"))
@@ -133,7 +147,11 @@ fn each_commands_help_opens_with_its_readme_row() {
             .iter()
             .find(|(r, _)| r == c)
             .unwrap_or_else(|| panic!("the README's command table has no row for {c}"));
-        assert_eq!(normalised(&first), row.1, "tissue {c} --help against the README");
+        assert_eq!(
+            normalised(&first),
+            row.1,
+            "tissue {c} --help against the README"
+        );
     }
     assert_eq!(rows.len(), commands.len(), "{rows:?}");
 }

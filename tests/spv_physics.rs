@@ -3,7 +3,7 @@
 
 use tissue::scene::{Scene, DEFAULT_SCENE};
 use tissue::simulation::Simulation;
-use tissue_models::Tissue;
+use tissue_models::{Counter, Tissue};
 
 fn scene(overrides: &[&str]) -> Scene {
     let mut o: Vec<String> = vec!["model.kind=spv".into()];
@@ -76,7 +76,7 @@ fn triangulation_stays_delaunay_after_every_step() {
         .model()
         .counters()
         .iter()
-        .filter(|(k, _)| *k == "delaunay_flips" || *k == "delaunay_rebuilds")
+        .filter(|(k, _)| matches!(k, Counter::DelaunayFlips | Counter::DelaunayRebuilds))
         .map(|c| c.1)
         .sum();
     assert!(

@@ -43,6 +43,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod counter;
 pub mod delaunay;
 pub mod error;
 pub mod model;
@@ -59,6 +60,7 @@ pub mod voronoi_model;
 /// A 2D vector of `f64` (positions, displacements, forces).
 pub type Vec2 = nalgebra::Vector2<f64>;
 
+pub use counter::Counter;
 pub use error::{CyclingRefusal, MeshError, ModelError};
 pub use model::Model;
 pub use periodic_box::PeriodicBox;

@@ -101,7 +101,7 @@ impl Tissue for Model {
         each!(self, m => m.mean_shape_index())
     }
 
-    fn counters(&self) -> Vec<(&'static str, u64)> {
+    fn counters(&self) -> Vec<(crate::Counter, u64)> {
         each!(self, m => m.counters())
     }
 

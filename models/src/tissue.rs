@@ -5,6 +5,7 @@
 //! self-propulsion vectors per cell, asks for deterministic velocities of the
 //! degrees of freedom, moves them, and lets the model repair its topology.
 
+use crate::counter::Counter;
 use crate::error::{CyclingRefusal, ModelError};
 use crate::{PeriodicBox, Vec2};
 
@@ -71,8 +72,8 @@ pub trait Tissue: Send {
     fn shape_energy(&self) -> f64;
     /// Mean over cells of `P_a / sqrt(A_a)`.
     fn mean_shape_index(&self) -> f64;
-    /// Named event counters (for example `t1_count`).
-    fn counters(&self) -> Vec<(&'static str, u64)>;
+    /// The model's event counters, each with its count so far.
+    fn counters(&self) -> Vec<(Counter, u64)>;
     /// The tissue stress `[sigma_xx, sigma_xy, sigma_yy]`, when the model
     /// defines one (computed only when an observer asks).
     fn stress(&self) -> Option<[f64; 3]>;

@@ -2,6 +2,7 @@
 //! motility rule and T1 protocol. Both the active (AVM) and the thermal (TVM)
 //! vertex models are this type; they differ only in the drive.
 
+use crate::counter::Counter;
 use crate::error::{check_finite, CyclingRefusal, ModelError};
 use crate::polygon;
 use crate::shape::{ShapeParams, Targets};
@@ -115,7 +116,7 @@ impl VertexModel {
     /// The T1 pass and the fold repair passes; `in_run`: the scheduled
     /// passes of the run proper, whose fold repair must leave the cells it
     /// touches valid ([`VertexMesh::fold_repair_pass`]); relaxation and the
-    /// settling of a run's last state repair as before.
+    /// settling of a run's last state take relaxation's repair.
     fn topology_pass(&mut self, in_run: bool) {
         self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
         // A fold can need two exchanges (two vertices of a collapsing wedge
@@ -214,18 +215,18 @@ impl Tissue for VertexModel {
         ap.iter().map(|&(a, p)| p / a.sqrt()).sum::<f64>() / ap.len() as f64
     }
 
-    fn counters(&self) -> Vec<(&'static str, u64)> {
+    fn counters(&self) -> Vec<(Counter, u64)> {
         vec![
-            ("t1_count", self.t1_stats.performed),
-            ("t1_refused", self.t1_stats.refused),
-            ("t1_deferred", self.t1_stats.deferred),
-            ("t1_would_fold", self.t1_stats.would_fold),
-            ("t1_repairs", self.repairs),
-            ("t1_repair_failed", self.repair_failed),
-            ("t1_crossing_repairs", self.crossing_repairs),
-            ("t1_apoptosis", self.apoptosis_t1s),
-            ("untangles", self.untangles),
-            ("untangled_cells", self.untangled_cells),
+            (Counter::T1Count, self.t1_stats.performed),
+            (Counter::T1Refused, self.t1_stats.refused),
+            (Counter::T1Deferred, self.t1_stats.deferred),
+            (Counter::T1WouldFold, self.t1_stats.would_fold),
+            (Counter::T1Repairs, self.repairs),
+            (Counter::T1RepairFailed, self.repair_failed),
+            (Counter::T1CrossingRepairs, self.crossing_repairs),
+            (Counter::T1Apoptosis, self.apoptosis_t1s),
+            (Counter::Untangles, self.untangles),
+            (Counter::UntangledCells, self.untangled_cells),
         ]
     }
 

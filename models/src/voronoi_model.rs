@@ -14,6 +14,7 @@
 //! rebuilt through spade with ghost images instead (`delaunay_rebuilds`, the
 //! rescue). Either way it is exactly Delaunay after every step.
 
+use crate::counter::Counter;
 use crate::delaunay::{PeriodicDelaunay, TRIANGLE_CHUNK};
 use crate::error::{check_finite, CyclingRefusal, MeshError, ModelError};
 use crate::polygon::{self, area_gradient, perimeter_gradient};
@@ -495,10 +496,10 @@ impl Tissue for VoronoiModel {
             / n as f64
     }
 
-    fn counters(&self) -> Vec<(&'static str, u64)> {
+    fn counters(&self) -> Vec<(Counter, u64)> {
         vec![
-            ("delaunay_rebuilds", self.rebuilds),
-            ("delaunay_flips", self.flips),
+            (Counter::DelaunayRebuilds, self.rebuilds),
+            (Counter::DelaunayFlips, self.flips),
         ]
     }
 

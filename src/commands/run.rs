@@ -74,7 +74,10 @@ fn report(s: &Summary, out: &Path) -> ExitCode {
         s.loop_seconds,
         s.steps_per_second,
         s.microseconds_per_cell_step,
-        s.counters.get("t1_count").copied().unwrap_or(0)
+        s.counters
+            .get(tissue_models::Counter::T1Count.name())
+            .copied()
+            .unwrap_or(0)
     );
     println!(
         "end: energy per cell {:.5}, mean shape index {:.4}",

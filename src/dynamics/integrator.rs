@@ -15,8 +15,8 @@
 //!   Brownian bridge ([`super::bridge`]). Where the model can move a few
 //!   cells at a time (the SPV, [`tissue_models::LocalMoves`]), only the fast
 //!   cells and their neighbours are cut: the rest of the tissue makes the
-//!   unsplit Euler move, then the block its capped moves (a dying SPV cell
-//!   used to split the whole tissue's step into ~45 moves; measured in
+//!   unsplit Euler move, then the block its capped moves (so a dying SPV
+//!   cell does not split the whole tissue's step:
 //!   `benchmarks/results/extreme-cycling.md`).
 
 use super::bridge::MAX_SUBSTEPS;

@@ -6,9 +6,9 @@
 //!
 //! Why Lloyd steps (default 2): the Voronoi tessellation of Poisson points has
 //! many edges far below the T1 threshold and long thin cells at high tension;
-//! from it, vertex dynamics at dt = 0.01 twist a short edge of some cell
-//! within the first ten steps in every seed we tried, before any relaxation.
-//! Two Lloyd steps remove those without making the tiling regular.
+//! from it, vertex dynamics at dt = 0.01 can twist a short edge of a cell
+//! within the first ten steps, before any relaxation. Two Lloyd steps remove
+//! those edges and cells without making the tiling regular.
 
 use crate::dynamics::hilbert::hilbert_order;
 use crate::noise::{Purpose, Stream};

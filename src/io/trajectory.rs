@@ -69,6 +69,11 @@ impl TrajectoryWriter {
         })
     }
 
+    /// Whether a frame is due at `step`.
+    pub fn due(&self, step: u64) -> bool {
+        self.trigger.fires(step)
+    }
+
     /// The chunks written so far (complete, renamed into place).
     pub fn chunks_written(&self) -> usize {
         self.chunk
@@ -87,7 +92,7 @@ impl TrajectoryWriter {
         model: &dyn Tissue,
         polarity: Option<&[f64]>,
     ) -> Result<()> {
-        if !self.trigger.fires(step) {
+        if !self.due(step) {
             return Ok(());
         }
         let snap = model.snapshot();

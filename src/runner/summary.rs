@@ -7,7 +7,7 @@ use crate::simulation::{RunError, Simulation};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
-use tissue_models::Tissue;
+use tissue_models::{Counter, Tissue};
 
 /// What the readers of a `summary.json` use of it (sweep tables, resume),
 /// typed: a file whose fields are not of these types is refused, unknown
@@ -214,9 +214,12 @@ pub(crate) fn summarise(
     let counters: BTreeMap<String, u64> = model
         .counters()
         .into_iter()
-        .map(|(k, v)| (k.to_string(), v - relaxation.get(k).copied().unwrap_or(0)))
+        .map(|(k, v)| {
+            let k = k.name();
+            (k.to_string(), v - relaxation.get(k).copied().unwrap_or(0))
+        })
         .collect();
-    let t1 = counters.get("t1_count").copied().unwrap_or(0);
+    let t1 = counters.get(Counter::T1Count.name()).copied().unwrap_or(0);
     let duration = steps as f64 * scene.run.dt;
     // Rates over zero steps are reported as 0, not NaN.
     let per_step = |x: f64| if steps > 0 { x / steps as f64 } else { 0.0 };

@@ -29,7 +29,7 @@ use crate::trigger::Trigger;
 use std::path::Path;
 use thiserror::Error;
 use tissue_models::tissue::Snapshot;
-use tissue_models::{Model, ModelError, Tissue, Vec2};
+use tissue_models::{Counter, Model, ModelError, Tissue, Vec2};
 
 /// A run stopped because the state became invalid.
 #[derive(Debug, Error)]
@@ -430,7 +430,7 @@ impl Simulation {
             .model
             .counters()
             .into_iter()
-            .map(|(k, v)| (k.to_string(), v))
+            .map(|(k, v)| (k.name().to_string(), v))
             .collect();
         Ok(())
     }
@@ -449,7 +449,7 @@ impl Simulation {
                 .sample(step, &s.model)
                 .map_err(|e| error(&self.scene, Phase::Run, step, Failure::Observer(e)))?;
         }
-        let Some(w) = s.trajectory.as_mut() else {
+        let Some(w) = s.trajectory.as_mut().filter(|w| w.due(step)) else {
             return Ok(());
         };
         let time = step as f64 * self.scene.run.dt;
@@ -594,14 +594,14 @@ impl Simulation {
         self.state.sorts
     }
 
-    /// The model's event counter `name` (see [`Tissue::counters`]), so far,
-    /// relaxation included; `None` if the model has no such counter.
-    pub fn counter(&self, name: &str) -> Option<u64> {
+    /// The model's event counter `which` (see [`Tissue::counters`]), so
+    /// far, relaxation included; `None` if the model has no such counter.
+    pub fn counter(&self, which: Counter) -> Option<u64> {
         self.state
             .model
             .counters()
             .into_iter()
-            .find(|(k, _)| *k == name)
+            .find(|(k, _)| *k == which)
             .map(|(_, v)| v)
     }
 
@@ -718,7 +718,7 @@ mod tests {
     /// 100 steps later.
     #[test]
     fn a_lasting_fold_is_untangled_when_it_outlasts_the_grace() {
-        let untangles = |sim: &Simulation| sim.counter("untangles");
+        let untangles = |sim: &Simulation| sim.counter(Counter::Untangles);
         for (grace, step) in [(0.0, 5), (0.5, 55), (1.0, 105)] {
             let scene = frozen(grace, true);
             let mut sim = with_lasting_fold(&scene);

@@ -212,14 +212,11 @@ impl VertexMesh {
     /// short (0.06 or 0.1): a corner driven past the far end of the next
     /// edge, whose long middle edge (0.19 measured) folds a neighbour when
     /// rotated. Partial repairs come last and never leave a triangle
-    /// invalid or a cell that is not dying inverted: a flip that turned a folded
-    /// quadrilateral into an inverted triangle used to count as a repair and
-    /// leave a cell no T1 can reach (the failures of the AVM at
-    /// tau_delta = 30), and so did one that repaired a cell by turning its
-    /// folded neighbour inside out (the last two); the double flip keeps the
-    /// same rule. Relaxation passes as
-    /// before (partial repairs first), so that every relaxed state, and
-    /// every run that meets no fold a whole repair misses, is what it was.
+    /// invalid or a cell that is not dying inverted (a folded quadrilateral
+    /// turned into an inverted triangle, or a folded neighbour turned inside
+    /// out, is a cell no T1 can reach); the double flip keeps the same rule.
+    /// Relaxation's passes (`in_run` None) take partial repairs first and
+    /// accept a flip when the cells valid before it stay valid.
     pub fn fold_repair_pass(&mut self, lambda: f64, in_run: Option<&[f64]>) -> FoldRepairs {
         let (mut repaired, mut failed, mut at_crossing) = (0, 0, 0);
         let stride = self.stride;
@@ -905,10 +902,10 @@ mod tests {
     }
 
     /// Two folds side by side, the state that failed the AVM and the TVM at
-    /// tau_delta = 30 after the run's repair was made strict: a needle
+    /// tau_delta = 30 under a strict repair: a needle
     /// corner of cell `a` (as in the test above) and a second one on the
     /// neighbour across `a`'s edge after it. A partial repair of one fold,
-    /// which may leave its cells folded, once turned the other folded cell
+    /// which may leave its cells folded, can turn the other folded cell
     /// inside out (a quadrilateral of area -0.006 in `tvm` seed 6: no T1
     /// reaches it again). The run's repair never makes a cell of positive
     /// signed area negative; relaxation's does (measured over seeds 0..6:

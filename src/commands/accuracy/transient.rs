@@ -30,8 +30,9 @@ use anyhow::{bail, Result};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
-use tissue_models::Tissue;
+
 use tissue_models::Vec2;
+use tissue_models::{Counter, Tissue};
 
 /// Ratios of the ladder's steps to the reference step.
 pub const LADDER: [u64; 5] = [2, 4, 8, 16, 32];
@@ -138,7 +139,7 @@ fn topology_changes(sim: &Simulation) -> u64 {
         .iter()
         // Delaunay flips do not count: the Voronoi energy and forces are
         // continuous across them, so the equations stay the same.
-        .filter(|(k, _)| k.starts_with("t1_") && *k != "t1_deferred")
+        .filter(|(k, _)| k.is_t1() && *k != Counter::T1Deferred)
         .map(|c| c.1)
         .sum()
 }
