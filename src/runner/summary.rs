@@ -40,6 +40,12 @@ pub struct SummaryRecord {
     /// Wall seconds of the run.
     #[serde(default)]
     pub wall_seconds: Option<f64>,
+    /// Wall seconds of the run proper (its steps).
+    #[serde(default)]
+    pub loop_seconds: Option<f64>,
+    /// The run proper's cost per cell-step.
+    #[serde(default)]
+    pub microseconds_per_cell_step: Option<f64>,
     /// The diffusive fit, when made.
     #[serde(default)]
     pub diffusion_fit: Option<DiffusionRecord>,

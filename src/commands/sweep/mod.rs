@@ -5,12 +5,13 @@
 //! directory per point, the same whichever machine ran it.
 
 mod collect;
+mod cost;
 mod execute;
 mod file;
 mod slurm;
 
 use super::{failure, input_error, read_or_write_error};
-use crate::scene::{ModelKind, MotilityRule, Scene};
+use cost::Source;
 use execute::{prepare, run_all, run_point, PointStatus, Workers};
 pub use file::{Point, Sweep, SweepFile};
 use std::path::PathBuf;
@@ -30,6 +31,14 @@ enum Action {
     Plan {
         /// Sweep file (TOML).
         sweep: PathBuf,
+        /// A sweep directory of this sweep: its complete points count at
+        /// what they took, and their cost serves their scene's replicas.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Wall seconds of the calibration run of each distinct scene (0:
+        /// no runs, the bare benchmark's cost, a lower bound).
+        #[arg(long, default_value_t = 1.0)]
+        calibrate: f64,
     },
     /// Run the points not complete yet (all of them, or one with --index).
     Run {
@@ -66,35 +75,16 @@ enum Action {
         /// Tasks running at once (the array's %M).
         #[arg(long, default_value_t = 100)]
         max_parallel: usize,
+        /// Wall seconds of the calibration run of each distinct scene, as
+        /// for `plan` (0: the bare benchmark's cost).
+        #[arg(long, default_value_t = 1.0)]
+        calibrate: f64,
     },
     /// Tables (table.csv, points.csv) and figures of a sweep directory.
     Collect {
         /// Sweep directory.
         dir: PathBuf,
     },
-}
-
-/// Measured single-threaded cost of one cell-step (microseconds) of the
-/// model `scene` runs: `cargo bench --bench model_step` at N = 3000
-/// (benchmarks/results/speed.md: AVM centroid 0.122, vertex-mean 0.104,
-/// TVM 0.105, SPV 0.290), the SPV with cycling 4.7 times its bare cost
-/// (a dying Voronoi cell splits steps: 1.35 against 0.29 measured at
-/// tau_delta = 3000).
-pub fn cost_per_cell_step(scene: &Scene) -> f64 {
-    match (scene.model.kind, scene.model.motility) {
-        (ModelKind::Avm, MotilityRule::Centroid) => 0.122,
-        (ModelKind::Avm, MotilityRule::VertexMean) => 0.104,
-        (ModelKind::Tvm, _) => 0.105,
-        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * 4.7,
-        (ModelKind::Spv, _) => 0.29,
-    }
-}
-
-/// Estimated seconds of one point: cells x steps (relaxation included) x
-/// the measured cost per cell-step.
-pub fn cost_seconds(scene: &Scene) -> f64 {
-    let steps = scene.steps() + scene.relax_steps();
-    scene.model.n_cells as f64 * steps as f64 * cost_per_cell_step(scene) * 1e-6
 }
 
 /// `h:mm:ss` of `seconds`.
@@ -106,13 +96,25 @@ fn clock(seconds: f64) -> String {
 /// Runs `tissue sweep`.
 pub fn main(args: Args) -> ExitCode {
     match args.action {
-        Action::Plan { sweep } => {
+        Action::Plan {
+            sweep,
+            out,
+            calibrate,
+        } => {
             let s = match Sweep::from_file(&sweep) {
                 Ok(s) => s,
                 Err(e) => return input_error(e),
             };
-            print!("{}", plan_table(&s));
-            ExitCode::SUCCESS
+            if let Err(e) = check_budget(calibrate) {
+                return input_error(e);
+            }
+            match estimates(&s, out.as_deref(), calibrate) {
+                Ok(costs) => {
+                    print!("{}", plan_table(&s, &costs));
+                    ExitCode::SUCCESS
+                }
+                Err(e) => read_or_write_error(e),
+            }
         }
         Action::Run {
             sweep,
@@ -196,7 +198,11 @@ pub fn main(args: Args) -> ExitCode {
             partition,
             time_margin,
             max_parallel,
+            calibrate,
         } => {
+            if let Err(e) = check_budget(calibrate) {
+                return input_error(e);
+            }
             if !(time_margin.is_finite() && time_margin > 0.0) {
                 return input_error(format!(
                     "--time-margin {time_margin} is not allowed: must be a finite number > 0"
@@ -212,10 +218,15 @@ pub fn main(args: Args) -> ExitCode {
             if let Err(e) = prepare(&out, &s) {
                 return input_error(e);
             }
+            let longest = match estimates(&s, Some(&out), calibrate) {
+                Ok(costs) => costs.iter().map(|c| c.0).fold(0.0, f64::max),
+                Err(e) => return read_or_write_error(e),
+            };
             let job = slurm::Job {
                 partition,
                 time_margin,
                 max_parallel,
+                longest,
             };
             match slurm::write(&sweep, &out, &s, &job) {
                 Ok(script) => {
@@ -236,16 +247,46 @@ pub fn main(args: Args) -> ExitCode {
     }
 }
 
+/// `--calibrate SECONDS` must be a finite number >= 0.
+fn check_budget(seconds: f64) -> Result<(), String> {
+    if seconds.is_finite() && seconds >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "--calibrate {seconds} is not allowed: must be a finite number of seconds >= 0"
+        ))
+    }
+}
+
+/// Every point's estimated seconds ([`cost::estimate`]), saying on stderr
+/// which scene is being calibrated.
+fn estimates(
+    s: &Sweep,
+    dir: Option<&std::path::Path>,
+    budget: f64,
+) -> anyhow::Result<Vec<(f64, Source)>> {
+    cost::estimate(s, dir, budget, &mut |p| {
+        eprintln!("calibrating the scene of point {} ({})", p.index, p.name);
+    })
+}
+
 /// The points of `s` and their estimated cost, as a table.
-fn plan_table(s: &Sweep) -> String {
-    let mut t = String::from("| index | point | seed | cells | steps | estimate |\n| --- | --- | --- | --- | --- | --- |\n");
+fn plan_table(s: &Sweep, costs: &[(f64, Source)]) -> String {
+    let mut t = String::from(
+        "| index | point | seed | cells | steps | estimate | from |\n\
+         | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
     let mut total = 0.0;
-    for p in &s.points {
+    for (p, &(secs, source)) in s.points.iter().zip(costs) {
         let scene = p.scene();
-        let secs = cost_seconds(&scene);
         total += secs;
+        let from = match source {
+            Source::Calibrated => "calibration",
+            Source::Completed => "completed",
+            Source::Benchmark => "benchmark",
+        };
         t.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {from} |\n",
             p.index,
             p.name,
             p.seed,

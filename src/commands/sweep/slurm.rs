@@ -3,8 +3,8 @@
 //! complete point's task does nothing, so resubmitting the same script after
 //! some tasks died runs only what is missing.
 
+use super::clock;
 use super::file::Sweep;
-use super::{clock, cost_seconds};
 use crate::io::run_dir::write_atomic;
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
@@ -17,6 +17,8 @@ pub struct Job {
     pub time_margin: f64,
     /// Tasks at once (`%M`).
     pub max_parallel: usize,
+    /// The costliest point's estimated seconds (`super::cost`).
+    pub longest: f64,
 }
 
 /// The shortest time limit written (seconds): start-up and output of a
@@ -29,11 +31,7 @@ pub fn write(sweep_file: &Path, out: &Path, sweep: &Sweep, job: &Job) -> Result<
     let abs = |p: &Path| std::path::absolute(p).with_context(|| format!("{}", p.display()));
     let (sweep_file, out_abs) = (abs(sweep_file)?, abs(out)?);
     let exe = std::env::current_exe().context("the path of this program")?;
-    let longest = sweep
-        .points
-        .iter()
-        .map(|p| cost_seconds(&p.scene()))
-        .fold(0.0, f64::max);
+    let longest = job.longest;
     let limit = (longest * job.time_margin).max(MIN_LIMIT);
     let n = sweep.points.len();
     let mut s = String::from("#!/bin/bash\n");
