@@ -6,9 +6,10 @@
 //! Run: `cargo bench --bench pictures`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use tissue::io::colours::shape_fills;
 use tissue::io::frames::{RunMarks, TissueFrame};
 use tissue::io::movie::{gif_frame, png_bytes};
-use tissue::io::picture::{render_rgb, shape_fills, Picture, BOX_PIXELS};
+use tissue::io::picture::{render_rgb, Picture, BOX_PIXELS};
 use tissue::io::plot::write_pictures;
 use tissue::scene::Scene;
 use tissue::simulation::Simulation;

@@ -46,10 +46,10 @@
 //!   are those of the unsplit step.
 //! * Fold policy: a fold that the vertex models' repair could not undo at a
 //!   T1 pass is followed across passes; a check due while one is open
-//!   waits, and one older than `run.fold_grace` fails the run (measured at
-//!   tau_delta = 30: 13-30 such folds per 1000 time units, the longest
-//!   0.2-0.4 time units) unless the model's last resort untangles it
-//!   (`run.untangle`; also tried where a check fails).
+//!   waits, and one older than `run.fold_grace` fails the run (how many and
+//!   how long they are: `benchmarks/results/extreme-cycling.md`) unless the
+//!   model's last resort untangles it (`run.untangle`; also tried where a
+//!   check fails).
 //! * A run's evolving state is one serialisable struct; a checkpoint is that
 //!   struct written out, and cloning a simulation forks it.
 #![deny(unsafe_code)]

@@ -52,9 +52,9 @@ const W0: u32 = 0x9E37_79B9;
 const W1: u32 = 0xBB67_AE85;
 
 /// The Philox4x32-10 bijection of a 128-bit counter under a 64-bit key.
-/// Always inlined, like the stream methods below: measured 3x faster
-/// stream draws than with plain `#[inline]` (15 to 5 ns per stream of two
-/// 64-bit draws), because the generic samplers of `rand_distr` call them.
+/// Always inlined, like the stream methods below, because the generic
+/// samplers of `rand_distr` call them (plain `#[inline]` made stream draws
+/// several times slower: `benchmarks/results/speed.md`).
 #[inline(always)]
 pub fn philox4x32_10(mut ctr: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     let (mut k0, mut k1) = (key[0], key[1]);
@@ -90,10 +90,10 @@ fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 
     {
         // SAFETY: the only requirement of `sse2::philox` is the SSE2
         // instruction set, which the cfg above guarantees (SSE2 is part of
-        // the x86-64 baseline). Measured (callgrind, 100 TVM steps at
-        // N = 3000): the thermal-noise pass took 158.7M instructions with one
-        // block at a time and 109.4M with four lanes in SSE2 (182M with four
-        // scalar lanes, which the compiler did not vectorise).
+        // the x86-64 baseline). The reason for it: four lanes in SSE2 take
+        // fewer instructions than one block at a time or four scalar lanes,
+        // which the compiler does not vectorise (callgrind counts in
+        // `benchmarks/results/speed.md`).
         unsafe { sse2::philox(ctr, key) }
     }
     #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]

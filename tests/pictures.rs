@@ -7,8 +7,9 @@ mod common;
 
 use common::tissue;
 use std::path::Path;
+use tissue::io::colours::{shape_fills, SHAPE_RANGE};
 use tissue::io::frames::{RunMarks, TissueFrame};
-use tissue::io::picture::{render_rgb, shape_fills, Picture, BACKGROUND, SHAPE_RANGE};
+use tissue::io::picture::{render_rgb, Picture, BACKGROUND};
 use tissue::io::plot::write_pictures;
 use tissue_models::{Snapshot, Vec2};
 
@@ -91,7 +92,7 @@ fn each_cell_has_its_shape_colour_at_its_centroid_and_the_rest_is_background() {
     let (layout, rgb) = render_rgb(&picture).unwrap();
     assert_eq!(rgb.len(), 3 * (layout.size.0 * layout.size.1) as usize);
     // The expected fills, worked out by hand from the nine viridis stops
-    // of `picture::viridis` on the shape bar 3.7-4.3 (not by the code under
+    // of `colours::viridis` on the shape bar 3.7-4.3 (not by the code under
     // test): p = 4 is the middle stop (33, 144, 141); p = 6 / sqrt(2) =
     // 4.2426 is 0.235 of the way from (170, 220, 50) to (253, 231, 37);
     // p = 3.7224 is 0.299 of the way from (68, 1, 84) to (71, 44, 122).

@@ -1,10 +1,9 @@
 //! Parallel loops that return what a serial loop would: searches for the
 //! first index (in order) that satisfies a predicate, and element-wise
 //! updates. Work is split into fixed chunks, each a plain loop: rayon's
-//! per-item adaptors cost several times the work of these loops (measured:
-//! 33 M against 10 M instructions for the finiteness check of 100 AVM steps
-//! at N = 3000; 228 M against 120 M for 1000 moves and wraps). With one
-//! thread the searches are one serial scan.
+//! per-item adaptors cost several times the work of these loops (callgrind
+//! counts in `benchmarks/results/scaling.md`). With one thread the
+//! searches are one serial scan.
 
 use rayon::prelude::*;
 

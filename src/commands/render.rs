@@ -12,12 +12,10 @@
 //! where they happened.
 
 use super::{count_bar, input_error, read_or_write_error};
+use crate::io::colours::{area_fills, bar_fills, neighbour_fills, shape_fills, tracer_fills};
 use crate::io::frames::{RunTrajectory, TissueFrame};
 use crate::io::movie::{gif_frame, png_bytes};
-use crate::io::picture::{
-    area_fills, bar_fills, neighbour_fills, render_rgb, shape_fills, tracer_fills, Picture,
-    BOX_PIXELS,
-};
+use crate::io::picture::{render_rgb, Picture, BOX_PIXELS};
 use crate::io::run_dir::{check_fresh_run_dir, PartialDir};
 use crate::io::snapshot::title;
 use anyhow::{Context, Result};

@@ -64,9 +64,8 @@ pub fn cases(large: bool, filter: Option<&str>) -> Vec<Case> {
         c("tau_delta = 30", &["cycling.tau_delta=30"]),
     ];
     if large {
-        // Two time units of relaxation leave some of 30000 cells folded
-        // (measured at dt = 0.01: the run fails at once with 2, runs valid
-        // with 10 or 20).
+        // Two time units of relaxation can leave some of 30000 cells
+        // folded; ten relax them (benchmarks/results/stability.md).
         v.push(c("N = 30000", &["model.n_cells=30000", "run.relax=10"]));
     }
     v.retain(|case| filter.is_none_or(|f| case.name.contains(f)));

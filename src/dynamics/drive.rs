@@ -10,8 +10,8 @@
 //!
 //! The state is the unit vector `n_a`, rotated exactly by each angle increment
 //! (sine and cosine of the small increment by series, libm beyond |x| = 1):
-//! this costs a third of evaluating `sin_cos(theta)` each step (measured:
-//! libm's sincos was 13% of a single-threaded AVM step at N = 3000).
+//! this is cheaper than evaluating `sin_cos(theta)` each step (the profile
+//! is in `benchmarks/results/speed.md`).
 
 use crate::noise::{standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
@@ -230,8 +230,8 @@ impl ThermalDrive {
 
 /// libm's `(sin x, cos x)`, out of line: the compiler treats the libm
 /// functions as pure and, inlined, evaluated them on every call and kept
-/// the result only for |x| > 1 (measured, callgrind: 300000 libm calls in
-/// 100 AVM steps of 3000 cells, 27M instructions, 5% of the step).
+/// the result only for |x| > 1 (a callgrind count of the libm calls is in
+/// `benchmarks/results/speed.md`).
 #[cold]
 #[inline(never)]
 fn sin_cos_libm(x: f64) -> (f64, f64) {

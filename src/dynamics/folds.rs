@@ -5,8 +5,8 @@
 
 /// Folds the vertex models' repair left, followed across steps
 /// (`run.fold_grace`): most are undone by the motion within a few T1
-/// passes (measured at tau_delta = 30: 13-27 per 1000 time units, the
-/// longest 0.4 time units).
+/// passes (their counts and lengths at tau_delta = 30:
+/// `benchmarks/results/extreme-cycling.md`).
 #[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct FoldEpisodes {
     /// First step of the fold now open, if one is.

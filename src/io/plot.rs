@@ -4,7 +4,8 @@
 //! Axes marked "log10" are plotted in log10 coordinates, which keeps one
 //! simple coordinate system for every plot.
 
-use crate::io::picture::{clip_segment, draw_panels, panels_size, Picture};
+use crate::io::clip::clip_segment;
+use crate::io::picture::{draw_panels, panels_size, Picture};
 use anyhow::{anyhow, Result};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;

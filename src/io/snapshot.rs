@@ -3,8 +3,9 @@
 //! the run left (`final/` or `last_valid/`, `events.csv`), so a snapshot of
 //! a run is the same whether the run just ended or is redrawn later.
 
+use crate::io::colours::shape_fills;
 use crate::io::frames::{last_frame, RunMarks, TissueFrame};
-use crate::io::picture::{shape_fills, Picture, BOX_PIXELS};
+use crate::io::picture::{Picture, BOX_PIXELS};
 use crate::io::plot::write_pictures;
 use crate::scene::Scene;
 use anyhow::{Context, Result};

@@ -229,7 +229,7 @@ fn run_loop(
     let bar = progress_bar(scene.relax_steps() + scene.steps());
     // The loop runs on a worker of a pool (sized by RAYON_NUM_THREADS as the
     // global one would be), so parallel loops do not hand work across threads
-    // at every step: measured 20% of a single-threaded step otherwise.
+    // at every step (what that costs: benchmarks/results/scaling.md).
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(t) = options.threads {
         builder = builder.num_threads(t);

@@ -261,9 +261,8 @@ fn segments_cross(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool {
 }
 
 /// First pair of non-adjacent edges (by start index) of a polygon that cross.
-/// A strictly convex polygon (most cells) is answered in O(n); measured with
-/// callgrind on the TVM at N = 3000, the all-pairs test made the fold-repair
-/// pass cost four force evaluations.
+/// A strictly convex polygon (most cells) is answered in O(n), so the
+/// fold-repair pass does not pay the all-pairs test for every cell.
 pub(crate) fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
     if strictly_convex(poly) {
         return None;

@@ -28,11 +28,10 @@
 //! when one T1 is not enough (two vertices of a collapsing wedge crossed),
 //! both middle edges are flipped together and kept if the cell is simple
 //! again and no valid cell around was folded. Passes repeat, four at most,
-//! while they repair something. Length factors below 1 were tried and
-//! dropped: they made relaxation at dt = 0.05 invert a cell. Measured with
-//! a check after every pass (s0 = 3.85 and 3.95, seeds 1-5, 2000 time
-//! units): all complete, with 1-9 repairs at s0 = 3.95; before the repair
-//! the same scenes stopped with a non-simple cell after 300-700 time units.
+//! while they repair something. The new edge is never shorter than the
+//! old: shorter ones can make relaxation at dt = 0.05 invert a cell. What
+//! the repair does for long runs is measured in
+//! `benchmarks/results/extreme-cycling.md`.
 
 use super::cell_lists::replace;
 use super::sanity::self_intersection;
@@ -633,9 +632,9 @@ enum Veto<'a> {
     /// triangle again, and a folded cell turned inside out by a repair of
     /// its neighbour is what failed the AVM and the TVM at tau_delta = 30
     /// (seed 6 of each) once triangles were protected. A dying cell that a repair inverts is removed at
-    /// once (its area is below `a_min`); refusing those flips left folds
-    /// open (measured: `tissue stability`'s cycling rows fell from 0.054
-    /// to 0.029).
+    /// once (its area is below `a_min`); refusing those flips leaves folds
+    /// open, which lowers the stable step of cycling runs
+    /// (`benchmarks/results/stability.md`).
     FoldsAValidCellOrInvertsOne(&'a [f64]),
 }
 
@@ -791,8 +790,8 @@ mod tests {
                 }
             }
         }
-        // Measured: 990 of 1007 repaired, 17 refused unchanged; relaxation's
-        // repair reported 2 repairs that left a cell invalid.
+        // At least nine in ten folded states are repaired, and relaxation's
+        // repair leaves at least one cell invalid (so the run's is needed).
         assert!(
             folded >= 500 && 10 * repaired >= 9 * folded,
             "{repaired} of {folded}"

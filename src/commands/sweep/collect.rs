@@ -370,6 +370,176 @@ fn collapse(keys: &[String], points: &[PointRow]) -> Option<(Vec<C2Fit>, Vec<Col
     Some((fits, rows))
 }
 
+/// A column of a CSV table: its header and its cell of a row (a header
+/// with a comma names two cells, written together).
+struct Column<R> {
+    header: &'static str,
+    cell: fn(&R) -> String,
+}
+
+/// A row of a table that starts with the sweep's axis values.
+trait Row {
+    /// The axis values as written in the sweep.
+    fn axis_values(&self) -> &[String];
+}
+
+impl Row for RunRow {
+    fn axis_values(&self) -> &[String] {
+        &self.values
+    }
+}
+
+impl Row for PointRow {
+    fn axis_values(&self) -> &[String] {
+        &self.values
+    }
+}
+
+/// `table.csv`'s columns before the axes.
+const RUN_LEAD: &[Column<RunRow>] = &[
+    Column {
+        header: "index",
+        cell: |r| r.index.to_string(),
+    },
+    Column {
+        header: "name",
+        cell: |r| r.name.clone(),
+    },
+];
+
+/// `table.csv`'s columns after the axes.
+const RUN_COLUMNS: &[Column<RunRow>] = &[
+    Column {
+        header: "replica",
+        cell: |r| r.replica.to_string(),
+    },
+    Column {
+        header: "seed",
+        cell: |r| r.seed.to_string(),
+    },
+    Column {
+        header: "status",
+        cell: |r| r.status.clone(),
+    },
+    Column {
+        header: "tau_alpha",
+        cell: |r| opt(r.tau_alpha),
+    },
+    Column {
+        header: "tau_alpha_raw",
+        cell: |r| opt(r.tau_alpha_raw),
+    },
+    Column {
+        header: "tau_alpha_lower_bound",
+        cell: |r| opt(r.tau_alpha_lower_bound),
+    },
+    Column {
+        header: "diffusion",
+        cell: |r| opt(r.diffusion),
+    },
+    Column {
+        header: "long_time_alpha",
+        cell: |r| opt(r.long_time_alpha),
+    },
+    Column {
+        header: "subdiffusive",
+        cell: |r| opt(r.subdiffusive),
+    },
+    Column {
+        header: "tau_alpha_d",
+        cell: |r| opt(r.tau_alpha_d),
+    },
+    Column {
+        header: "mean_shape_index",
+        cell: |r| opt(r.mean_shape_index),
+    },
+    Column {
+        header: "t1_rate",
+        cell: |r| opt(r.t1_rate),
+    },
+    Column {
+        header: "events_per_cell",
+        cell: |r| opt(r.events_per_cell),
+    },
+    Column {
+        header: "wall_seconds",
+        cell: |r| opt(r.wall_seconds),
+    },
+    Column {
+        header: "error",
+        cell: |r| r.error.as_deref().unwrap_or("").replace([',', '\n'], ";"),
+    },
+];
+
+/// `mean,se`, or two empty cells.
+fn mean_se_cells(x: &Option<MeanSe>) -> String {
+    x.as_ref()
+        .map_or(",".to_string(), |m| format!("{},{}", m.mean, m.se))
+}
+
+/// `points.csv`'s columns after the axes.
+const POINT_COLUMNS: &[Column<PointRow>] = &[
+    Column {
+        header: "replicas",
+        cell: |q| q.replicas.to_string(),
+    },
+    Column {
+        header: "complete",
+        cell: |q| q.complete.to_string(),
+    },
+    Column {
+        header: "resolved",
+        cell: |q| q.resolved.to_string(),
+    },
+    Column {
+        header: "tau_alpha_mean,tau_alpha_se",
+        cell: |q| mean_se_cells(&q.tau_alpha),
+    },
+    Column {
+        header: "tau_alpha_lower_bound",
+        cell: |q| opt(q.tau_alpha_lower_bound),
+    },
+    Column {
+        header: "diffusion_mean,diffusion_se",
+        cell: |q| mean_se_cells(&q.diffusion),
+    },
+    Column {
+        header: "long_time_alpha_mean,long_time_alpha_se",
+        cell: |q| mean_se_cells(&q.long_time_alpha),
+    },
+    Column {
+        header: "mean_shape_index_mean,mean_shape_index_se",
+        cell: |q| mean_se_cells(&q.mean_shape_index),
+    },
+    Column {
+        header: "t1_rate_mean,t1_rate_se",
+        cell: |q| mean_se_cells(&q.t1_rate),
+    },
+];
+
+/// A CSV table: the `lead` columns, one per axis (`keys`), then `columns`,
+/// a row each.
+fn csv<R: Row>(keys: &[String], lead: &[Column<R>], columns: &[Column<R>], rows: &[R]) -> String {
+    let header: Vec<&str> = lead
+        .iter()
+        .map(|c| c.header)
+        .chain(keys.iter().map(String::as_str))
+        .chain(columns.iter().map(|c| c.header))
+        .collect();
+    let mut t = header.join(",") + "\n";
+    for r in rows {
+        let cells: Vec<String> = lead
+            .iter()
+            .map(|c| (c.cell)(r))
+            .chain(r.axis_values().iter().cloned())
+            .chain(columns.iter().map(|c| (c.cell)(r)))
+            .collect();
+        t.push_str(&cells.join(","));
+        t.push('\n');
+    }
+    t
+}
+
 /// Writes the tables and figures of the sweep in `dir`; returns a short
 /// report.
 pub fn collect(dir: &Path) -> Result<String> {
@@ -388,65 +558,12 @@ pub fn collect(dir: &Path) -> Result<String> {
     let runs: Vec<RunRow> = (0..m.points.len())
         .map(|k| read_run(dir, &m, k))
         .collect::<Result<_>>()?;
-    let mut t = String::from("index,name");
-    for k in &m.keys {
-        write!(t, ",{k}")?;
-    }
-    t.push_str(",replica,seed,status,tau_alpha,tau_alpha_raw,tau_alpha_lower_bound,diffusion,long_time_alpha,subdiffusive,tau_alpha_d,mean_shape_index,t1_rate,events_per_cell,wall_seconds,error\n");
-    for r in &runs {
-        write!(t, "{},{}", r.index, r.name)?;
-        for v in &r.values {
-            write!(t, ",{v}")?;
-        }
-        writeln!(
-            t,
-            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.replica,
-            r.seed,
-            r.status,
-            opt(r.tau_alpha),
-            opt(r.tau_alpha_raw),
-            opt(r.tau_alpha_lower_bound),
-            opt(r.diffusion),
-            opt(r.long_time_alpha),
-            opt(r.subdiffusive),
-            opt(r.tau_alpha_d),
-            opt(r.mean_shape_index),
-            opt(r.t1_rate),
-            opt(r.events_per_cell),
-            opt(r.wall_seconds),
-            r.error.as_deref().unwrap_or("").replace([',', '\n'], ";")
-        )?;
-    }
-    write_atomic(&dir.join("table.csv"), t.as_bytes())?;
+    write_atomic(
+        &dir.join("table.csv"),
+        csv(&m.keys, RUN_LEAD, RUN_COLUMNS, &runs).as_bytes(),
+    )?;
     let points = point_rows(&runs);
-    let mut p = String::new();
-    for k in &m.keys {
-        write!(p, "{k},")?;
-    }
-    p.push_str("replicas,complete,resolved,tau_alpha_mean,tau_alpha_se,tau_alpha_lower_bound,diffusion_mean,diffusion_se,long_time_alpha_mean,long_time_alpha_se,mean_shape_index_mean,mean_shape_index_se,t1_rate_mean,t1_rate_se\n");
-    let ms = |x: &Option<MeanSe>| {
-        x.as_ref()
-            .map_or(",".to_string(), |m| format!("{},{}", m.mean, m.se))
-    };
-    for q in &points {
-        for v in &q.values {
-            write!(p, "{v},")?;
-        }
-        writeln!(
-            p,
-            "{},{},{},{},{},{},{},{},{}",
-            q.replicas,
-            q.complete,
-            q.resolved,
-            ms(&q.tau_alpha),
-            opt(q.tau_alpha_lower_bound),
-            ms(&q.diffusion),
-            ms(&q.long_time_alpha),
-            ms(&q.mean_shape_index),
-            ms(&q.t1_rate)
-        )?;
-    }
+    let p = csv(&m.keys, &[], POINT_COLUMNS, &points);
     write_atomic(&dir.join("points.csv"), p.as_bytes())?;
     // The figures are collect's own: made anew, none left from an earlier
     // collect of fewer points.

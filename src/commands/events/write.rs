@@ -1,0 +1,121 @@
+//! The arrays and plots of one event kind's field (`KIND/` of the output).
+
+use super::field::FieldReport;
+use crate::cycling::SingleKind;
+use crate::io::plot::{write_arrows, write_plot, ArrowPlot, Plot, Series};
+use crate::io::run_dir::{create_run_dir, write_npy};
+use anyhow::{Context, Result};
+use std::path::Path;
+
+pub fn write_field(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
+    create_run_dir(dir)?;
+    let (nr, nt) = (f.radial_bins, f.angle_bins);
+    let flat: Vec<f64> = f.mean.iter().flat_map(|m| m.iter().copied()).collect();
+    write_npy(&dir.join("r.npy"), &[nr], &f.r)?;
+    write_npy(&dir.join("count.npy"), &[nr, nt], &f.count)?;
+    write_npy(&dir.join("u.npy"), &[nr, nt, 2], &flat)?;
+    write_npy(&dir.join("w2.npy"), &[nr, nt], &f.w2)?;
+    write_npy(&dir.join("u_abs.npy"), &[nr], &f.u_abs)?;
+    write_npy(&dir.join("u_radial.npy"), &[nr], &f.u_radial)?;
+    write_npy(&dir.join("w2_r.npy"), &[nr], &f.w2_r)?;
+    write_npy(&dir.join("du2.npy"), &[nr], &f.du2)?;
+    let side = f.map_x.len();
+    let map_flat: Vec<f64> = f.map_mean.iter().flat_map(|m| m.iter().copied()).collect();
+    write_npy(&dir.join("map_x.npy"), &[side], &f.map_x)?;
+    write_npy(&dir.join("map_count.npy"), &[side, side], &f.map_count)?;
+    write_npy(&dir.join("map_u.npy"), &[side, side, 2], &map_flat)?;
+    let spacing = f.map_spacing;
+    let longest = f
+        .map_mean
+        .iter()
+        .map(|m| m[0].hypot(m[1]))
+        .filter(|l| l.is_finite())
+        .fold(0.0, f64::max);
+    let scale = if longest > 0.0 {
+        0.9 * spacing / longest
+    } else {
+        0.0
+    };
+    let arrows = (0..side * side)
+        .filter(|&m| f.map_mean[m][0].is_finite())
+        .map(|m| {
+            let u = f.map_mean[m];
+            [
+                f.map_x[m % side],
+                f.map_x[m / side],
+                scale * u[0],
+                scale * u[1],
+            ]
+        })
+        .collect();
+    let frame = match kind {
+        SingleKind::Mitosis => "division line along x",
+        SingleKind::Apoptosis => "lab frame",
+    };
+    write_arrows(
+        &dir.join("map_u"),
+        &ArrowPlot {
+            title: format!(
+                "{}: mean displacement ({frame}); longest arrow {longest:.3}",
+                kind.name()
+            ),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            arrows,
+            half: 0.5 * side as f64 * spacing,
+        },
+    )
+    .context("plot map_u")?;
+    let log_points = |ys: &[f64]| -> Vec<(f64, f64)> {
+        f.r.iter()
+            .zip(ys)
+            .filter(|(_, y)| y.is_finite() && **y > 0.0)
+            .map(|(r, y)| (r.log10(), y.log10()))
+            .collect()
+    };
+    let points = log_points(&f.u_abs);
+    let mut series = vec![Series {
+        label: "|u|(r)".into(),
+        points: points.clone(),
+        guide: false,
+    }];
+    if let Some(&(x0, y0)) = points.first() {
+        let x1 = f.r.last().map_or(x0, |r| r.log10());
+        series.push(Series {
+            label: "1/r".into(),
+            points: vec![(x0, y0), (x1, y0 - (x1 - x0))],
+            guide: true,
+        });
+    }
+    write_plot(
+        &dir.join("u_abs"),
+        &Plot {
+            title: format!("{}: mean displacement", kind.name()),
+            x_label: "log10 r".into(),
+            y_label: "log10 |u|".into(),
+            series,
+        },
+    )
+    .context("plot u_abs")?;
+    write_plot(
+        &dir.join("du2"),
+        &Plot {
+            title: format!("{}: fluctuating displacement", kind.name()),
+            x_label: "r".into(),
+            y_label: "du^2 = w^2 - w^2(far)".into(),
+            series: vec![Series {
+                label: "du^2(r)".into(),
+                points: f
+                    .r
+                    .iter()
+                    .zip(&f.du2)
+                    .filter(|(_, y)| y.is_finite())
+                    .map(|(&r, &y)| (r, y))
+                    .collect(),
+                guide: false,
+            }],
+        },
+    )
+    .context("plot du2")?;
+    Ok(())
+}
