@@ -3,25 +3,120 @@
 
 use super::{ModelKind, Scene, SceneError, MIN_BOX_SIDE, MIN_CELLS};
 
+/// What a number field allows.
+#[derive(Clone, Copy)]
+enum Allowed {
+    /// A finite number > 0.
+    Positive,
+    /// A finite number >= 0.
+    NonNegative,
+    /// A number > 0 and < the bound.
+    Below(f64),
+    /// A number from the first bound to the second.
+    Within(f64, f64),
+}
+
 impl Scene {
-    /// Range checks of every field.
+    /// Range checks of every field, then the relations between fields.
     pub fn validate(&self) -> Result<(), SceneError> {
-        let m = &self.model;
-        if !(MIN_CELLS..=10_000_000).contains(&m.n_cells) {
-            return Err(invalid(
-                "model.n_cells",
-                m.n_cells,
-                format!("an integer from {MIN_CELLS} to 10000000"),
-            ));
+        for (field, n, lo, hi) in self.integer_fields() {
+            integer(field, n, lo, hi)?;
         }
-        positive("model.aspect", m.aspect)?;
-        if m.lloyd_iterations > 100 {
-            return Err(invalid(
+        for (field, x, allowed) in self.number_fields() {
+            number(field, x, allowed)?;
+        }
+        self.check_relations()
+    }
+
+    /// Every integer field present with its range `lo..=hi`.
+    fn integer_fields(&self) -> Vec<(&'static str, u64, u64, u64)> {
+        let mut v = vec![
+            ("model.n_cells", self.model.n_cells, MIN_CELLS, 10_000_000),
+            (
                 "model.lloyd_iterations",
-                m.lloyd_iterations,
-                "an integer from 0 to 100".into(),
+                self.model.lloyd_iterations as u64,
+                0,
+                100,
+            ),
+            ("run.noise_substeps", self.run.noise_substeps, 1, 1_000_000),
+            ("run.replicas", self.run.replicas as u64, 1, 1000),
+        ];
+        if let Some(d) = &self.observe.dynamics {
+            v.push((
+                "observe.dynamics.lags_per_decade",
+                d.lags_per_decade as u64,
+                1,
+                100,
+            ));
+            v.push(("observe.dynamics.min_origins", d.min_origins, 1, u64::MAX));
+        }
+        if let Some(t) = &self.trajectory {
+            v.push((
+                "trajectory.chunk_frames",
+                t.chunk_frames as u64,
+                1,
+                1_000_000,
             ));
         }
+        v
+    }
+
+    /// Every number field present with what it allows.
+    fn number_fields(&self) -> Vec<(&'static str, f64, Allowed)> {
+        use Allowed::*;
+        let (m, r) = (&self.model, &self.run);
+        let mut v = vec![
+            ("model.aspect", m.aspect, Positive),
+            ("model.s0", m.s0, NonNegative),
+            ("model.ka", m.ka, Positive),
+            ("model.kp", m.kp, NonNegative),
+            ("model.a0", m.a0, Positive),
+            ("model.v0", m.v0, NonNegative),
+            ("model.temperature", m.temperature, NonNegative),
+            ("model.dr", m.dr, NonNegative),
+            ("t1.threshold", self.t1.threshold, NonNegative),
+            ("t1.lambda", self.t1.lambda, Positive),
+            ("run.dt", r.dt, Positive),
+            ("run.duration", r.duration, Positive),
+            ("run.relax", r.relax, NonNegative),
+            ("run.checkpoint_seconds", r.checkpoint_seconds, NonNegative),
+            ("run.max_move", r.max_move, NonNegative),
+            ("run.fold_grace", r.fold_grace, NonNegative),
+        ];
+        if let Some(d) = &self.observe.dynamics {
+            v.extend([
+                ("observe.dynamics.every", d.every, Positive),
+                ("observe.dynamics.origin_every", d.origin_every, Positive),
+                ("observe.dynamics.max_lag", d.max_lag, NonNegative),
+                ("observe.dynamics.overlap_b", d.overlap_b, Positive),
+            ]);
+        }
+        if let Some(t) = &self.trajectory {
+            v.push(("trajectory.every", t.every, Positive));
+        }
+        if let Some(st) = &self.observe.stress {
+            v.push(("observe.stress.every", st.every, Positive));
+        }
+        if let Some(c) = &self.cycling {
+            v.extend([
+                ("cycling.tau_delta", c.tau_delta, Positive),
+                ("cycling.a_min", c.a_min, Below(0.5)),
+                ("cycling.division_distance", c.division_distance, Below(0.5)),
+                (
+                    "cycling.tracer_fraction",
+                    c.tracer_fraction,
+                    Within(0.0, 0.5),
+                ),
+            ]);
+        }
+        v
+    }
+
+    /// The checks that relate fields: the box, the model's drive, the
+    /// step's structure, the stress correlator's blocks, the cycling
+    /// protocol's needs, and at least one step.
+    fn check_relations(&self) -> Result<(), SceneError> {
+        let (m, r) = (&self.model, &self.run);
         let (lx, ly) = self.box_sides();
         if lx.min(ly) < MIN_BOX_SIDE {
             return Err(invalid(
@@ -30,12 +125,6 @@ impl Scene {
                 format!("such that both box sides are >= {MIN_BOX_SIDE} (they would be {lx:.3} x {ly:.3})"),
             ));
         }
-        non_negative("model.s0", m.s0)?;
-        positive("model.ka", m.ka)?;
-        non_negative("model.kp", m.kp)?;
-        positive("model.a0", m.a0)?;
-        non_negative("model.v0", m.v0)?;
-        non_negative("model.temperature", m.temperature)?;
         if m.kind == ModelKind::Tvm && m.v0 != 0.0 {
             return Err(invalid(
                 "model.v0",
@@ -43,83 +132,28 @@ impl Scene {
                 "0 for model.kind = \"tvm\" (the thermal vertex model has no self-propulsion; use kind = \"avm\" with a temperature for both)".into(),
             ));
         }
-        non_negative("model.dr", m.dr)?;
-        non_negative("t1.threshold", self.t1.threshold)?;
-        positive("t1.lambda", self.t1.lambda)?;
-        positive("run.dt", self.run.dt)?;
-        positive("run.duration", self.run.duration)?;
-        non_negative("run.relax", self.run.relax)?;
-        non_negative("run.checkpoint_seconds", self.run.checkpoint_seconds)?;
-        non_negative("run.max_move", self.run.max_move)?;
-        non_negative("run.fold_grace", self.run.fold_grace)?;
-        if self.run.max_move > 0.0 && self.run.integrator != crate::scene::Integrator::Euler {
+        if r.max_move > 0.0 && r.integrator != crate::scene::Integrator::Euler {
             return Err(invalid(
                 "run.max_move",
-                self.run.max_move,
+                r.max_move,
                 "0 with run.integrator = \"heun\" (the capped step is an Euler scheme)".into(),
             ));
         }
-        if !(1..=1_000_000).contains(&self.run.noise_substeps) {
-            return Err(invalid(
-                "run.noise_substeps",
-                self.run.noise_substeps,
-                "an integer from 1 to 1000000".into(),
-            ));
-        }
-        if !(self.t1.interval.is_finite() && self.t1.interval >= self.run.dt) {
+        if !(self.t1.interval.is_finite() && self.t1.interval >= r.dt) {
             return Err(invalid(
                 "t1.interval",
                 self.t1.interval,
-                format!("a finite number >= run.dt = {}", self.run.dt),
+                format!("a finite number >= run.dt = {}", r.dt),
             ));
         }
-        let total = (self.run.duration + self.run.relax) / self.run.dt;
-        if total > 1e13 {
+        if (r.duration + r.relax) / r.dt > 1e13 {
             return Err(invalid(
                 "run.duration",
-                self.run.duration,
+                r.duration,
                 "at most 1e13 steps (duration / dt)".into(),
             ));
         }
-        if !(1..=1000).contains(&self.run.replicas) {
-            return Err(invalid(
-                "run.replicas",
-                self.run.replicas,
-                "an integer from 1 to 1000".into(),
-            ));
-        }
-        if let Some(d) = &self.observe.dynamics {
-            positive("observe.dynamics.every", d.every)?;
-            positive("observe.dynamics.origin_every", d.origin_every)?;
-            non_negative("observe.dynamics.max_lag", d.max_lag)?;
-            positive("observe.dynamics.overlap_b", d.overlap_b)?;
-            if !(1..=100).contains(&d.lags_per_decade) {
-                return Err(invalid(
-                    "observe.dynamics.lags_per_decade",
-                    d.lags_per_decade,
-                    "an integer from 1 to 100".into(),
-                ));
-            }
-            if d.min_origins == 0 {
-                return Err(invalid(
-                    "observe.dynamics.min_origins",
-                    d.min_origins,
-                    "an integer >= 1".into(),
-                ));
-            }
-        }
-        if let Some(t) = &self.trajectory {
-            positive("trajectory.every", t.every)?;
-            if !(1..=1_000_000).contains(&t.chunk_frames) {
-                return Err(invalid(
-                    "trajectory.chunk_frames",
-                    t.chunk_frames,
-                    "an integer from 1 to 1000000".into(),
-                ));
-            }
-        }
         if let Some(st) = &self.observe.stress {
-            positive("observe.stress.every", st.every)?;
             if !(2..=1024).contains(&st.p) || st.p % 2 != 0 {
                 return Err(invalid(
                     "observe.stress.p",
@@ -136,39 +170,22 @@ impl Scene {
             }
         }
         if let Some(c) = &self.cycling {
-            positive("cycling.tau_delta", c.tau_delta)?;
-            let open_unit = |field: &'static str, x: f64, max: f64| {
-                if x.is_finite() && x > 0.0 && x < max {
-                    Ok(())
-                } else {
-                    Err(invalid(field, x, format!("a number > 0 and < {max}")))
-                }
-            };
-            open_unit("cycling.a_min", c.a_min, 0.5)?;
-            open_unit("cycling.division_distance", c.division_distance, 0.5)?;
-            if !(c.tracer_fraction.is_finite() && (0.0..=0.5).contains(&c.tracer_fraction)) {
-                return Err(invalid(
-                    "cycling.tracer_fraction",
-                    c.tracer_fraction,
-                    "a number from 0 to 0.5".into(),
-                ));
-            }
-            if m.kind == ModelKind::Spv && self.run.max_move == 0.0 {
+            if m.kind == ModelKind::Spv && r.max_move == 0.0 {
                 return Err(invalid(
                     "run.max_move",
-                    self.run.max_move,
-                    "a displacement cap > 0 with [cycling] in the SPV (0.01 recommended): a dying Voronoi cell (A0 = P0 = 0) is stiff as it collapses (measured centre speeds up to 1000 at dt = 0.01; uncapped runs fail)".into(),
+                    r.max_move,
+                    "a displacement cap > 0 with [cycling] in the SPV (0.01 recommended): a dying Voronoi cell (A0 = P0 = 0) is stiff as it collapses (uncapped runs fail: benchmarks/results/extreme-cycling.md)".into(),
                 ));
             }
             if self.observe.dynamics.is_some()
-                && crate::tracers::tracer_count(self.model.n_cells, c.tracer_fraction) == 0
+                && crate::tracers::tracer_count(m.n_cells, c.tracer_fraction) == 0
             {
                 return Err(invalid(
                     "cycling.tracer_fraction",
                     c.tracer_fraction,
                     format!(
                         "a fraction that leaves at least one tracer among model.n_cells = {} (observe.dynamics measures tracers only)",
-                        self.model.n_cells
+                        m.n_cells
                     ),
                 ));
             }
@@ -176,8 +193,8 @@ impl Scene {
         if self.steps() == 0 {
             return Err(invalid(
                 "run.duration",
-                self.run.duration,
-                format!("at least one step (>= dt/2 = {})", self.run.dt / 2.0),
+                r.duration,
+                format!("at least one step (>= dt/2 = {})", r.dt / 2.0),
             ));
         }
         Ok(())
@@ -192,18 +209,33 @@ fn invalid(field: &'static str, value: impl std::fmt::Display, allowed: String) 
     }
 }
 
-fn positive(field: &'static str, x: f64) -> Result<(), SceneError> {
-    if x.is_finite() && x > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(field, x, "a finite number > 0".into()))
+/// Checks an integer field against `lo..=hi`.
+fn integer(field: &'static str, n: u64, lo: u64, hi: u64) -> Result<(), SceneError> {
+    if (lo..=hi).contains(&n) {
+        return Ok(());
     }
+    let allowed = if hi == u64::MAX {
+        format!("an integer >= {lo}")
+    } else {
+        format!("an integer from {lo} to {hi}")
+    };
+    Err(invalid(field, n, allowed))
 }
 
-fn non_negative(field: &'static str, x: f64) -> Result<(), SceneError> {
-    if x.is_finite() && x >= 0.0 {
+/// Checks a number field against what it allows.
+fn number(field: &'static str, x: f64, allowed: Allowed) -> Result<(), SceneError> {
+    let (ok, text) = match allowed {
+        Allowed::Positive => (x > 0.0, "a finite number > 0".to_string()),
+        Allowed::NonNegative => (x >= 0.0, "a finite number >= 0".to_string()),
+        Allowed::Below(max) => (x > 0.0 && x < max, format!("a number > 0 and < {max}")),
+        Allowed::Within(lo, hi) => (
+            (lo..=hi).contains(&x),
+            format!("a number from {lo} to {hi}"),
+        ),
+    };
+    if x.is_finite() && ok {
         Ok(())
     } else {
-        Err(invalid(field, x, "a finite number >= 0".into()))
+        Err(invalid(field, x, text))
     }
 }
