@@ -9,6 +9,7 @@
 # Prints one line per differing file and exits 1 if any differs. Files that
 # hold wall-clock times or the binary's identity (meta.json, the timings of
 # summary.json, progress logs) are compared with those fields removed.
+# Runs take about a minute per binary on this machine kind.
 set -euo pipefail
 old=$(realpath "$1")
 new=$(realpath "$2")
@@ -26,6 +27,8 @@ cases=(
   "spv|run configs/spv.toml --set run.duration=40 --set run.relax=2 --set observe.dynamics.max_lag=20 --set trajectory.every=5"
   "spv-cyc|run configs/spv.toml --set cycling.tau_delta=30 --set run.max_move=0.01 --set run.duration=20 --set run.relax=2 --set observe.dynamics.max_lag=10"
   "events|events --realisations 4 --equilibrate 2 --window 3 --set run.relax=2"
+  "replicas|run --set run.replicas=2 --set run.duration=20 --set run.relax=2 --set observe.dynamics.max_lag=10"
+  "compare|compare benchmarks/reference_compare/avm.toml benchmarks/reference_compare/spv.toml"
 )
 
 run_case() { # binary out threads args...
@@ -76,7 +79,9 @@ for threads in 1 2; do
           if ! diff -q <(strip_json "$a/$rel") <(strip_json "$b/$rel") >/dev/null; then
             echo "differs: $name/$threads/$rel"; status=1
           fi ;;
-        *.log|*progress*) ;;
+        # compare.md's last column is steps per second (compare.json, with
+        # its timings removed, holds the same table).
+        *.log|*progress*|*compare.md) ;;
         *)
           if ! cmp -s "$a/$rel" "$b/$rel"; then
             echo "differs: $name/$threads/$rel"; status=1

@@ -6,10 +6,9 @@
 //! table is about those observables.
 
 use super::{failure, fresh_out, input_error};
-use crate::io::plot::{write_pictures, write_plot, Plot, Series};
+use crate::io::plot::{write_dynamics_plots, write_pictures, DynamicsCurve};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::io::snapshot::{run_last_frame, snapshot_picture};
-use crate::observe::write::log10_points;
 use crate::runner::{run_scene_with, RunOptions, Status};
 use crate::scene::{DynamicsSection, Scene};
 use crate::simulation::Simulation;
@@ -55,8 +54,8 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
     create_run_dir(out)?;
     let mut rows = Vec::new();
     let mut finals = Vec::new();
-    let mut msd = Vec::new();
-    let mut overlap = Vec::new();
+    // (label, curves) of every run with dynamics observers.
+    let mut dynamics = Vec::new();
     for (i, (name, scene, sim)) in scenes.into_iter().enumerate() {
         let dir = format!("{i:02}-{name}");
         let (s, obs) = run_scene_with(
@@ -73,18 +72,8 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
             finals.push((scene.clone(), frame));
         }
         let fit = s.observables.diffusion_fit.as_ref();
-        let label = format!("{} ({})", name, s.model);
-        if let Some(c) = &obs.dynamics {
-            msd.push(Series {
-                label: label.clone(),
-                points: log10_points(&c.lag, &c.msd_com_removed, true),
-                guide: false,
-            });
-            overlap.push(Series {
-                label,
-                points: log10_points(&c.lag, &c.overlap_com_removed, false),
-                guide: false,
-            });
+        if let Some(c) = obs.dynamics {
+            dynamics.push((format!("{} ({})", name, s.model), c));
         }
         rows.push(Row {
             name,
@@ -102,23 +91,21 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
     write_atomic(&out.join("compare.md"), table(&rows).as_bytes())?;
     let plots = out.join("plots");
     std::fs::create_dir_all(&plots)?;
-    write_plot(
+    let curves: Vec<DynamicsCurve> = dynamics
+        .iter()
+        .map(|(label, c)| DynamicsCurve {
+            label: label.clone(),
+            lag: &c.lag,
+            msd: &c.msd_com_removed,
+            overlap: &c.overlap_com_removed,
+        })
+        .collect();
+    write_dynamics_plots(
         &plots.join("msd"),
-        &Plot {
-            title: "MSD (drift removed)".into(),
-            x_label: "log10 t".into(),
-            y_label: "log10 MSD".into(),
-            series: msd,
-        },
-    )?;
-    write_plot(
         &plots.join("overlap"),
-        &Plot {
-            title: "Q(t) (drift removed)".into(),
-            x_label: "log10 t".into(),
-            y_label: "Q".into(),
-            series: overlap,
-        },
+        ["MSD (drift removed)", "Q(t) (drift removed)"],
+        &curves,
+        false,
     )?;
     // The runs' last states side by side, each coloured by shape index on
     // the same fixed bar.

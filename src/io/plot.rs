@@ -35,6 +35,98 @@ pub struct Plot {
     pub series: Vec<Series>,
 }
 
+/// `(log10 x, y)` or `(log10 x, log10 y)` of the points with positive
+/// coordinates where a log is taken.
+pub fn log10_points(x: &[f64], y: &[f64], log_y: bool) -> Vec<(f64, f64)> {
+    x.iter()
+        .zip(y)
+        .filter(|(a, b)| **a > 0.0 && (!log_y || **b > 0.0))
+        .map(|(a, b)| (a.log10(), if log_y { b.log10() } else { *b }))
+        .collect()
+}
+
+/// One curve of a pair of MSD and Q(t) figures, on its lags.
+pub struct DynamicsCurve<'a> {
+    /// Legend entry.
+    pub label: String,
+    /// Lags.
+    pub lag: &'a [f64],
+    /// MSD at the lags.
+    pub msd: &'a [f64],
+    /// Q at the lags.
+    pub overlap: &'a [f64],
+}
+
+/// The MSD figure (log-log) as `msd_stem` and the Q(t) figure (log t) as
+/// `overlap_stem` of `curves`, with `titles` [MSD, Q]; with `guides`, a
+/// slope-one line through the first curve's first point and the 1/e line
+/// across its lags. Every run, replica set, comparison and sweep family
+/// draws its dynamics through this one function.
+pub fn write_dynamics_plots(
+    msd_stem: &Path,
+    overlap_stem: &Path,
+    titles: [&str; 2],
+    curves: &[DynamicsCurve],
+    guides: bool,
+) -> Result<()> {
+    let series = |log: bool| -> Vec<Series> {
+        curves
+            .iter()
+            .map(|c| Series {
+                label: c.label.clone(),
+                points: log10_points(c.lag, if log { c.msd } else { c.overlap }, log),
+                guide: false,
+            })
+            .collect()
+    };
+    let (mut msd, mut overlap) = (series(true), series(false));
+    if let (true, Some(c)) = (guides, curves.first()) {
+        // Slope-one guide through the first point.
+        let slope_one = match (c.lag.first(), c.msd.first()) {
+            (Some(&t0), Some(&m0)) if t0 > 0.0 && m0 > 0.0 => c
+                .lag
+                .iter()
+                .map(|&t| (t.log10(), (m0 * t / t0).log10()))
+                .collect(),
+            _ => Vec::new(),
+        };
+        msd.push(Series {
+            label: "slope 1".into(),
+            points: slope_one,
+            guide: true,
+        });
+        let e = (-1.0f64).exp();
+        let x = log10_points(c.lag, c.lag, false);
+        let line = match (x.first(), x.last()) {
+            (Some(a), Some(b)) => vec![(a.0, e), (b.0, e)],
+            _ => Vec::new(),
+        };
+        overlap.push(Series {
+            label: "1/e".into(),
+            points: line,
+            guide: true,
+        });
+    }
+    write_plot(
+        msd_stem,
+        &Plot {
+            title: titles[0].into(),
+            x_label: "log10 t".into(),
+            y_label: "log10 MSD".into(),
+            series: msd,
+        },
+    )?;
+    write_plot(
+        overlap_stem,
+        &Plot {
+            title: titles[1].into(),
+            x_label: "log10 t".into(),
+            y_label: "Q".into(),
+            series: overlap,
+        },
+    )
+}
+
 /// An arrow map: title, axis labels, arrows `(x, y, dx, dy)` centred at
 /// `(x, y)` in plot coordinates (drawn as given: the caller scales them),
 /// and the square region shown, `[-half, half]^2`.

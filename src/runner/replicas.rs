@@ -10,11 +10,10 @@
 //! point.
 
 use crate::io::meta::write_meta;
-use crate::io::plot::{write_plot, Plot, Series};
+use crate::io::plot::{write_dynamics_plots, DynamicsCurve};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy};
 use crate::observe::analysis::{diffusion, tau_alpha, Diffusion};
 use crate::observe::dynamics::DynamicsCurves;
-use crate::observe::write::log10_points;
 use crate::observe::{Observables, ObservablesSummary};
 use crate::runner::{run_scene_with, RunOptions, Status, Summary};
 use crate::scene::{Scene, SceneError};
@@ -237,31 +236,19 @@ fn write_averaged(out: &Path, mean: &DynamicsCurves, se: &DynamicsCurves) -> Res
     v("overlap_com_removed_se", &se.overlap_com_removed)?;
     let plots = out.join("plots");
     std::fs::create_dir_all(&plots)?;
-    let pts = |y: &[f64], log_y: bool| log10_points(&mean.lag, y, log_y);
-    write_plot(
+    write_dynamics_plots(
         &plots.join("msd_mean"),
-        &Plot {
-            title: "replica-averaged MSD (drift removed)".into(),
-            x_label: "log10 t".into(),
-            y_label: "log10 MSD".into(),
-            series: vec![Series {
-                label: "mean".into(),
-                points: pts(&mean.msd_com_removed, true),
-                guide: false,
-            }],
-        },
-    )?;
-    write_plot(
         &plots.join("overlap_mean"),
-        &Plot {
-            title: "replica-averaged Q(t) (drift removed)".into(),
-            x_label: "log10 t".into(),
-            y_label: "Q".into(),
-            series: vec![Series {
-                label: "mean".into(),
-                points: pts(&mean.overlap_com_removed, false),
-                guide: false,
-            }],
-        },
+        [
+            "replica-averaged MSD (drift removed)",
+            "replica-averaged Q(t) (drift removed)",
+        ],
+        &[DynamicsCurve {
+            label: "mean".into(),
+            lag: &mean.lag,
+            msd: &mean.msd_com_removed,
+            overlap: &mean.overlap_com_removed,
+        }],
+        false,
     )
 }

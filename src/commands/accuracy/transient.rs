@@ -19,9 +19,9 @@
 //! replica's own path, with their standard errors.
 
 use super::forks::{fork_scene, relative_difference};
+use crate::io::plot::log10_points;
 use crate::io::plot::{write_plot, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
-use crate::observe::write::log10_points;
 use crate::scene::Integrator;
 use crate::scene::Scene;
 use crate::simulation::{Simulation, State};

@@ -11,7 +11,10 @@
 //! which Q stayed above 1/e.
 
 use super::execute::{point_dir, status_of, Manifest, PointStatus};
-use crate::io::plot::{write_heatmap, write_heatmaps, write_plot, HeatMap, Plot, Series};
+use crate::io::plot::{
+    write_dynamics_plots, write_heatmap, write_heatmaps, write_plot, DynamicsCurve, HeatMap, Plot,
+    Series,
+};
 use crate::io::run_dir::{read_npy, write_atomic, write_json};
 use crate::runner::read_summary;
 use crate::stats::{mean_se, MeanSe};
@@ -740,46 +743,30 @@ fn write_families(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<
         return Ok(());
     }
     for (label, group) in slices(keys, points, &[0]) {
-        let curves = |j: usize, log_y: bool| -> Vec<Series> {
-            group
-                .iter()
-                .filter_map(|p| {
-                    let c = p.curves.as_ref()?;
-                    let pts = c[0]
-                        .iter()
-                        .zip(&c[j])
-                        .filter(|(l, v)| **l > 0.0 && (!log_y || **v > 0.0))
-                        .map(|(l, v)| (l.log10(), if log_y { v.log10() } else { *v }))
-                        .collect();
-                    Some(Series {
-                        label: format!("{} = {}", keys[0], p.values[0]),
-                        points: pts,
-                        guide: false,
-                    })
+        let curves: Vec<DynamicsCurve> = group
+            .iter()
+            .filter_map(|p| {
+                let [lag, q, msd] = p.curves.as_ref()?;
+                Some(DynamicsCurve {
+                    label: format!("{} = {}", keys[0], p.values[0]),
+                    lag,
+                    msd,
+                    overlap: q,
                 })
-                .collect()
-        };
-        let q = curves(1, false);
-        if q.is_empty() {
+            })
+            .collect();
+        if curves.is_empty() {
             continue;
         }
-        write_plot(
-            &plots.join(format!("overlap_family{label}")),
-            &Plot {
-                title: format!("Q(t), drift removed{label}"),
-                x_label: "log10 t".into(),
-                y_label: "Q".into(),
-                series: q,
-            },
-        )?;
-        write_plot(
+        write_dynamics_plots(
             &plots.join(format!("msd_family{label}")),
-            &Plot {
-                title: format!("MSD, drift removed{label}"),
-                x_label: "log10 t".into(),
-                y_label: "log10 MSD".into(),
-                series: curves(2, true),
-            },
+            &plots.join(format!("overlap_family{label}")),
+            [
+                &format!("MSD, drift removed{label}"),
+                &format!("Q(t), drift removed{label}"),
+            ],
+            &curves,
+            false,
         )?;
     }
     Ok(())
