@@ -14,7 +14,7 @@ use super::{failure, input_error, read_or_write_error};
 use cost::Source;
 use execute::{prepare, run_all, run_point, PointStatus, Workers};
 pub use file::{Point, Sweep, SweepFile};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Arguments of `tissue sweep`.
@@ -100,98 +100,14 @@ pub fn main(args: Args) -> ExitCode {
             sweep,
             out,
             calibrate,
-        } => {
-            let s = match Sweep::from_file(&sweep) {
-                Ok(s) => s,
-                Err(e) => return input_error(e),
-            };
-            if let Err(e) = check_budget(calibrate) {
-                return input_error(e);
-            }
-            match estimates(&s, out.as_deref(), calibrate) {
-                Ok(costs) => {
-                    print!("{}", plan_table(&s, &costs));
-                    ExitCode::SUCCESS
-                }
-                Err(e) => read_or_write_error(e),
-            }
-        }
+        } => plan(&sweep, out.as_deref(), calibrate),
         Action::Run {
             sweep,
             out,
             jobs,
             index,
             retry_failed,
-        } => {
-            let s = match Sweep::from_file(&sweep) {
-                Ok(s) => s,
-                Err(e) => return input_error(e),
-            };
-            if let Some(k) = index {
-                if k >= s.points.len() {
-                    return input_error(format!(
-                        "--index {k} is out of range: the sweep has points 0 to {}",
-                        s.points.len() - 1
-                    ));
-                }
-            }
-            let manifest = match prepare(&out, &s) {
-                Ok(m) => m,
-                Err(e) => return input_error(e),
-            };
-            if let Some(k) = index {
-                execute::watch_parent();
-                return match run_point(&out, &s.points[k], retry_failed) {
-                    Ok(PointStatus::Failed) => {
-                        eprintln!(
-                            "error: point {k} ({}) failed (see its summary.json)",
-                            s.points[k].name
-                        );
-                        ExitCode::from(1)
-                    }
-                    Ok(status) => {
-                        println!("point {k} ({}): {status:?}", s.points[k].name);
-                        ExitCode::SUCCESS
-                    }
-                    Err(e) => read_or_write_error(e),
-                };
-            }
-            let jobs =
-                jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let workers = if jobs > 1 {
-                Workers::Processes {
-                    sweep: &sweep,
-                    jobs,
-                }
-            } else {
-                Workers::InProcess
-            };
-            match run_all(&out, manifest, workers, retry_failed) {
-                Ok(o) => {
-                    println!(
-                        "{} points: {} run now, {} already complete, {} failed, {} unfinished; results in {}",
-                        s.points.len(),
-                        o.ran,
-                        o.skipped,
-                        o.failed.len(),
-                        o.unfinished,
-                        out.display()
-                    );
-                    for (k, name, e) in &o.failed {
-                        eprintln!("failed: point {k} ({name}): {e}");
-                    }
-                    if o.unfinished > 0 {
-                        eprintln!("interrupted: run the same command again to continue");
-                        ExitCode::from(130)
-                    } else if o.failed.is_empty() {
-                        ExitCode::SUCCESS
-                    } else {
-                        ExitCode::from(1)
-                    }
-                }
-                Err(e) => read_or_write_error(e),
-            }
-        }
+        } => run(&sweep, &out, jobs, index, retry_failed),
         Action::Slurm {
             sweep,
             out,
@@ -199,51 +115,157 @@ pub fn main(args: Args) -> ExitCode {
             time_margin,
             max_parallel,
             calibrate,
-        } => {
-            if let Err(e) = check_budget(calibrate) {
-                return input_error(e);
-            }
-            if !(time_margin.is_finite() && time_margin > 0.0) {
-                return input_error(format!(
-                    "--time-margin {time_margin} is not allowed: must be a finite number > 0"
-                ));
-            }
-            if max_parallel == 0 {
-                return input_error("--max-parallel 0 is not allowed: at least 1");
-            }
-            let s = match Sweep::from_file(&sweep) {
-                Ok(s) => s,
-                Err(e) => return input_error(e),
-            };
-            if let Err(e) = prepare(&out, &s) {
-                return input_error(e);
-            }
-            let longest = match estimates(&s, Some(&out), calibrate) {
-                Ok(costs) => costs.iter().map(|c| c.0).fold(0.0, f64::max),
-                Err(e) => return read_or_write_error(e),
-            };
-            let job = slurm::Job {
+        } => slurm(
+            &sweep,
+            &out,
+            slurm::Job {
                 partition,
                 time_margin,
                 max_parallel,
-                longest,
-            };
-            match slurm::write(&sweep, &out, &s, &job) {
-                Ok(script) => {
-                    println!("sbatch {}", script.display());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => failure(e),
-            }
+                longest: 0.0,
+            },
+            calibrate,
+        ),
+        Action::Collect { dir } => collect_dir(&dir),
+    }
+}
+
+/// `tissue sweep plan`.
+fn plan(sweep: &Path, out: Option<&Path>, calibrate: f64) -> ExitCode {
+    let s = match Sweep::from_file(sweep) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    if let Err(e) = check_budget(calibrate) {
+        return input_error(e);
+    }
+    match estimates(&s, out, calibrate) {
+        Ok(costs) => {
+            print!("{}", plan_table(&s, &costs));
+            ExitCode::SUCCESS
         }
-        Action::Collect { dir } => match collect::collect(&dir) {
-            Ok(report) => {
-                print!("{report}");
-                println!("results in {}", dir.display());
+        Err(e) => read_or_write_error(e),
+    }
+}
+
+/// `tissue sweep run`.
+fn run(
+    sweep: &Path,
+    out: &Path,
+    jobs: Option<usize>,
+    index: Option<usize>,
+    retry_failed: bool,
+) -> ExitCode {
+    let s = match Sweep::from_file(sweep) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    if let Some(k) = index {
+        if k >= s.points.len() {
+            return input_error(format!(
+                "--index {k} is out of range: the sweep has points 0 to {}",
+                s.points.len() - 1
+            ));
+        }
+    }
+    let manifest = match prepare(out, &s) {
+        Ok(m) => m,
+        Err(e) => return input_error(e),
+    };
+    if let Some(k) = index {
+        execute::watch_parent();
+        return match run_point(out, &s.points[k], retry_failed) {
+            Ok(PointStatus::Failed) => {
+                eprintln!(
+                    "error: point {k} ({}) failed (see its summary.json)",
+                    s.points[k].name
+                );
+                ExitCode::from(1)
+            }
+            Ok(status) => {
+                println!("point {k} ({}): {status:?}", s.points[k].name);
                 ExitCode::SUCCESS
             }
             Err(e) => read_or_write_error(e),
-        },
+        };
+    }
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let workers = if jobs > 1 {
+        Workers::Processes { sweep, jobs }
+    } else {
+        Workers::InProcess
+    };
+    match run_all(out, manifest, workers, retry_failed) {
+        Ok(o) => {
+            println!(
+                "{} points: {} run now, {} already complete, {} failed, {} unfinished; results in {}",
+                s.points.len(),
+                o.ran,
+                o.skipped,
+                o.failed.len(),
+                o.unfinished,
+                out.display()
+            );
+            for (k, name, e) in &o.failed {
+                eprintln!("failed: point {k} ({name}): {e}");
+            }
+            if o.unfinished > 0 {
+                eprintln!("interrupted: run the same command again to continue");
+                ExitCode::from(130)
+            } else if o.failed.is_empty() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            }
+        }
+        Err(e) => read_or_write_error(e),
+    }
+}
+
+/// `tissue sweep slurm`: `job` with the time limit of its costliest point
+/// filled in.
+fn slurm(sweep: &Path, out: &Path, mut job: slurm::Job, calibrate: f64) -> ExitCode {
+    if let Err(e) = check_budget(calibrate) {
+        return input_error(e);
+    }
+    let time_margin = job.time_margin;
+    if !(time_margin.is_finite() && time_margin > 0.0) {
+        return input_error(format!(
+            "--time-margin {time_margin} is not allowed: must be a finite number > 0"
+        ));
+    }
+    if job.max_parallel == 0 {
+        return input_error("--max-parallel 0 is not allowed: at least 1");
+    }
+    let s = match Sweep::from_file(sweep) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    if let Err(e) = prepare(out, &s) {
+        return input_error(e);
+    }
+    job.longest = match estimates(&s, Some(out), calibrate) {
+        Ok(costs) => costs.iter().map(|c| c.0).fold(0.0, f64::max),
+        Err(e) => return read_or_write_error(e),
+    };
+    match slurm::write(sweep, out, &s, &job) {
+        Ok(script) => {
+            println!("sbatch {}", script.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => failure(e),
+    }
+}
+
+/// `tissue sweep collect`.
+fn collect_dir(dir: &Path) -> ExitCode {
+    match collect::collect(dir) {
+        Ok(report) => {
+            print!("{report}");
+            println!("results in {}", dir.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => read_or_write_error(e),
     }
 }
 
