@@ -1,0 +1,212 @@
+//! The figures of `sweep collect`: maps over two numeric axes, curve
+//! families along the first axis, and the collapse.
+
+use super::collapse::{C2Fit, CollapsePoint};
+use super::rows::PointRow;
+use crate::io::plot::{
+    write_dynamics_plots, write_heatmap, write_heatmaps, write_plot, DynamicsCurve, HeatMap, Plot,
+    Series,
+};
+use anyhow::Result;
+use std::path::Path;
+
+/// Indices of the first two axes whose values are all numbers, with more
+/// than one value each.
+pub(super) fn map_axes(points: &[PointRow]) -> Option<(usize, usize)> {
+    let n = points.first()?.numbers.len();
+    let numeric: Vec<usize> = (0..n)
+        .filter(|&i| {
+            points.iter().all(|p| p.numbers[i].is_finite())
+                && points.iter().any(|p| p.numbers[i] != points[0].numbers[i])
+        })
+        .collect();
+    Some((*numeric.first()?, *numeric.get(1)?))
+}
+
+/// The points grouped by the values of every axis but `skip`, with the
+/// group's label (`-key=value...`, empty for one group).
+pub(super) fn slices<'a>(
+    keys: &[String],
+    points: &'a [PointRow],
+    skip: &[usize],
+) -> Vec<(String, Vec<&'a PointRow>)> {
+    let mut out: Vec<(String, Vec<&PointRow>)> = Vec::new();
+    for p in points {
+        let label: String = keys
+            .iter()
+            .zip(&p.values)
+            .enumerate()
+            .filter(|(i, _)| !skip.contains(i))
+            .map(|(_, (k, v))| format!("-{}={v}", k.rsplit('.').next().unwrap_or(k)))
+            .collect();
+        match out.iter_mut().find(|(l, _)| *l == label) {
+            Some((_, g)) => g.push(p),
+            None => out.push((label, vec![p])),
+        }
+    }
+    out
+}
+
+pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<()> {
+    let Some((ix, iy)) = map_axes(points) else {
+        return Ok(());
+    };
+    let groups = slices(keys, points, &[ix, iy]);
+    let (mut tau_maps, mut alpha_maps) = (Vec::new(), Vec::new());
+    for (label, group) in &groups {
+        let mut xs: Vec<f64> = group.iter().map(|p| p.numbers[ix]).collect();
+        let mut ys: Vec<f64> = group.iter().map(|p| p.numbers[iy]).collect();
+        for v in [&mut xs, &mut ys] {
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+        }
+        let cell = |x: f64, y: f64| {
+            group
+                .iter()
+                .find(|p| p.numbers[ix] == x && p.numbers[iy] == y)
+        };
+        let mut tau = Vec::new();
+        let mut alpha = Vec::new();
+        let mut marks = Vec::new();
+        for &y in &ys {
+            for &x in &xs {
+                let p = cell(x, y);
+                let unresolved = p.is_some_and(|p| p.resolved < p.complete || p.complete == 0);
+                let t = p.and_then(|p| {
+                    p.tau_alpha
+                        .as_ref()
+                        .map(|m| m.mean)
+                        .or(p.tau_alpha_lower_bound)
+                });
+                tau.push(t.filter(|t| *t > 0.0).map(f64::log10));
+                marks.push(unresolved);
+                alpha.push(
+                    p.filter(|p| p.resolved > 0)
+                        .and_then(|p| p.long_time_alpha.as_ref().map(|m| m.mean)),
+                );
+            }
+        }
+        // An axis spanning more than a decade of positive values is drawn in
+        // log10 (a logspace axis).
+        let logged = |v: &mut Vec<f64>, key: &String| {
+            let (lo, hi) = (v[0], v[v.len() - 1]);
+            if lo > 0.0 && hi / lo > 10.0 {
+                v.iter_mut().for_each(|x| *x = x.log10());
+                format!("log10 {key}")
+            } else {
+                key.clone()
+            }
+        };
+        let (xl, yl) = (logged(&mut xs, &keys[ix]), logged(&mut ys, &keys[iy]));
+        let tau_map = HeatMap {
+            title: format!("log10 tau_alpha{label} (x: not resolved, colour: lower bound)"),
+            x_label: xl.clone(),
+            y_label: yl.clone(),
+            xs: xs.clone(),
+            ys: ys.clone(),
+            values: tau,
+            marks: marks.clone(),
+        };
+        let alpha_map = HeatMap {
+            title: format!("long-time MSD exponent{label} (blank: tau_alpha not resolved)"),
+            x_label: xl,
+            y_label: yl,
+            xs,
+            ys,
+            values: alpha,
+            marks: vec![false; marks.len()],
+        };
+        write_heatmap(&plots.join(format!("tau_alpha_map{label}")), &tau_map)?;
+        write_heatmap(&plots.join(format!("alpha_map{label}")), &alpha_map)?;
+        tau_maps.push(tau_map);
+        alpha_maps.push(alpha_map);
+    }
+    // The slices side by side (for example the AVM beside the SPV on a
+    // model.kind axis), when there are a few.
+    if (2..=4).contains(&groups.len()) {
+        write_heatmaps(&plots.join("tau_alpha_maps"), &tau_maps)?;
+        write_heatmaps(&plots.join("alpha_maps"), &alpha_maps)?;
+    }
+    Ok(())
+}
+
+pub(super) fn write_families(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<()> {
+    if keys.is_empty() {
+        return Ok(());
+    }
+    for (label, group) in slices(keys, points, &[0]) {
+        let curves: Vec<DynamicsCurve> = group
+            .iter()
+            .filter_map(|p| {
+                let [lag, q, msd] = p.curves.as_ref()?;
+                Some(DynamicsCurve {
+                    label: format!("{} = {}", keys[0], p.values[0]),
+                    lag,
+                    msd,
+                    overlap: q,
+                })
+            })
+            .collect();
+        if curves.is_empty() {
+            continue;
+        }
+        write_dynamics_plots(
+            &plots.join(format!("msd_family{label}")),
+            &plots.join(format!("overlap_family{label}")),
+            [
+                &format!("MSD, drift removed{label}"),
+                &format!("Q(t), drift removed{label}"),
+            ],
+            &curves,
+            false,
+        )?;
+    }
+    Ok(())
+}
+
+pub(super) fn write_collapse(plots: &Path, fits: &[C2Fit], rows: &[CollapsePoint]) -> Result<()> {
+    let pooled = fits.last().map_or(f64::NAN, |f| f.c2);
+    let mut series: Vec<Series> = Vec::new();
+    for f in fits.iter().filter(|f| f.group != "pooled") {
+        let mut pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.group == f.group && r.x > 0.0 && r.y > 0.0)
+            .map(|r| (r.x.log10(), r.y.log10()))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        series.push(Series {
+            label: format!("{} (C2 = {:.2})", f.group, f.c2),
+            points: pts,
+            guide: false,
+        });
+    }
+    let (lo, hi) = rows
+        .iter()
+        .filter(|r| r.x > 0.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(r.x), b.max(r.x))
+        });
+    if lo.is_finite() && pooled.is_finite() {
+        let n = 50;
+        let curve = (0..=n)
+            .map(|i| {
+                let x = (lo.ln() + (hi / lo).ln() * f64::from(i) / f64::from(n)).exp();
+                (x.log10(), (x / (x + pooled)).log10())
+            })
+            .collect();
+        series.push(Series {
+            label: format!("x / (x + C2), C2 = {pooled:.2}"),
+            points: curve,
+            guide: true,
+        });
+    }
+    write_plot(
+        &plots.join("collapse"),
+        &Plot {
+            title: "tau_alpha / tau_alpha0 against tau_delta / tau_alpha0".into(),
+            x_label: "log10 tau_delta / tau_alpha0".into(),
+            y_label: "log10 tau_alpha / tau_alpha0".into(),
+            series,
+        },
+    )
+}

@@ -1,0 +1,101 @@
+//! `tissue sweep collect DIR`: one row per run (`table.csv`), the means
+//! and standard errors per parameter point over replicas (`points.csv`),
+//! maps of log10 tau_alpha and of the long-time MSD exponent over two axes,
+//! Q(t) and MSD families along the first axis, and, for a sweep with a
+//! `cycling.tau_delta` axis, the collapse tau_alpha / tau_alpha0 against
+//! tau_delta / tau_alpha0 with the ansatz 1/tau_alpha = 1/tau_alpha0 +
+//! C2/tau_delta fitted (`collapse.csv`, `collapse.json`).
+//!
+//! tau_alpha is never made up: a run whose Q(t) stayed above 1/e has an
+//! empty `tau_alpha` and, in `tau_alpha_lower_bound`, the largest lag up to
+//! which Q stayed above 1/e.
+
+mod collapse;
+mod figures;
+mod rows;
+mod tables;
+
+use super::execute::Manifest;
+use crate::io::run_dir::{write_atomic, write_json};
+use anyhow::{bail, Context, Result};
+use collapse::collapse;
+use figures::{write_collapse, write_families, write_maps};
+use rows::{point_rows, read_run, RunRow};
+use std::fmt::Write as _;
+use std::path::Path;
+use tables::{csv, POINT_COLUMNS, RUN_COLUMNS, RUN_LEAD};
+
+/// Writes the tables and figures of the sweep in `dir`; returns a short
+/// report.
+pub fn collect(dir: &Path) -> Result<String> {
+    let path = dir.join("manifest.json");
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "{} is not a sweep directory (no manifest.json)",
+            dir.display()
+        )
+    })?;
+    let m: Manifest = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a sweep manifest", path.display()))?;
+    if m.points.is_empty() {
+        bail!("{}: the sweep has no points", dir.display());
+    }
+    let runs: Vec<RunRow> = (0..m.points.len())
+        .map(|k| read_run(dir, &m, k))
+        .collect::<Result<_>>()?;
+    write_atomic(
+        &dir.join("table.csv"),
+        csv(&m.keys, RUN_LEAD, RUN_COLUMNS, &runs).as_bytes(),
+    )?;
+    let points = point_rows(&runs);
+    let p = csv(&m.keys, &[], POINT_COLUMNS, &points);
+    write_atomic(&dir.join("points.csv"), p.as_bytes())?;
+    // The figures are collect's own: made anew, none left from an earlier
+    // collect of fewer points.
+    let plots = dir.join("plots");
+    if plots.exists() {
+        std::fs::remove_dir_all(&plots)?;
+    }
+    std::fs::create_dir_all(&plots)?;
+    write_maps(&plots, &m.keys, &points)?;
+    write_families(&plots, &m.keys, &points)?;
+    let mut report = format!(
+        "{} runs ({} complete, {} failed) at {} parameter points; {} of the complete runs resolved tau_alpha\n",
+        runs.len(),
+        runs.iter().filter(|r| r.status == "complete").count(),
+        runs.iter().filter(|r| r.status == "failed").count(),
+        points.len(),
+        runs.iter().filter(|r| r.tau_alpha.is_some()).count()
+    );
+    if let Some((fits, rows)) = collapse(&m.keys, &points) {
+        let mut c = String::from(
+            "group,tau_delta,tau_alpha,tau_alpha0,x,y,c2_of_point,ansatz_pooled,residual\n",
+        );
+        for r in &rows {
+            writeln!(
+                c,
+                "{},{},{},{},{},{},{},{},{}",
+                r.group,
+                r.tau_delta,
+                r.tau_alpha,
+                r.tau_alpha0,
+                r.x,
+                r.y,
+                r.c2_of_point,
+                r.ansatz_pooled,
+                r.residual
+            )?;
+        }
+        write_atomic(&dir.join("collapse.csv"), c.as_bytes())?;
+        write_json(&dir.join("collapse.json"), &fits)?;
+        for f in &fits {
+            writeln!(
+                report,
+                "C2 ({}): {:.4} +- {:.4} over {} points",
+                f.group, f.c2, f.c2_se, f.points
+            )?;
+        }
+        write_collapse(&plots, &fits, &rows)?;
+    }
+    Ok(report)
+}
