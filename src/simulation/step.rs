@@ -77,10 +77,9 @@ impl Simulation {
     /// alone ([`BlockMoves::run`]: the first move with the step's start
     /// velocities, as in the whole split), so a block's number of moves is
     /// set by its own fastest cell. The polarities turn once, as in the
-    /// unsplit step. Every block goes this way, however large (measured at
-    /// tau_delta = 30, N = 300: leaving blocks of more than a quarter of the
-    /// tissue to the whole split cost 36.9 us per cell-step, moving them
-    /// alone 12.9 as one block).
+    /// unsplit step. Every block goes this way, however large (cheaper than
+    /// leaving large blocks to the whole split:
+    /// `benchmarks/results/extreme-cycling.md`).
     fn advance_block(&mut self, step: u64, m: u64) -> Result<(), ModelError> {
         let dt = self.scene.run.dt;
         let max_move = self.scene.run.max_move;

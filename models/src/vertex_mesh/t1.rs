@@ -338,9 +338,9 @@ impl VertexMesh {
     ) -> bool {
         // Everything two flips here can change: the ends of both edges and
         // their neighbours (the only vertices whose lists or positions a
-        // flip edits), and every cell of those (measured: undoing by a copy
-        // of the whole mesh made the repair pass cost four force
-        // evaluations at N = 3000).
+        // flip edits), and every cell of those: a local copy, not the whole
+        // mesh, which would make the repair pass cost several force
+        // evaluations.
         let mut vertices: Vec<u32> = middle
             .iter()
             .flat_map(|&(i, j)| [i, j])

@@ -288,9 +288,9 @@ pub enum Workers<'a> {
     InProcess,
     /// In `jobs` child processes at a time, each `tissue sweep run SWEEP
     /// --out DIR --index K` (what an array task runs). Processes, not
-    /// threads: measured on this 2-core machine kind, two threads of one
-    /// process running one point each shared one core (48% each), while
-    /// two processes took a core each.
+    /// threads: two threads of one process running one point each were
+    /// seen to share one core, two processes take a core each
+    /// (`benchmarks/results/sweeps.md`).
     Processes {
         /// The sweep file, for the children.
         sweep: &'a Path,
