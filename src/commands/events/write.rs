@@ -7,8 +7,17 @@ use crate::io::run_dir::{create_run_dir, write_npy};
 use anyhow::{Context, Result};
 use std::path::Path;
 
+/// Writes `f` into the fresh directory `dir`: its arrays, the map of the
+/// mean field and the radial profiles.
 pub fn write_field(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
     create_run_dir(dir)?;
+    write_arrays(dir, f)?;
+    write_map(dir, kind, f)?;
+    write_profiles(dir, kind, f)
+}
+
+/// The `.npy` arrays of `f`: bins, profiles and the Cartesian map.
+fn write_arrays(dir: &Path, f: &FieldReport) -> Result<()> {
     let (nr, nt) = (f.radial_bins, f.angle_bins);
     let flat: Vec<f64> = f.mean.iter().flat_map(|m| m.iter().copied()).collect();
     write_npy(&dir.join("r.npy"), &[nr], &f.r)?;
@@ -23,7 +32,13 @@ pub fn write_field(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> 
     let map_flat: Vec<f64> = f.map_mean.iter().flat_map(|m| m.iter().copied()).collect();
     write_npy(&dir.join("map_x.npy"), &[side], &f.map_x)?;
     write_npy(&dir.join("map_count.npy"), &[side, side], &f.map_count)?;
-    write_npy(&dir.join("map_u.npy"), &[side, side, 2], &map_flat)?;
+    write_npy(&dir.join("map_u.npy"), &[side, side, 2], &map_flat)
+}
+
+/// The mean field on the Cartesian map as arrows (`map_u`), the longest
+/// arrow 0.9 of a map cell.
+fn write_map(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
+    let side = f.map_x.len();
     let spacing = f.map_spacing;
     let longest = f
         .map_mean
@@ -65,7 +80,12 @@ pub fn write_field(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> 
             half: 0.5 * side as f64 * spacing,
         },
     )
-    .context("plot map_u")?;
+    .context("plot map_u")
+}
+
+/// The radial profiles: `|u|(r)` on log axes with a 1/r guide (`u_abs`),
+/// and `du^2(r)` (`du2`).
+fn write_profiles(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
     let log_points = |ys: &[f64]| -> Vec<(f64, f64)> {
         f.r.iter()
             .zip(ys)
