@@ -354,8 +354,7 @@ impl RunTrajectory {
     /// Calls `visit(index, frame)` for every frame in order, one chunk in
     /// memory at a time.
     pub fn for_each(&self, mut visit: impl FnMut(usize, TissueFrame) -> Result<()>) -> Result<()> {
-        let m = &self.scene.model;
-        let polar = m.kind.is_active() && (m.v0 > 0.0 || m.dr > 0.0);
+        let polar = self.scene.model.has_polarity();
         let mut index = 0;
         for c in &self.chunks {
             if polar && !c.join("polarity.npy").exists() {

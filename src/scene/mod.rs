@@ -358,6 +358,14 @@ pub struct ModelSection {
     pub motility: MotilityRule,
 }
 
+impl ModelSection {
+    /// Whether the cells carry polarities (an active drive): an active
+    /// model with self-propulsion or rotational noise.
+    pub fn has_polarity(&self) -> bool {
+        self.kind.is_active() && (self.v0 > 0.0 || self.dr > 0.0)
+    }
+}
+
 /// `[t1]`: T1 transitions of the vertex models.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -185,8 +185,7 @@ impl State {
                 m.n_cells
             ));
         }
-        let active = m.kind.is_active() && (m.v0 > 0.0 || m.dr > 0.0);
-        if self.drive.is_some() != active {
+        if self.drive.is_some() != m.has_polarity() {
             return Err("its polarities do not fit the scene's drive".into());
         }
         if let Some(d) = &self.drive {
@@ -330,7 +329,8 @@ impl Simulation {
     pub fn new(scene: &Scene) -> Result<Self, SceneError> {
         let model = initial_model(scene)?;
         let m = &scene.model;
-        let drive = (m.kind.is_active() && (m.v0 > 0.0 || m.dr > 0.0))
+        let drive = m
+            .has_polarity()
             .then(|| ActiveDrive::new(m.v0, m.dr, scene.seed, model.cell_tags()));
         let cycling = scene
             .cycling
