@@ -356,6 +356,11 @@ fn find_cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>>
 fn read_tree(root: &Path, dir: &Path, out: &mut Vec<(String, String)>) {
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
+        // `src/python` is a crate of its own (the Python module), above
+        // the whole of this one; it imports `tissue` as any user does.
+        if path == root.join("python") {
+            continue;
+        }
         if path.is_dir() {
             read_tree(root, &path, out);
         } else if path.extension().is_some_and(|e| e == "rs") {

@@ -64,4 +64,5 @@ pub use counter::Counter;
 pub use error::{CyclingRefusal, MeshError, ModelError};
 pub use model::Model;
 pub use periodic_box::PeriodicBox;
+pub use shape::ShapeParams;
 pub use tissue::{Division, LocalMoves, Snapshot, Tissue};

@@ -4,6 +4,7 @@
 //! trait's, forwarded to the model inside.
 
 use crate::error::{CyclingRefusal, ModelError};
+use crate::shape::ShapeParams;
 use crate::tissue::{Division, LocalMoves, Snapshot, Tissue};
 use crate::vertex_model::VertexModel;
 use crate::voronoi_model::VoronoiModel;
@@ -135,6 +136,14 @@ impl Tissue for Model {
 
     fn set_targets(&mut self, cell: usize, a0: f64, p0: f64) {
         each!(self, m => m.set_targets(cell, a0, p0))
+    }
+
+    fn moduli(&self) -> ShapeParams {
+        each!(self, m => m.moduli())
+    }
+
+    fn set_moduli(&mut self, shape: ShapeParams) {
+        each!(self, m => m.set_moduli(shape))
     }
 
     fn divide(

@@ -7,6 +7,7 @@
 
 use crate::counter::Counter;
 use crate::error::{CyclingRefusal, ModelError};
+use crate::shape::ShapeParams;
 use crate::{PeriodicBox, Vec2};
 
 /// What one division did.
@@ -119,6 +120,12 @@ pub trait Tissue: Send {
     fn targets(&self, cell: usize) -> (f64, f64);
     /// Sets the target area and perimeter of cell `cell`.
     fn set_targets(&mut self, cell: usize, a0: f64, p0: f64);
+    /// The moduli `kA`, `kP` shared by every cell.
+    fn moduli(&self) -> ShapeParams;
+    /// Sets the moduli `kA`, `kP` of every cell (a change of the scene's
+    /// `model.ka` or `model.kp` between two steps; nothing is cached
+    /// across steps that depends on them).
+    fn set_moduli(&mut self, shape: ShapeParams);
     /// Divides cell `cell`; the daughter (appended, tag `new_tag`) and the
     /// parent (which keeps its index and tag) both take the parent's
     /// targets. `choice` in `[0, 1)` is the random choice: the edge pair

@@ -259,6 +259,14 @@ impl Tissue for VertexModel {
         self.targets.set(cell, a0, p0);
     }
 
+    fn moduli(&self) -> ShapeParams {
+        self.shape
+    }
+
+    fn set_moduli(&mut self, shape: ShapeParams) {
+        self.shape = shape;
+    }
+
     fn divide(
         &mut self,
         cell: usize,

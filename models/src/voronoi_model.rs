@@ -560,6 +560,14 @@ impl Tissue for VoronoiModel {
         self.targets.set(cell, a0, p0);
     }
 
+    fn moduli(&self) -> ShapeParams {
+        self.shape
+    }
+
+    fn set_moduli(&mut self, shape: ShapeParams) {
+        self.shape = shape;
+    }
+
     fn divide(
         &mut self,
         cell: usize,

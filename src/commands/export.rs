@@ -35,7 +35,7 @@ pub fn main(args: Args) -> ExitCode {
     if let Err(e) = check_fresh_run_dir(&out) {
         return input_error(e);
     }
-    let run = match RunTrajectory::open(&args.run_dir, "export") {
+    let run = match RunTrajectory::open(&args.run_dir, "`tissue export`") {
         Ok(r) => r,
         Err(e) => return input_error(e),
     };

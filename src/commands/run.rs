@@ -30,6 +30,7 @@ pub fn main(args: Args) -> ExitCode {
         threads: None,
         stop_after: args.stop_after,
         quiet: false,
+        interrupt: None,
     };
     if let Some(run_dir) = args.resume {
         let resumable = match Resumable::open(&run_dir) {
@@ -118,7 +119,7 @@ fn run_replicas(scene: &Scene, out: &Path, source: &str) -> ExitCode {
         Ok(s) => s,
         Err(e) => return input_error(e),
     };
-    match replicas::run_replicas(scene, sims, out, source) {
+    match replicas::run_replicas(scene, sims, out, source, None) {
         Ok(failed) => {
             println!(
                 "{}: {} replicas of {} cells, {} failed; results in {}",

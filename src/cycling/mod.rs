@@ -87,7 +87,8 @@ pub enum EventKind {
 }
 
 impl EventKind {
-    fn name(self) -> &'static str {
+    /// The word for the kind in `events.csv`.
+    pub fn name(self) -> &'static str {
         match self {
             EventKind::Apoptosis => "apoptosis",
             EventKind::Division => "division",
@@ -280,6 +281,25 @@ impl Cycling {
         cycling.next_time = time;
         cycling.only = Some(kind);
         cycling
+    }
+
+    /// Sets `tau_delta` at `time` (a change of `cycling.tau_delta` between
+    /// two steps): the rate becomes `N / tau_delta` (N at the start, as
+    /// before), and the wait for the next event, which from `time` on is
+    /// exponential at the old rate (the process has no memory), is scaled
+    /// by the ratio of the rates, so that from `time` on the schedule is a
+    /// Poisson process of the new rate; the waits after it are drawn at
+    /// the new rate. A single-event protocol has no rate and is left alone.
+    pub fn set_tau_delta(&mut self, tau_delta: f64, time: f64) {
+        if self.only.is_some() || self.rate == 0.0 || tau_delta == self.config.tau_delta {
+            return;
+        }
+        let rate = self.rate * self.config.tau_delta / tau_delta;
+        if self.next_time > time && self.next_time < f64::MAX {
+            self.next_time = time + (self.next_time - time) * (self.rate / rate);
+        }
+        self.rate = rate;
+        self.config.tau_delta = tau_delta;
     }
 
     /// The tracer tags, sorted.

@@ -70,6 +70,17 @@ impl ActiveDrive {
         self.propulsion = gather(&self.propulsion, order);
     }
 
+    /// Sets the self-propulsion speed and the rotational diffusion
+    /// constant (a change of `model.v0` or `model.dr` between two steps);
+    /// the polarities stay as they are.
+    pub fn set_rates(&mut self, v0: f64, dr: f64) {
+        self.v0 = v0;
+        self.dr = dr;
+        for (p, n) in self.propulsion.iter_mut().zip(&self.polarity) {
+            *p = n * v0;
+        }
+    }
+
     /// `v0 n_a` per cell, in cell order.
     pub fn propulsion(&self) -> &[Vec2] {
         &self.propulsion

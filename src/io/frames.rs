@@ -9,7 +9,7 @@
 //! before t and no `removal` of the same tag at or before t).
 
 use crate::io::run_dir::{read_npy, unflatten};
-use crate::io::trajectory::{chunk_dirs, read_chunk_shapes};
+use crate::io::trajectory::{chunk_dirs, read_chunk_shapes, ShapeFrame};
 use crate::scene::Scene;
 use crate::tracers::tracer_tags;
 use anyhow::{bail, Context, Result};
@@ -308,14 +308,15 @@ pub struct RunTrajectory {
 }
 
 impl RunTrajectory {
-    /// Opens `run_dir` for `command` (named in the messages). The error is
+    /// Opens `run_dir` for `reader` (named in the messages: `` `tissue
+    /// render` ``). The error is
     /// one line for the user: not a run directory, or no trajectory and how
     /// to ask for one.
-    pub fn open(run_dir: &Path, command: &str) -> std::result::Result<Self, String> {
+    pub fn open(run_dir: &Path, reader: &str) -> std::result::Result<Self, String> {
         let scene_file = run_dir.join("scene.toml");
         if !scene_file.is_file() {
             return Err(format!(
-                "{} is not a run directory (no scene.toml); `tissue {command}` reads the \
+                "{} is not a run directory (no scene.toml); {reader} reads the \
                  directory a `tissue run` wrote",
                 run_dir.display()
             ));
@@ -329,7 +330,7 @@ impl RunTrajectory {
         };
         if chunks.is_empty() {
             return Err(format!(
-                "{} has no trajectory: `tissue {command}` needs frames, which a run writes \
+                "{} has no trajectory: {reader} needs frames, which a run writes \
                  with a [trajectory] table (for example `tissue run --set trajectory.every=1`)",
                 run_dir.display()
             ));
@@ -354,16 +355,33 @@ impl RunTrajectory {
     /// Calls `visit(index, frame)` for every frame in order, one chunk in
     /// memory at a time.
     pub fn for_each(&self, mut visit: impl FnMut(usize, TissueFrame) -> Result<()>) -> Result<()> {
-        let polar = self.scene.model.has_polarity();
         let mut index = 0;
-        for c in &self.chunks {
-            if polar && !c.join("polarity.npy").exists() {
-                bail!(
-                    "{}: polarity.npy is missing (the scene's cells have polarities)",
-                    c.display()
-                );
+        for k in 0..self.chunks.len() {
+            for (_, frame) in self.chunk_frames(k)? {
+                visit(index, frame)?;
+                index += 1;
             }
-            for f in read_chunk_shapes(c)? {
+        }
+        Ok(())
+    }
+
+    /// The frames of chunk `k`, each as its arrays and as whole polygons.
+    /// Errors name the chunk when it is missing, damaged or lacks the
+    /// polarities the scene's cells have.
+    pub fn chunk_frames(&self, k: usize) -> Result<Vec<(ShapeFrame, TissueFrame)>> {
+        let c = self
+            .chunks
+            .get(k)
+            .with_context(|| format!("no trajectory chunk {k}"))?;
+        if self.scene.model.has_polarity() && !c.join("polarity.npy").exists() {
+            bail!(
+                "{}: polarity.npy is missing (the scene's cells have polarities)",
+                c.display()
+            );
+        }
+        read_chunk_shapes(c)?
+            .into_iter()
+            .map(|f| {
                 let frame = TissueFrame::new(
                     f.time,
                     f.box_sides,
@@ -372,11 +390,9 @@ impl RunTrajectory {
                     &self.marks,
                 )
                 .with_context(|| format!("{}", c.display()))?;
-                visit(index, frame)?;
-                index += 1;
-            }
-        }
-        Ok(())
+                Ok((f, frame))
+            })
+            .collect()
     }
 }
 

@@ -244,9 +244,90 @@ pub fn unflatten(xy: &[f64]) -> Vec<Vec2> {
     xy.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect()
 }
 
-/// Writes a state into `dir` (created if needed): `vertices.npy` (V x 2),
-/// `cell_offsets.npy` (N + 1), `cell_vertices.npy`, `centres.npy` (N x 2),
-/// `tags.npy` (N), `box.npy` ([Lx, Ly]) and, when given, `polarity.npy` (N).
+/// The values of one named array.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Values {
+    /// `<f8`.
+    F64(Vec<f64>),
+    /// `<u8`.
+    U64(Vec<u64>),
+}
+
+/// An array as a run directory holds it: `NAME.npy` of this shape (C
+/// order). The one list of what a directory's arrays are, for the files
+/// and for the Python module alike.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedArray {
+    /// The file name without `.npy`.
+    pub name: &'static str,
+    /// The shape.
+    pub shape: Vec<usize>,
+    /// The values, `shape`'s product of them.
+    pub values: Values,
+}
+
+impl NamedArray {
+    /// A one-dimensional array of floats.
+    pub fn vector(name: &'static str, v: &[f64]) -> Self {
+        Self {
+            name,
+            shape: vec![v.len()],
+            values: Values::F64(v.to_vec()),
+        }
+    }
+
+    /// Points as an `(n, 2)` array.
+    pub fn points(name: &'static str, p: &[Vec2]) -> Self {
+        Self {
+            name,
+            shape: vec![p.len(), 2],
+            values: Values::F64(flatten(p)),
+        }
+    }
+
+    /// A one-dimensional array of whole numbers.
+    pub fn indices(name: &'static str, v: &[u64]) -> Self {
+        Self {
+            name,
+            shape: vec![v.len()],
+            values: Values::U64(v.to_vec()),
+        }
+    }
+
+    /// Writes `dir/NAME.npy` atomically.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let path = dir.join(format!("{}.npy", self.name));
+        match &self.values {
+            Values::F64(v) => write_npy(&path, &self.shape, v),
+            Values::U64(v) => write_npy(&path, &self.shape, v),
+        }
+    }
+}
+
+/// The arrays of a state: `vertices` (V x 2), `cell_offsets` (N + 1),
+/// `cell_vertices`, `centres` (N x 2), `tags` (N), `box` ([Lx, Ly]) and,
+/// when given, `polarity` (N).
+pub fn state_arrays(
+    snap: &Snapshot,
+    box_sides: [f64; 2],
+    polarity: Option<&[f64]>,
+) -> Vec<NamedArray> {
+    let mut arrays = vec![
+        NamedArray::points("vertices", &snap.vertices),
+        NamedArray::indices("cell_offsets", &snap.cell_offsets),
+        NamedArray::indices("cell_vertices", &snap.cell_vertices),
+        NamedArray::points("centres", &snap.centres),
+        NamedArray::indices("tags", &snap.tags),
+        NamedArray::vector("box", &box_sides),
+    ];
+    if let Some(p) = polarity {
+        arrays.push(NamedArray::vector("polarity", p));
+    }
+    arrays
+}
+
+/// Writes a state's arrays ([`state_arrays`]) into `dir` (created if
+/// needed), one `.npy` file each.
 pub fn write_state(
     dir: &Path,
     snap: &Snapshot,
@@ -254,30 +335,8 @@ pub fn write_state(
     polarity: Option<&[f64]>,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    write_npy(
-        &dir.join("vertices.npy"),
-        &[snap.vertices.len(), 2],
-        &flatten(&snap.vertices),
-    )?;
-    write_npy(
-        &dir.join("cell_offsets.npy"),
-        &[snap.cell_offsets.len()],
-        &snap.cell_offsets,
-    )?;
-    write_npy(
-        &dir.join("cell_vertices.npy"),
-        &[snap.cell_vertices.len()],
-        &snap.cell_vertices,
-    )?;
-    write_npy(
-        &dir.join("centres.npy"),
-        &[snap.centres.len(), 2],
-        &flatten(&snap.centres),
-    )?;
-    write_npy(&dir.join("tags.npy"), &[snap.tags.len()], &snap.tags)?;
-    write_npy(&dir.join("box.npy"), &[2], &box_sides)?;
-    if let Some(p) = polarity {
-        write_npy(&dir.join("polarity.npy"), &[p.len()], p)?;
+    for a in state_arrays(snap, box_sides, polarity) {
+        a.write(dir)?;
     }
     Ok(())
 }

@@ -203,20 +203,15 @@ pub fn summarise_dynamics(c: DynamicsCurves, config: &DynamicsSection, out: &mut
     s.tau_alpha_raw = Some(tau_raw);
     if tau.is_none() {
         let last = c.overlap_com_removed.last().copied().unwrap_or(f64::NAN);
-        s.tau_alpha_note = Some(
-            if c.overlap_com_removed
-                .first()
-                .is_some_and(|&q| q < (-1.0f64).exp())
-            {
+        s.tau_alpha_note = Some(match tau_alpha_bound(&c) {
+            None => {
                 "Q(t) is below 1/e at the first lag: sample more often (observe.dynamics.every)"
                     .into()
-            } else {
-                format!(
-                    "not reached: Q(t) = {last:.3} > 1/e at the largest lag {:.4e}; run longer",
-                    c.lag.last().copied().unwrap_or(0.0)
-                )
-            },
-        );
+            }
+            Some(bound) => format!(
+                "not reached: Q(t) = {last:.3} > 1/e at the largest lag {bound:.4e}; run longer"
+            ),
+        });
     }
     s.tau_alpha_d = match (tau, &fit) {
         (Some(t), Some(f)) => Some(t * f.diffusion),
@@ -227,6 +222,21 @@ pub fn summarise_dynamics(c: DynamicsCurves, config: &DynamicsSection, out: &mut
     s.diffusion_fit_raw = fit_raw;
     out.alpha = local_exponent(&c.lag, &c.msd_com_removed);
     out.dynamics = Some(c);
+}
+
+/// When tau_alpha (drift removed) is not reached because Q(t) stays above
+/// 1/e: the largest lag, below which tau_alpha cannot lie. None when it was
+/// reached, or when Q(t) is below 1/e from the first lag on (tau_alpha is
+/// then below the first lag, not above the last).
+pub fn tau_alpha_bound(c: &DynamicsCurves) -> Option<f64> {
+    if tau_alpha(&c.lag, &c.overlap_com_removed).is_some()
+        || c.overlap_com_removed
+            .first()
+            .is_some_and(|&q| q < (-1.0f64).exp())
+    {
+        return None;
+    }
+    Some(c.lag.last().copied().unwrap_or(0.0))
 }
 
 /// The accumulator `config` asks for, for samples `interval` apart of which

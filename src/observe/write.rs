@@ -10,9 +10,41 @@ use super::Observables;
 use crate::io::plot::{
     log10_points, write_dynamics_plots, write_plot, DynamicsCurve, Plot, Series,
 };
-use crate::io::run_dir::write_npy;
+use crate::io::run_dir::{NamedArray, Values};
 use anyhow::Result;
 use std::path::Path;
+
+/// The arrays of `obs` (the list in the module's header), as
+/// `observables/` holds them: only those of the observers a scene asked
+/// for.
+pub fn observable_arrays(obs: &Observables) -> Vec<NamedArray> {
+    let mut arrays = Vec::new();
+    if let Some(c) = &obs.dynamics {
+        arrays.extend([
+            NamedArray::vector("lag", &c.lag),
+            NamedArray::vector("msd", &c.msd),
+            NamedArray::vector("msd_com_removed", &c.msd_com_removed),
+            NamedArray::vector("overlap", &c.overlap),
+            NamedArray::vector("overlap_com_removed", &c.overlap_com_removed),
+            NamedArray::indices("origins", &c.origins),
+            NamedArray::vector("alpha_time", &obs.alpha.0),
+            NamedArray::vector("alpha", &obs.alpha.1),
+        ]);
+    }
+    if !obs.stress.is_empty() {
+        let (lag, c): (Vec<f64>, Vec<f64>) = obs.c_sigma.iter().copied().unzip();
+        arrays.extend([
+            NamedArray {
+                name: "stress",
+                shape: vec![obs.stress.len(), 4],
+                values: Values::F64(obs.stress.iter().flatten().copied().collect()),
+            },
+            NamedArray::vector("c_sigma_lag", &lag),
+            NamedArray::vector("c_sigma", &c),
+        ]);
+    }
+    arrays
+}
 
 /// Writes the arrays and plots of `obs` under `dir`.
 pub fn write_observables(dir: &Path, obs: &Observables) -> Result<()> {
@@ -23,17 +55,10 @@ pub fn write_observables(dir: &Path, obs: &Observables) -> Result<()> {
     let plots = dir.join("plots");
     std::fs::create_dir_all(&arrays)?;
     std::fs::create_dir_all(&plots)?;
-    let vector =
-        |name: &str, v: &[f64]| write_npy(&arrays.join(format!("{name}.npy")), &[v.len()], v);
+    for a in observable_arrays(obs) {
+        a.write(&arrays)?;
+    }
     if let Some(c) = &obs.dynamics {
-        vector("lag", &c.lag)?;
-        vector("msd", &c.msd)?;
-        vector("msd_com_removed", &c.msd_com_removed)?;
-        vector("overlap", &c.overlap)?;
-        vector("overlap_com_removed", &c.overlap_com_removed)?;
-        write_npy(&arrays.join("origins.npy"), &[c.origins.len()], &c.origins)?;
-        vector("alpha_time", &obs.alpha.0)?;
-        vector("alpha", &obs.alpha.1)?;
         write_dynamics_plots(
             &plots.join("msd"),
             &plots.join("overlap"),
@@ -56,11 +81,7 @@ pub fn write_observables(dir: &Path, obs: &Observables) -> Result<()> {
         )?;
     }
     if !obs.stress.is_empty() {
-        let flat: Vec<f64> = obs.stress.iter().flatten().copied().collect();
-        write_npy(&arrays.join("stress.npy"), &[obs.stress.len(), 4], &flat)?;
         let (lag, c): (Vec<f64>, Vec<f64>) = obs.c_sigma.iter().copied().unzip();
-        vector("c_sigma_lag", &lag)?;
-        vector("c_sigma", &c)?;
         write_plot(
             &plots.join("c_sigma"),
             &Plot {

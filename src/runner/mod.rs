@@ -10,12 +10,13 @@
 pub mod replicas;
 mod summary;
 
-use summary::summarise;
-pub use summary::{read_summary, Status, Summary, SummaryRecord};
+pub use summary::{read_summary, summarise, Status, Summary, SummaryRecord};
 use tissue_models::Tissue;
 
 use crate::io::meta::{scene_hash, write_meta};
-use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy, write_state};
+use crate::io::run_dir::{
+    create_run_dir, write_atomic, write_json, write_npy, write_state, PartialDir,
+};
 use crate::io::snapshot::write_snapshot;
 use crate::io::trajectory::{chunk_dir, read_chunk_shapes, TrajectoryWriter};
 use crate::observe::write::write_observables;
@@ -28,6 +29,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Set by SIGINT or SIGTERM (the CLI installs the handler): the running
@@ -36,7 +38,7 @@ use std::time::{Duration, Instant};
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// How to drive a run beyond what its scene says.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct RunOptions {
     /// Worker threads (default: `RAYON_NUM_THREADS` or all cores).
     pub threads: Option<usize>,
@@ -45,6 +47,10 @@ pub struct RunOptions {
     pub stop_after: Option<u64>,
     /// No progress bar (runs side by side in one terminal: a sweep).
     pub quiet: bool,
+    /// A flag of the caller's that stops the run as [`INTERRUPTED`] does
+    /// (checkpointed, status `interrupted`), for callers that must not
+    /// install a process-wide signal handler (the Python module).
+    pub interrupt: Option<Arc<AtomicBool>>,
 }
 
 /// `checkpoint.json`: the simulation state and the timings so far.
@@ -141,6 +147,13 @@ impl Resumable {
         let scene_file = run_dir.join("scene.toml");
         let scene = Scene::from_file(&scene_file, &[])?;
         let path = run_dir.join("checkpoint.json");
+        if !path.is_file() && run_dir.join("final").is_dir() {
+            bail!(
+                "{} has no checkpoint.json: the run is complete (a complete run keeps none; its \
+                 final state is in final/)",
+                run_dir.display()
+            );
+        }
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
         let file: CheckpointFile<State> = serde_json::from_str(&text)
@@ -186,6 +199,12 @@ impl Resumable {
         })
     }
 
+    /// The scene and the state of the checkpoint, to be continued
+    /// elsewhere (a Python simulation).
+    pub fn into_parts(self) -> (Scene, State) {
+        (self.scene, self.file.state)
+    }
+
     /// Runs the rest of the run, into its directory.
     pub fn run(self, options: RunOptions) -> Result<(Summary, Observables)> {
         let wall = Instant::now();
@@ -204,6 +223,27 @@ impl Resumable {
             wall,
         )
     }
+}
+
+/// Writes `state` of a run of `scene` as a stopped run directory `out`
+/// (which must not exist or be empty): `scene.toml`, `meta.json` and
+/// `checkpoint.json`, assembled beside it and renamed when whole, which
+/// `tissue run --resume` continues and [`Resumable::open_checkpoint`]
+/// reads. `seconds` are the relaxation's and the loop's so far.
+pub fn save_checkpoint(out: &Path, scene: &Scene, state: &State, seconds: [f64; 2]) -> Result<()> {
+    let dir = PartialDir::new(out)?;
+    let work = dir.path();
+    write_atomic(&work.join("scene.toml"), scene.to_toml().as_bytes())?;
+    write_meta(work, scene, "saved simulation")?;
+    let file = CheckpointFile {
+        format: CHECKPOINT_FORMAT,
+        scene_hash: Some(scene_hash(scene)),
+        relax_seconds: seconds[0],
+        loop_seconds: seconds[1],
+        state,
+    };
+    write_json(&work.join("checkpoint.json"), &file)?;
+    dir.finish()
 }
 
 /// Continues the run in `run_dir` from its `checkpoint.json`, whatever its
@@ -258,7 +298,11 @@ fn run_loop(
             let run = sim.run(&mut |s: &Simulation| {
                 let step = s.steps_done();
                 tick(&bar, offset + step, options.quiet);
-                interrupted = INTERRUPTED.load(Ordering::Relaxed);
+                interrupted = INTERRUPTED.load(Ordering::Relaxed)
+                    || options
+                        .interrupt
+                        .as_ref()
+                        .is_some_and(|f| f.load(Ordering::Relaxed));
                 let stop = interrupted || options.stop_after == Some(step);
                 let due = stop || by_steps.fires(step) || by_wall.fires();
                 if due {

@@ -23,6 +23,8 @@ use anyhow::Result;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The scenes of every replica: the scene with its replica seed, one replica.
@@ -82,11 +84,14 @@ pub fn build(scene: &Scene) -> Result<Vec<(Scene, Simulation)>, SceneError> {
 }
 
 /// Runs the replicas into `out`; returns the number that failed.
+/// `interrupt` stops them as [`crate::runner::INTERRUPTED`] does
+/// ([`RunOptions::interrupt`]).
 pub fn run_replicas(
     scene: &Scene,
     sims: Vec<(Scene, Simulation)>,
     out: &Path,
     scene_source: &str,
+    interrupt: Option<Arc<AtomicBool>>,
 ) -> Result<usize> {
     let wall = Instant::now();
     create_run_dir(out)?;
@@ -104,6 +109,7 @@ pub fn run_replicas(
                 scene_source,
                 RunOptions {
                     threads: Some(1),
+                    interrupt: interrupt.clone(),
                     ..Default::default()
                 },
             )?;

@@ -200,7 +200,12 @@ pub struct Summary {
     pub cycling: Option<crate::cycling::CyclingSummary>,
 }
 
-pub(crate) fn summarise(
+/// The summary of `sim` (a run of `scene`) as it stands: sizes, timings
+/// (`[relaxation, loop]` seconds, `threads`, the wall time since `wall`),
+/// counters, the scalars `observables` of its observers and, when it
+/// failed, `error`; the status is `complete` or `failed` (the caller sets
+/// the others).
+pub fn summarise(
     scene: &Scene,
     sim: &Simulation,
     observables: ObservablesSummary,

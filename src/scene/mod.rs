@@ -78,6 +78,14 @@ pub enum SceneError {
         /// What is wrong.
         message: String,
     },
+    /// A field a running simulation cannot take a new value of.
+    #[error("field `{field}` cannot change during a run: {reason}")]
+    FixedDuringRun {
+        /// Dotted path of the field.
+        field: String,
+        /// Why, and what may change.
+        reason: String,
+    },
 }
 
 /// Which model a scene runs.
@@ -507,6 +515,39 @@ impl Scene {
             })?;
         scene.validate()?;
         Ok(scene)
+    }
+
+    /// This scene with `argument` (`key.path=value`, as `--set` takes it)
+    /// applied, validated as a scene file is (`source_name` names it in
+    /// errors).
+    pub fn with_override(&self, source_name: &str, argument: &str) -> Result<Self, SceneError> {
+        Self::from_text(&self.to_toml(), source_name, &[argument.to_string()])
+    }
+
+    /// This scene without the field or table `key` (a dotted path), which
+    /// takes its default again (a table: the scene goes without it),
+    /// validated as a scene file is. A key the scene does not hold is an
+    /// error naming it.
+    pub fn without(&self, source_name: &str, key: &str) -> Result<Self, SceneError> {
+        let text = self.to_toml();
+        let mut table: toml::Table = text.parse().expect("a scene's own TOML parses");
+        let path: Vec<&str> = key.split('.').collect();
+        let (last, parents) = path.split_last().expect("split yields one part");
+        let missing = || SceneError::Field {
+            source_name: source_name.to_string(),
+            field: key.to_string(),
+            message: "the scene has no such field or table to remove".into(),
+        };
+        let mut cur = &mut table;
+        for p in parents {
+            cur = cur
+                .get_mut(*p)
+                .and_then(toml::Value::as_table_mut)
+                .ok_or_else(missing)?;
+        }
+        cur.remove(*last).ok_or_else(missing)?;
+        let text = toml::to_string(&table).expect("a table serialises");
+        Self::from_text(&text, source_name, &[])
     }
 
     /// The scene as TOML with every default filled in.

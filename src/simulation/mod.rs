@@ -14,6 +14,7 @@
 //! [`State`], which serialises whole, and the step is a function of the
 //! parameters and that state. Scratch arrays hold nothing between steps.
 
+mod change;
 mod step;
 
 use crate::cycling::Cycling;
@@ -22,10 +23,12 @@ use crate::dynamics::folds::FoldEpisodes;
 use crate::dynamics::hilbert::hilbert_order;
 use crate::dynamics::integrator::{cap_displacements, euler_displacement};
 use crate::dynamics::setup::initial_model;
+use crate::io::frames::{MarkedEvent, RunMarks, TissueFrame};
 use crate::io::trajectory::TrajectoryWriter;
 use crate::observe::{Observables, Observers};
 use crate::scene::{Scene, SceneError};
 use crate::trigger::Trigger;
+pub use change::CHANGEABLE;
 use std::path::Path;
 use thiserror::Error;
 use tissue_models::tissue::Snapshot;
@@ -157,6 +160,13 @@ impl State {
     /// The trajectory writer, when the run writes one.
     pub fn trajectory(&self) -> Option<&TrajectoryWriter> {
         self.trajectory.as_ref()
+    }
+
+    /// Stops writing the trajectory (a state continued where its run
+    /// directory is not: the Python module); returns whether there was one.
+    /// The frames written so far stay in the run directory.
+    pub fn drop_trajectory(&mut self) -> bool {
+        self.trajectory.take().is_some()
     }
 
     /// Whether this state (read back from a checkpoint) can be a state of a
@@ -372,6 +382,13 @@ impl Simulation {
         }
     }
 
+    /// The scene whose parameters drive the simulation now (with the
+    /// changes [`Simulation::set`] made and `run.duration` extended by
+    /// [`Simulation::run_until`]).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
     /// The model.
     pub fn model(&self) -> &Model {
         &self.state.model
@@ -496,15 +513,36 @@ impl Simulation {
         &mut self,
         after_step: &mut dyn FnMut(&Simulation) -> Control,
     ) -> Result<Outcome, RunError> {
+        self.run_until(self.scene.steps(), after_step)
+    }
+
+    /// Runs up to step `until` of the run proper (`run.duration` extended
+    /// to it when it lies beyond), calling `after_step` after every step
+    /// but the run's last, and stops (`Outcome::Stopped`) after step
+    /// `until` when that is not the run's last step. The run's end (the
+    /// trajectory flushed, the topology settled, the full check) comes
+    /// only at its last step, so a run done in pieces is the run done in
+    /// one call, step for step.
+    pub fn run_until(
+        &mut self,
+        until: u64,
+        after_step: &mut dyn FnMut(&Simulation) -> Control,
+    ) -> Result<Outcome, RunError> {
+        if until > self.scene.steps() {
+            self.scene.run.duration = until as f64 * self.scene.run.dt;
+        }
+        let last = self.scene.steps();
+        if self.state.steps_done >= until.min(last) {
+            return Ok(Outcome::Stopped);
+        }
         if self.state.steps_done == 0 {
             self.observe(0)?;
         }
-        let last = self.scene.steps();
-        for step in self.state.steps_done + 1..=last {
+        for step in self.state.steps_done + 1..=until {
             self.advance(step)
                 .map_err(|source| error(&self.scene, Phase::Run, step, source))?;
             self.observe(step)?;
-            if step < last && after_step(self) == Control::Stop {
+            if step < last && (step == until || after_step(self) == Control::Stop) {
                 return Ok(Outcome::Stopped);
             }
         }
@@ -629,6 +667,49 @@ impl Simulation {
     /// The current state as arrays.
     pub fn snapshot(&self) -> Snapshot {
         self.state.model.snapshot()
+    }
+
+    /// The time of the run proper reached (`steps_done x dt`).
+    pub fn time(&self) -> f64 {
+        self.state.steps_done as f64 * self.scene.run.dt
+    }
+
+    /// The current state `snap` (this simulation's [`Simulation::snapshot`])
+    /// as a frame: every cell a whole polygon with its tag and polarity,
+    /// tracers and dying cells marked as a run's pictures mark them.
+    /// Errors only where the arrays do not fit together (an invalid state).
+    pub fn frame(&self, snap: &Snapshot) -> anyhow::Result<TissueFrame> {
+        let marks = self
+            .state
+            .cycling
+            .as_ref()
+            .map_or_else(RunMarks::default, |c| {
+                let events = c
+                    .log()
+                    .iter()
+                    .filter_map(|r| {
+                        let (tag, [x, y]) = (r.tag?, r.position?);
+                        Some(MarkedEvent {
+                            time: r.time,
+                            kind: r.kind.name().to_string(),
+                            tag,
+                            position: Vec2::new(x, y),
+                        })
+                    })
+                    .collect();
+                RunMarks {
+                    tracers: c.tracers().to_vec(),
+                    events,
+                }
+            });
+        let bx = self.state.model.periodic_box();
+        TissueFrame::new(
+            self.time(),
+            [bx.lx(), bx.ly()],
+            snap,
+            self.polarity().as_deref(),
+            &marks,
+        )
     }
 }
 

@@ -210,6 +210,7 @@ pub fn run_point(dir: &Path, p: &Point, retry: bool) -> Result<PointStatus> {
     let options = RunOptions {
         threads: Some(1),
         quiet: true,
+        interrupt: None,
         ..Default::default()
     };
     let (status, _) = status_of(&run)?;
