@@ -111,7 +111,7 @@ fn each_commands_help_opens_with_its_readme_row() {
     let mut rows: Vec<(String, String)> = Vec::new();
     for line in table.lines().skip(2) {
         let Some(rest) = line.strip_prefix("| `tissue ") else {
-            if line.starts_with("| `cargo") {
+            if line.starts_with("| `cargo") || line.starts_with("| `import tissue") {
                 continue;
             }
             break;

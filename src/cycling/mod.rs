@@ -302,6 +302,11 @@ impl Cycling {
         self.config.tau_delta = tau_delta;
     }
 
+    /// The time of the next scheduled event (`f64::MAX` when none is).
+    pub fn next_time(&self) -> f64 {
+        self.next_time
+    }
+
     /// The tracer tags, sorted.
     pub fn tracers(&self) -> &[u64] {
         &self.tracers

@@ -149,6 +149,10 @@ pub struct State {
     /// Re-sorts of the cells along a Hilbert curve done (`run.sort_every`).
     #[serde(default)]
     sorts: u64,
+    /// Relaxation steps done, while relaxation is under way (a relaxation
+    /// stopped by its caller continues from here).
+    #[serde(default)]
+    relax_step: u64,
 }
 
 impl State {
@@ -359,6 +363,7 @@ impl Simulation {
             cycling,
             folds: FoldEpisodes::default(),
             sorts: 0,
+            relax_step: 0,
         };
         Ok(Self::resume(scene, state, None))
     }
@@ -409,10 +414,25 @@ impl Simulation {
     /// unfold again. So the mesh is checked at the end; if it is invalid
     /// then, relaxation goes on, one more `run.relax` at most, until it is.
     pub fn relax(&mut self, progress: &mut dyn FnMut(u64)) -> Result<(), RunError> {
+        self.relax_until(&mut |step| {
+            progress(step);
+            Control::Continue
+        })
+        .map(|_| ())
+    }
+
+    /// [`Simulation::relax`], calling `after_step` with the step after every
+    /// step; it may stop the relaxation there (`Outcome::Stopped`), and a
+    /// later call continues it from that step, exactly (the Python module
+    /// stops it for Ctrl-C).
+    pub fn relax_until(
+        &mut self,
+        after_step: &mut dyn FnMut(u64) -> Control,
+    ) -> Result<Outcome, RunError> {
         let cap = 0.25 * self.scene.t1.threshold.max(0.01);
         let steps = self.scene.relax_steps();
         let (model, scratch) = (&mut self.state.model, &mut self.scratch);
-        for step in 1..=2 * steps {
+        for step in self.state.relax_step + 1..=2 * steps {
             model.velocities(None, &mut scratch.velocity);
             euler_displacement(
                 &scratch.velocity,
@@ -424,7 +444,7 @@ impl Simulation {
                 .displace(&scratch.displacement)
                 .map_err(|source| error(&self.scene, Phase::Relaxation, step, source))?;
             model.maintain_topology();
-            progress(step.min(steps));
+            let control = after_step(step.min(steps));
             // A fold the repair left fails the check anyway: while one is
             // open the check (a quarter second at N = 100000) waits, as the
             // run's checks do, but for the last step's verdict.
@@ -440,7 +460,12 @@ impl Simulation {
                     Err(_) => {}
                 }
             }
+            self.state.relax_step = step;
+            if control == Control::Stop {
+                return Ok(Outcome::Stopped);
+            }
         }
+        self.state.relax_step = 0;
         self.last_valid = Some(self.valid_state(0));
         self.state.relax_counters = self
             .state
@@ -449,7 +474,7 @@ impl Simulation {
             .into_iter()
             .map(|(k, v)| (k.name().to_string(), v))
             .collect();
-        Ok(())
+        Ok(Outcome::Complete)
     }
 
     /// Writes a trajectory frame into `writer` every time it is due, from

@@ -193,3 +193,22 @@ def test_changes_reach_the_state():
     # at the old rate 100): within 4 sd of the new rate.
     events = cyc.summary()["cycling"]["events"] - before
     assert 143 < events < 257, events
+
+
+def test_ctrl_c_during_relaxation_and_relaxation_continues_exactly():
+    scene = small("avm", **{"model.n_cells": 3000, "run.relax": 30.0, "run.duration": 1.0})
+    sim = tissue.Simulation(scene)
+    reference = sim.copy()
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    start = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        sim.relax()
+    timer.join()
+    assert time.perf_counter() - start < 0.3 + 0.5
+    assert not sim.relaxed
+    sim.relax()
+    reference.relax()
+    a, b = sim.snapshot().arrays(), reference.snapshot().arrays()
+    for name in a:
+        assert same(a[name], b[name]), name

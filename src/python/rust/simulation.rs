@@ -24,7 +24,7 @@ use tissue::observe::tau_alpha_bound;
 use tissue::observe::write::observable_arrays;
 use tissue::runner::{save_checkpoint, summarise, Resumable, Status};
 use tissue::scene::{Scene as CoreScene, SceneError as CoreSceneError};
-use tissue::simulation::{Control, Simulation as CoreSimulation, State};
+use tissue::simulation::{Control, Outcome, Simulation as CoreSimulation, State};
 use tissue::trigger::Trigger;
 use tissue_models::Tissue;
 
@@ -108,21 +108,32 @@ impl Simulation {
         }
     }
 
-    /// Relaxes, with the GIL released, unless done.
+    /// Relaxes unless done, in chunks with the GIL released and Python's
+    /// signals checked between them (an interrupted relaxation continues
+    /// where it stopped at the next call).
     fn ensure_relaxed(&mut self, py: Python<'_>) -> PyResult<()> {
         self.usable()?;
-        if self.relaxed {
-            return Ok(());
+        while !self.relaxed {
+            let (pool, sim) = (self.pool.clone(), &mut self.sim);
+            let start = Instant::now();
+            let result = py.detach(|| {
+                pool.install(|| {
+                    sim.relax_until(&mut |_| match start.elapsed() >= CHUNK {
+                        true => Control::Stop,
+                        false => Control::Continue,
+                    })
+                })
+            });
+            self.seconds[0] += start.elapsed().as_secs_f64();
+            match result {
+                Ok(Outcome::Complete) => self.relaxed = true,
+                Ok(Outcome::Stopped) => py.check_signals()?,
+                Err(e) => {
+                    self.failed = Some(e.to_string());
+                    return Err(run_error(e));
+                }
+            }
         }
-        let (pool, sim) = (self.pool.clone(), &mut self.sim);
-        let start = Instant::now();
-        let result = py.detach(|| pool.install(|| sim.relax(&mut |_| {})));
-        self.seconds[0] += start.elapsed().as_secs_f64();
-        if let Err(e) = result {
-            self.failed = Some(e.to_string());
-            return Err(run_error(e));
-        }
-        self.relaxed = true;
         Ok(())
     }
 
