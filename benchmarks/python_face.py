@@ -5,7 +5,8 @@
 1. The default scene (configs/avm.toml, N = 300) run by `tissue run` and by
    `tissue.Simulation(...).run(...)`, alternately, with one thread each:
    the loop's wall seconds (summary.json's `loop_seconds`, the same clock
-   in both), median of the repeats, and their ratio.
+   in both), median of the repeats, and the median over rounds of the
+   ratio within a round.
 2. The cost of a callback every time unit (one that does nothing, and one
    that reads the MSD), against the same run without.
 3. The time to copy the state of N = 100000 cells out as numpy arrays
@@ -61,10 +62,13 @@ def main():
             reads.append(python_loop(scene, every=1.0,
                                      callback=lambda s: s.observables()["msd"] is None))
     m = statistics.median
+    # Ratios of the runs of one round (run one after the other), median
+    # over the rounds: the machine's drift cancels within a round.
+    ratio = lambda a, b: m([x / y for x, y in zip(a, b)])
     rows.append(("default scene, `tissue run`", m(cli), 1.0))
-    rows.append(("default scene, `Simulation.run`", m(py), m(py) / m(cli)))
-    rows.append(("... with a callback every time unit (returns None)", m(noop), m(noop) / m(py)))
-    rows.append(("... with a callback every time unit (reads the MSD)", m(reads), m(reads) / m(py)))
+    rows.append(("default scene, `Simulation.run`", m(py), ratio(py, cli)))
+    rows.append(("... with a callback every time unit (returns None)", m(noop), ratio(noop, py)))
+    rows.append(("... with a callback every time unit (reads the MSD)", m(reads), ratio(reads, py)))
     big = tissue.Simulation(tissue.Scene.default({"model.n_cells": 100000}), threads=1)
     snap, fork = [], []
     for _ in range(a.repeats):

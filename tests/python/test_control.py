@@ -106,12 +106,11 @@ def test_a_callback_ramps_v0_and_the_cells_move_faster():
     # to 0.2 in steps of 0.0375 over the first 4 time units. Over the
     # last 20 time units the cells of the ramped fork must move farther.
     # Free self-propelled cells (Dr = 1) have MSD(t) = 2 v0^2 (t - 1 +
-    # e^-t) / Dr^2 per axis pair, so four times v0 is sixteen times the
-    # MSD; the shape forces cage the slow tissue more than the fast one,
-    # which makes the ratio larger, not smaller. A factor of 4 is the
-    # bound asserted: far below what the physics gives (measured ~20-60),
-    # far above what noise between two forks of 200 cells can make
-    # (their MSDs over one window differ by tens of percent).
+    # e^-t) / Dr^2, so four times v0 is sixteen times the MSD; in this
+    # fluid tissue the measured ratio is 16-17 (seeds 1-3). A factor of 4
+    # is the bound asserted: far below what the physics gives, far above
+    # what the noise between two forks of 200 cells over one window can
+    # make (their MSDs differ by tens of percent, not by a factor of 4).
     scene = small("avm", **{"model.n_cells": 200, "model.s0": 4.0, "model.v0": 0.05})
     sim = tissue.Simulation(scene)
     sim.relax()
