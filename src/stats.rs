@@ -57,3 +57,35 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
     let slope = sxy / sxx;
     Some((slope, my - slope * mx))
 }
+
+/// `x` for a reader: plain notation with 4 significant digits where that
+/// reads (1e-3 <= |x| < 1e6: `69.90`, `0.004210`), scientific with 4
+/// otherwise (`1.440e-6`); what the console and the notes print.
+pub fn plain(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if (-3..6).contains(&e) {
+        let decimals = (3 - e).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_read_plainly() {
+        assert_eq!(plain(69.904), "69.90");
+        assert_eq!(plain(39.8), "39.80");
+        assert_eq!(plain(0.00421), "0.004210");
+        assert_eq!(plain(1.44e-6), "1.440e-6");
+        assert_eq!(plain(-12345.6), "-12346");
+        assert_eq!(plain(2.5e7), "2.500e7");
+        assert_eq!(plain(0.0), "0");
+    }
+}

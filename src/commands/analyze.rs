@@ -5,12 +5,14 @@
 //! Frames are read one chunk at a time, so memory stays at one chunk plus
 //! the accumulator.
 
-use super::{input_error, read_or_write_error};
+use super::{input_error, make_room, read_or_write_error};
+use crate::io::frames::RunTrajectory;
 use crate::io::run_dir::{check_fresh_run_dir, create_run_dir, write_json};
 use crate::io::trajectory::{chunk_dirs, read_chunk};
 use crate::observe::write::write_observables;
 use crate::observe::{accumulator_for, summarise_dynamics, tracked_cells, Observables};
 use crate::scene::Scene;
+use crate::stats::plain;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::path::Path;
@@ -105,12 +107,23 @@ pub struct Args {
     /// Output directory (must not exist or be empty); default RUN_DIR/analysis.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the results of an earlier `tissue analyze` there.
+    #[arg(long)]
+    force: bool,
+}
+
+/// What `tissue analyze` writes into its directory (for `--force`).
+fn owns(name: &str) -> bool {
+    matches!(name, "observables" | "plots" | "analysis.json") || name.contains(".partial.")
 }
 
 /// Runs `tissue analyze`.
 pub fn main(args: Args) -> ExitCode {
     let out = args.out.unwrap_or_else(|| args.run_dir.join("analysis"));
-    if let Err(e) = check_fresh_run_dir(&out) {
+    if let Err(e) = RunTrajectory::open(&args.run_dir, "`tissue analyze`") {
+        return input_error(e);
+    }
+    if let Err(e) = make_room(&out, args.force, owns) {
         return input_error(e);
     }
     match analyze(&args.run_dir, &out) {
@@ -118,12 +131,10 @@ pub fn main(args: Args) -> ExitCode {
             let s = &obs.summary;
             println!(
                 "tau_alpha {}, D {}; results in {}",
-                s.tau_alpha
-                    .flatten()
-                    .map_or("not reached".into(), |t| format!("{t:.4e}")),
+                s.tau_alpha.flatten().map_or("not reached".into(), plain),
                 s.diffusion_fit
                     .as_ref()
-                    .map_or("not fitted".into(), |f| format!("{:.4e}", f.diffusion)),
+                    .map_or("not fitted".into(), |f| plain(f.diffusion)),
                 out.display()
             );
             ExitCode::SUCCESS

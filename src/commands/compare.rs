@@ -154,14 +154,22 @@ pub struct Args {
     /// Override a field in every scene (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Replace the output of an earlier `tissue compare` in --out.
+    #[arg(long)]
+    force: bool,
+}
+
+/// What `tissue compare` writes into its directory (for `--force`): its
+/// table, plots and the numbered runs (`00-avm`).
+fn owns(name: &str) -> bool {
+    let b = name.as_bytes();
+    matches!(name, "compare.json" | "compare.md" | "plots")
+        || name.contains(".partial.")
+        || (b.len() > 3 && b[0].is_ascii_digit() && b[1].is_ascii_digit() && b[2] == b'-')
 }
 
 /// Runs `tissue compare`.
 pub fn main(args: Args) -> ExitCode {
-    let out = match fresh_out(args.out, "compare") {
-        Ok(o) => o,
-        Err(code) => return code,
-    };
     let mut runs = Vec::new();
     for path in &args.scenes {
         let scene = match Scene::from_file(path, &args.set) {
@@ -177,6 +185,10 @@ pub fn main(args: Args) -> ExitCode {
             .map_or("scene".into(), |s| s.to_string_lossy().to_string());
         runs.push((name, scene, sim));
     }
+    let out = match fresh_out(args.out, "compare", args.force, owns) {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
     match compare(runs, &out) {
         Ok(rows) => {
             print!("{}", table(&rows));

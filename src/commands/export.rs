@@ -4,9 +4,9 @@
 //! `RUN_DIR/vtk`), assembled under a hidden name and renamed when complete.
 //! Open `tissue.pvd` in ParaView to get the run as a time series.
 
-use super::{input_error, read_or_write_error};
+use super::{input_error, make_room, read_or_write_error};
 use crate::io::frames::RunTrajectory;
-use crate::io::run_dir::{check_fresh_run_dir, PartialDir};
+use crate::io::run_dir::PartialDir;
 use crate::io::vtk::{collection, polydata};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
@@ -27,18 +27,26 @@ pub struct Args {
     /// Output directory (must not exist or be empty); default RUN_DIR/vtk.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the files of an earlier `tissue export` there.
+    #[arg(long)]
+    force: bool,
+}
+
+/// What `tissue export` writes into its directory (for `--force`).
+fn owns(name: &str) -> bool {
+    name == "tissue.pvd" || name.ends_with(".vtp") || name.contains(".partial.")
 }
 
 /// Runs `tissue export`.
 pub fn main(args: Args) -> ExitCode {
     let out = args.out.clone().unwrap_or_else(|| args.run_dir.join("vtk"));
-    if let Err(e) = check_fresh_run_dir(&out) {
-        return input_error(e);
-    }
     let run = match RunTrajectory::open(&args.run_dir, "`tissue export`") {
         Ok(r) => r,
         Err(e) => return input_error(e),
     };
+    if let Err(e) = make_room(&out, args.force, owns) {
+        return input_error(e);
+    }
     match export(&run, args.every, &out) {
         Ok(n) => {
             println!(

@@ -14,6 +14,7 @@ pub mod run;
 pub mod stability;
 pub mod sweep;
 
+pub(crate) use crate::io::run_dir::owns_run_entry;
 use crate::io::run_dir::{check_fresh_run_dir, utc_now};
 use crate::runner::INTERRUPTED;
 use crate::scene::{Scene, SceneError, DEFAULT_SCENE};
@@ -38,6 +39,10 @@ pub struct SceneArgs {
     /// Override a scene field, for example --set model.s0=3.9 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Replace the output directory of an earlier run of this command
+    /// (only when it holds nothing but what the command writes).
+    #[arg(long)]
+    pub force: bool,
 }
 
 impl SceneArgs {
@@ -48,29 +53,99 @@ impl SceneArgs {
 }
 
 /// The scene at `scene` (the embedded default when `None`) with the
-/// `--set` overrides, and a name for its source.
+/// `--set` overrides, and a name for its source; what it sets that will
+/// do nothing is said on stderr as warnings.
 pub(crate) fn load(scene: Option<&Path>, set: &[String]) -> Result<(Scene, String), SceneError> {
-    match scene {
-        Some(p) => Ok((Scene::from_file(p, set)?, p.display().to_string())),
-        None => Ok((
-            Scene::from_text(DEFAULT_SCENE, "embedded default scene", set)?,
-            "embedded default scene".into(),
-        )),
+    let (loaded, text) = match scene {
+        Some(p) => (
+            (Scene::from_file(p, set)?, p.display().to_string()),
+            std::fs::read_to_string(p).unwrap_or_default(),
+        ),
+        None => (
+            (
+                Scene::from_text(DEFAULT_SCENE, "embedded default scene", set)?,
+                "embedded default scene".into(),
+            ),
+            DEFAULT_SCENE.to_string(),
+        ),
+    };
+    for w in loaded.0.warnings(&text, set) {
+        eprintln!("warning: {w}");
+    }
+    Ok(loaded)
+}
+
+/// A new directory `runs/<prefix>-<UTC time>` (`-2`, `-3`, ... after it
+/// when that is taken), created here so that two commands started in the
+/// same second cannot take the same one.
+fn claim_default_out(prefix: &str) -> Result<PathBuf, String> {
+    let stamp = utc_now().replace([':', '-'], "");
+    let runs = PathBuf::from("runs");
+    std::fs::create_dir_all(&runs).map_err(|e| format!("cannot create {}: {e}", runs.display()))?;
+    for k in 1u32.. {
+        let name = match k {
+            1 => format!("{prefix}-{stamp}"),
+            k => format!("{prefix}-{stamp}-{k}"),
+        };
+        let dir = runs.join(name);
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(format!("cannot create {}: {e}", dir.display())),
+        }
+    }
+    unreachable!("a free name exists")
+}
+
+/// What a command writes into its output directory: the names of the
+/// entries it creates there, for `--force`.
+pub(crate) type Owns = fn(&str) -> bool;
+
+/// `out`, or a new default directory for `prefix`, ready for a command
+/// whose outputs are the entries `owns` accepts: a given `out` must be
+/// fresh, or, with `force`, an earlier output of the command, which is
+/// removed. Bad input (exit status 2) when it is neither.
+pub(crate) fn fresh_out(
+    out: Option<PathBuf>,
+    prefix: &str,
+    force: bool,
+    owns: Owns,
+) -> Result<PathBuf, ExitCode> {
+    match out {
+        None => claim_default_out(prefix).map_err(input_error),
+        Some(out) => {
+            make_room(&out, force, owns).map_err(input_error)?;
+            Ok(out)
+        }
     }
 }
 
-/// `runs/<prefix>-<UTC time>`.
-pub(crate) fn default_out(prefix: &str) -> PathBuf {
-    let stamp = utc_now().replace([':', '-'], "");
-    PathBuf::from("runs").join(format!("{prefix}-{stamp}"))
-}
-
-/// `out`, or the default for `prefix`, checked to be fresh (bad input when
-/// it is not).
-pub(crate) fn fresh_out(out: Option<PathBuf>, prefix: &str) -> Result<PathBuf, ExitCode> {
-    let out = out.unwrap_or_else(|| default_out(prefix));
-    check_fresh_run_dir(&out).map_err(input_error)?;
-    Ok(out)
+/// Checks that `out` may receive a command's outputs, removing it first
+/// with `force` when every entry in it is one the command writes (`owns`):
+/// `--force` replaces an earlier output of the same command and never
+/// deletes anything else (a foreign entry is refused, named).
+pub(crate) fn make_room(out: &Path, force: bool, owns: Owns) -> Result<(), String> {
+    if force && out.is_dir() {
+        let entries =
+            std::fs::read_dir(out).map_err(|e| format!("cannot read {}: {e}", out.display()))?;
+        for entry in entries {
+            let name = entry
+                .map_err(|e| format!("cannot read {}: {e}", out.display()))?
+                .file_name()
+                .to_string_lossy()
+                .to_string();
+            if !owns(&name) {
+                return Err(format!(
+                    "--force replaces only an earlier output of this command, and {} holds \
+                     `{name}`, which the command does not write; remove it or choose another --out",
+                    out.display()
+                ));
+            }
+        }
+        std::fs::remove_dir_all(out)
+            .map_err(|e| format!("cannot remove {}: {e}", out.display()))?;
+    }
+    check_fresh_run_dir(out)
 }
 
 /// Prints the table of a finished command and where its results are, or

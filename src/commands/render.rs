@@ -11,12 +11,12 @@
 //! drawn). Events of `events.csv` since the previous drawn frame are marked
 //! where they happened.
 
-use super::{count_bar, input_error, read_or_write_error};
+use super::{count_bar, input_error, make_room, read_or_write_error};
 use crate::io::colours::{area_fills, bar_fills, neighbour_fills, shape_fills, tracer_fills};
 use crate::io::frames::{RunTrajectory, TissueFrame};
 use crate::io::movie::{gif_frame, png_bytes};
 use crate::io::picture::{render_rgb, Picture, BOX_PIXELS};
-use crate::io::run_dir::{check_fresh_run_dir, PartialDir};
+use crate::io::run_dir::PartialDir;
 use crate::io::snapshot::title;
 use anyhow::{Context, Result};
 use std::collections::HashMap;
@@ -64,6 +64,16 @@ pub struct Args {
     /// Output directory (must not exist or be empty); default RUN_DIR/render.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the frames and movie of an earlier `tissue render` there.
+    #[arg(long)]
+    force: bool,
+}
+
+/// What `tissue render` writes into its directory (for `--force`).
+fn owns(name: &str) -> bool {
+    name == "tissue.gif"
+        || name.contains(".partial.")
+        || (name.starts_with("frame_") && name.ends_with(".png"))
 }
 
 /// Runs `tissue render`.
@@ -72,13 +82,13 @@ pub fn main(args: Args) -> ExitCode {
         .out
         .clone()
         .unwrap_or_else(|| args.run_dir.join("render"));
-    if let Err(e) = check_fresh_run_dir(&out) {
-        return input_error(e);
-    }
     let run = match RunTrajectory::open(&args.run_dir, "`tissue render`") {
         Ok(r) => r,
         Err(e) => return input_error(e),
     };
+    if let Err(e) = make_room(&out, args.force, owns) {
+        return input_error(e);
+    }
     let start = Instant::now();
     match render(&run, &args, &out) {
         Ok(r) => {

@@ -1,7 +1,7 @@
 //! `tissue run [SCENE]`: one scene (or its replicas) into a run directory,
 //! or a stopped run continued from its checkpoint (`--resume`).
 
-use super::{failure, fresh_out, input_error, read_or_write_error};
+use super::{failure, fresh_out, input_error, owns_run_entry, read_or_write_error};
 use crate::runner::replicas;
 use crate::runner::{run_scene, Resumable, RunOptions, Status, Summary, INTERRUPTED};
 use crate::scene::Scene;
@@ -16,7 +16,7 @@ pub struct Args {
     scene: super::SceneArgs,
     /// Continue the stopped or interrupted run in this directory from its
     /// checkpoint (no scene, --out or --set with it).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scene", "out", "set"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scene", "out", "set", "force"])]
     resume: Option<PathBuf>,
     /// Stop after this step of the run proper, with a checkpoint, to be
     /// continued with --resume (runs in pieces; status `incomplete`).
@@ -46,18 +46,26 @@ pub fn main(args: Args) -> ExitCode {
         Ok(s) => s,
         Err(e) => return input_error(e),
     };
-    let out = match fresh_out(args.scene.out, scene.model.kind.name()) {
+    // The initial states first: a bad one is bad input, before anything
+    // is written.
+    let built = match scene.run.replicas {
+        1 => Simulation::new(&scene).map(|s| Built::One(Box::new(s))),
+        _ => replicas::build(&scene).map(Built::Replicas),
+    };
+    let built = match built {
+        Ok(b) => b,
+        Err(e) => return input_error(e),
+    };
+    let (force, kind) = (args.scene.force, scene.model.kind.name());
+    let out = match fresh_out(args.scene.out, kind, force, owns_run_entry) {
         Ok(o) => o,
         Err(code) => return code,
     };
-    if scene.run.replicas > 1 {
-        return run_replicas(&scene, &out, &source);
-    }
-    let sim = match Simulation::new(&scene) {
-        Ok(sim) => sim,
-        Err(e) => return input_error(e),
+    let sim = match built {
+        Built::Replicas(sims) => return run_replicas(&scene, sims, &out, &source),
+        Built::One(sim) => sim,
     };
-    match run_scene(&scene, sim, &out, &source, options) {
+    match run_scene(&scene, *sim, &out, &source, options) {
         Ok(s) => report(&s, &out),
         Err(e) => failure(e),
     }
@@ -66,8 +74,14 @@ pub fn main(args: Args) -> ExitCode {
 /// The short human summary of a run, and its exit status: 0 complete or
 /// stopped as asked, 1 failed, 130 interrupted.
 fn report(s: &Summary, out: &Path) -> ExitCode {
+    // The console follows the summary: a model without T1s (the SPV) has
+    // no T1 count there, and none here.
+    let t1s = s
+        .counters
+        .get(tissue_models::Counter::T1Count.name())
+        .map_or(String::new(), |n| format!(", {n} T1s"));
     println!(
-        "{}: {} cells, {} steps of dt = {} in {:.2} s ({:.0} steps/s, {:.3} us per cell-step), {} T1s",
+        "{}: {} cells, {} steps of dt = {} in {:.2} s ({:.0} steps/s, {:.3} us per cell-step){t1s}",
         s.model,
         s.n_cells,
         s.steps,
@@ -75,10 +89,6 @@ fn report(s: &Summary, out: &Path) -> ExitCode {
         s.loop_seconds,
         s.steps_per_second,
         s.microseconds_per_cell_step,
-        s.counters
-            .get(tissue_models::Counter::T1Count.name())
-            .copied()
-            .unwrap_or(0)
     );
     println!(
         "end: energy per cell {:.5}, mean shape index {:.4}",
@@ -113,12 +123,19 @@ fn report(s: &Summary, out: &Path) -> ExitCode {
     }
 }
 
+/// The initial state of a run, or those of its replicas.
+enum Built {
+    One(Box<Simulation>),
+    Replicas(Vec<(Scene, Simulation)>),
+}
+
 /// `tissue run` of a scene with `run.replicas > 1`.
-fn run_replicas(scene: &Scene, out: &Path, source: &str) -> ExitCode {
-    let sims = match replicas::build(scene) {
-        Ok(s) => s,
-        Err(e) => return input_error(e),
-    };
+fn run_replicas(
+    scene: &Scene,
+    sims: Vec<(Scene, Simulation)>,
+    out: &Path,
+    source: &str,
+) -> ExitCode {
     match replicas::run_replicas(scene, sims, out, source, None) {
         Ok(failed) => {
             println!(

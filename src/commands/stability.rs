@@ -264,11 +264,19 @@ pub struct Args {
     /// "tau_delta"); all cases when absent.
     #[arg(long)]
     case: Option<String>,
+    /// Replace the output of an earlier `tissue stability` in --out.
+    #[arg(long)]
+    force: bool,
+}
+
+/// What `tissue stability` writes into its directory (for `--force`).
+fn owns(name: &str) -> bool {
+    matches!(name, "stability.json" | "stability.md" | "plots") || name.contains(".partial.")
 }
 
 /// Runs `tissue stability`.
 pub fn main(args: Args) -> ExitCode {
-    let out = match fresh_out(args.out, "stability") {
+    let out = match fresh_out(args.out, "stability", args.force, owns) {
         Ok(o) => o,
         Err(code) => return code,
     };

@@ -538,12 +538,11 @@ impl Cycling {
             "event,event_time,step,time,kind,tag,daughter_tag,x,y,axis_x,axis_y"
         )?;
         let opt = |x: Option<u64>| x.map_or(String::new(), |v| v.to_string());
-        let pair =
-            |x: Option<[f64; 2]>| x.map_or(",".to_string(), |[a, b]| format!("{a:.17e},{b:.17e}"));
+        let pair = |x: Option<[f64; 2]>| x.map_or(",".to_string(), |[a, b]| format!("{a:?},{b:?}"));
         for r in &self.log {
             writeln!(
                 out,
-                "{},{:.17e},{},{:.17e},{},{},{},{},{}",
+                "{},{:?},{},{:?},{},{},{},{},{}",
                 r.event,
                 r.event_time,
                 r.step,

@@ -23,12 +23,37 @@ pub fn check_fresh_run_dir(dir: &Path) -> std::result::Result<(), String> {
                 .unwrap_or(false));
     if empty {
         Ok(())
+    } else if !dir.is_dir() {
+        Err(format!(
+            "output directory {} is a file, not a directory; choose another --out",
+            dir.display()
+        ))
     } else {
         Err(format!(
-            "output directory {} already exists and is not empty; choose another --out",
+            "output directory {} already exists and is not empty; choose another --out (or \
+             --force to replace an earlier output of the same command)",
             dir.display()
         ))
     }
+}
+
+/// Whether `name` is an entry a run writes into its directory (for
+/// `--force`): the files and folders listed in [`crate::runner`]'s layout.
+pub fn owns_run_entry(name: &str) -> bool {
+    matches!(
+        name,
+        "scene.toml"
+            | "meta.json"
+            | "summary.json"
+            | "checkpoint.json"
+            | "final"
+            | "last_valid"
+            | "observables"
+            | "plots"
+            | "trajectory"
+            | "events.csv"
+            | "replicas"
+    ) || name.contains(".partial.")
 }
 
 /// Creates `dir` for a new run (see [`check_fresh_run_dir`]).

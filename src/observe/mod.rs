@@ -82,6 +82,9 @@ pub struct ObservablesSummary {
     /// Diffusive tail of the drift-removed MSD.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diffusion_fit: Option<Diffusion>,
+    /// Why there is no `diffusion_fit`, when there is none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diffusion_fit_note: Option<String>,
     /// Diffusive tail of the raw MSD.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diffusion_fit_raw: Option<Diffusion>,
@@ -209,7 +212,8 @@ pub fn summarise_dynamics(c: DynamicsCurves, config: &DynamicsSection, out: &mut
                     .into()
             }
             Some(bound) => format!(
-                "not reached: Q(t) = {last:.3} > 1/e at the largest lag {bound:.4e}; run longer"
+                "not reached: Q(t) = {last:.3} > 1/e at the largest lag {}; run longer",
+                crate::stats::plain(bound)
             ),
         });
     }
@@ -218,6 +222,16 @@ pub fn summarise_dynamics(c: DynamicsCurves, config: &DynamicsSection, out: &mut
         _ => None,
     };
     s.brownian_tau_alpha_d = Some(brownian_tau_d(config.overlap_b));
+    if fit.is_none() {
+        s.diffusion_fit_note =
+            Some(format!(
+            "not fitted: the fit needs 3 lags with MSD > 0 from a tenth of the largest lag with \
+             at least observe.dynamics.min_origins = {} time origins up to it ({} lags here); \
+             run longer or lower observe.dynamics.min_origins",
+            config.min_origins,
+            c.origins.iter().filter(|&&o| o >= config.min_origins).count()
+        ));
+    }
     s.diffusion_fit = fit;
     s.diffusion_fit_raw = fit_raw;
     out.alpha = local_exponent(&c.lag, &c.msd_com_removed);

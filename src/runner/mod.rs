@@ -120,9 +120,13 @@ impl Resumable {
     pub fn open(run_dir: &Path) -> Result<Self> {
         if !run_dir.is_dir() {
             bail!(
-                "{} does not exist or is not a directory: --resume takes the directory of a \
-                 stopped run",
-                run_dir.display()
+                "{} {}: --resume takes the directory of a stopped run",
+                run_dir.display(),
+                if run_dir.exists() {
+                    "is a file, not a directory"
+                } else {
+                    "does not exist"
+                }
             );
         }
         match read_summary(run_dir)?.map(|s| s.status) {

@@ -10,8 +10,10 @@ use std::path::Path;
 use thiserror::Error;
 
 mod defaults;
+mod messages;
 mod overrides;
 mod validate;
+mod warnings;
 
 use overrides::{apply_override, line_column};
 
@@ -77,6 +79,15 @@ pub enum SceneError {
         argument: String,
         /// What is wrong.
         message: String,
+    },
+    /// An error caused by a `--set` argument (the field it set, or one
+    /// whose relation to it fails).
+    #[error("{argument}: {source}")]
+    Set {
+        /// `--set KEY=VALUE` as given.
+        argument: String,
+        /// The error.
+        source: Box<SceneError>,
     },
     /// A field a running simulation cannot take a new value of.
     #[error("field `{field}` cannot change during a run: {reason}")]
@@ -484,11 +495,24 @@ impl Scene {
     }
 
     /// Parses scene text (named `source_name` in errors), applies overrides
-    /// and validates.
+    /// and validates. An error about a field an override set, or about a
+    /// relation that names it, names the `--set` argument.
     pub fn from_text(
         text: &str,
         source_name: &str,
         overrides: &[String],
+    ) -> Result<Self, SceneError> {
+        Self::from_text_as(text, source_name, overrides, "--set")
+    }
+
+    /// [`Scene::from_text`], the overrides named `label` in errors (an
+    /// empty label: errors are not wrapped, for callers that name the
+    /// override themselves, as a sweep names its point).
+    pub fn from_text_as(
+        text: &str,
+        source_name: &str,
+        overrides: &[String],
+        label: &str,
     ) -> Result<Self, SceneError> {
         let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
             let (line, column) = e
@@ -507,21 +531,46 @@ impl Scene {
         }
         let scene: Scene =
             serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+                let field = e.path().to_string();
                 SceneError::Field {
-                    source_name: source_name.to_string(),
-                    field: e.path().to_string(),
-                    message: e.inner().message().replace('\n', " "),
+                    source_name: match messages::override_of(overrides, &field) {
+                        Some(o) if !label.is_empty() => format!("{label} {o}"),
+                        _ => source_name.to_string(),
+                    },
+                    message: messages::field_message(
+                        &e.inner().message().replace('\n', " "),
+                        &field,
+                    ),
+                    field,
                 }
             })?;
-        scene.validate()?;
+        scene.validate().map_err(|e| match &e {
+            SceneError::Invalid { field, allowed, .. } => {
+                match messages::override_of(overrides, field)
+                    .or_else(|| messages::override_named_in(overrides, allowed))
+                {
+                    Some(o) if !label.is_empty() => SceneError::Set {
+                        argument: format!("{label} {o}"),
+                        source: Box::new(e),
+                    },
+                    _ => e,
+                }
+            }
+            _ => e,
+        })?;
         Ok(scene)
     }
 
     /// This scene with `argument` (`key.path=value`, as `--set` takes it)
-    /// applied, validated as a scene file is (`source_name` names it in
-    /// errors).
+    /// applied, validated as a scene file is (`source_name`, say
+    /// `scene.set`, names the argument in errors).
     pub fn with_override(&self, source_name: &str, argument: &str) -> Result<Self, SceneError> {
-        Self::from_text(&self.to_toml(), source_name, &[argument.to_string()])
+        Self::from_text_as(
+            &self.to_toml(),
+            "the scene",
+            &[argument.to_string()],
+            source_name,
+        )
     }
 
     /// This scene without the field or table `key` (a dotted path), which

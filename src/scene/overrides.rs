@@ -28,6 +28,14 @@ pub(super) fn apply_override(table: &mut toml::Table, argument: &str) -> Result<
             "the key must be a dotted path of names, for example model.s0",
         ));
     }
+    if raw.trim().parse::<f64>().is_ok_and(|x| x.is_infinite())
+        && !raw.trim().trim_start_matches(['+', '-']).starts_with("inf")
+    {
+        return Err(fail(&format!(
+            "{} is beyond the largest number (about 1.8e308)",
+            raw.trim()
+        )));
+    }
     let value = match format!("v = {}", raw.trim()).parse::<toml::Table>() {
         Ok(mut t) => t
             .remove("v")

@@ -22,6 +22,11 @@ pub mod theory;
 pub mod transient;
 
 use super::{fresh_out, input_error, report_table};
+
+/// What `tissue accuracy` writes into its directory (for `--force`).
+fn owns(name: &str) -> bool {
+    matches!(name, "accuracy.json" | "accuracy.md" | "plots") || name.contains(".partial.")
+}
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::scene::{Integrator, Scene};
 use anyhow::Result;
@@ -216,7 +221,7 @@ pub fn main(args: Args) -> ExitCode {
                 "--horizon {horizon} is not allowed: must be a finite number > 0"
             ));
         }
-        let out = match fresh_out(args.scene.out, "accuracy") {
+        let out = match fresh_out(args.scene.out, "accuracy", args.scene.force, owns) {
             Ok(o) => o,
             Err(code) => return code,
         };
@@ -243,7 +248,7 @@ pub fn main(args: Args) -> ExitCode {
         Ok(c) => c,
         Err(e) => return input_error(e),
     };
-    let out = match fresh_out(args.scene.out, "accuracy") {
+    let out = match fresh_out(args.scene.out, "accuracy", args.scene.force, owns) {
         Ok(o) => o,
         Err(code) => return code,
     };

@@ -44,6 +44,11 @@ pub use realise::{realise, Realisation};
 use write::write_field;
 
 use super::{fresh_out, input_error, report_table};
+
+/// What `tissue events` writes into its directory (for `--force`).
+fn owns(name: &str) -> bool {
+    matches!(name, "summary.json" | "mitosis" | "apoptosis" | "plots") || name.contains(".partial.")
+}
 use crate::cycling::SingleKind;
 use crate::io::run_dir::{create_run_dir, write_json};
 use crate::scene::Scene;
@@ -295,7 +300,7 @@ pub fn main(args: Args) -> ExitCode {
             "{e} (the events of `tissue events` are cell-cycling events)"
         ));
     }
-    let out = match fresh_out(args.scene.out, "events") {
+    let out = match fresh_out(args.scene.out, "events", args.scene.force, owns) {
         Ok(o) => o,
         Err(code) => return code,
     };

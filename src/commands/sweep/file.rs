@@ -230,6 +230,23 @@ impl Sweep {
         }
         // The base and fixed overrides must be a valid scene themselves.
         Scene::from_text(base_text, source, &file.set).map_err(|e| e.to_string())?;
+        // A key on two axes, or on an axis and in `set`, has no one value
+        // per point.
+        for (i, axis) in file.axis.iter().enumerate() {
+            if file.axis[..i].iter().any(|a| a.key == axis.key) {
+                return Err(format!(
+                    "axis {} appears twice: each key may be one axis (zip two axes with zip = \"NAME\" to vary them together)",
+                    axis.key
+                ));
+            }
+            let fixed = |o: &String| o.split_once('=').is_some_and(|(k, _)| k.trim() == axis.key);
+            if file.set.iter().any(fixed) {
+                return Err(format!(
+                    "{} is both an axis and in set: remove it from one of them",
+                    axis.key
+                ));
+            }
+        }
         // Groups: an unzipped axis alone, zipped axes together, in the
         // order of their first axis.
         let mut groups: Vec<(Option<String>, Vec<AxisValues>)> = Vec::new();
@@ -287,7 +304,7 @@ impl Sweep {
                         .collect::<Vec<_>>()
                         .join(", ")
                 };
-                let mut scene = Scene::from_text(base_text, source, &overrides)
+                let mut scene = Scene::from_text_as(base_text, source, &overrides, "")
                     .map_err(|e| format!("point {index} ({}): {e}", what()))?;
                 scene.seed = replica_seed(scene.seed, replica);
                 let mut name = format!("{index:04}");

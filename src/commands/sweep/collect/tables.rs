@@ -105,10 +105,14 @@ pub(super) const RUN_COLUMNS: &[Column<RunRow>] = &[
     },
 ];
 
-/// `mean,se`, or two empty cells.
+/// `mean,se`, or two empty cells; the standard error is empty below two
+/// replicas (one value has none).
 pub(super) fn mean_se_cells(x: &Option<MeanSe>) -> String {
-    x.as_ref()
-        .map_or(",".to_string(), |m| format!("{},{}", m.mean, m.se))
+    match x {
+        None => ",".to_string(),
+        Some(m) if m.n < 2 => format!("{},", m.mean),
+        Some(m) => format!("{},{}", m.mean, m.se),
+    }
 }
 
 /// `points.csv`'s columns after the axes.
