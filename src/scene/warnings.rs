@@ -65,16 +65,28 @@ impl Scene {
         keys(&table, "", &mut written);
         let kind = self.model.kind;
         let mut out = Vec::new();
+        // One line per reason, naming every key it covers.
+        let mut idle: Vec<(&str, Vec<String>)> = Vec::new();
         for key in &written {
             if let Some((_, who, _)) = ONLY_FOR
                 .iter()
                 .find(|(k, _, applies)| key.starts_with(k) && !applies(kind))
             {
-                out.push(format!(
-                    "`{key}` does nothing in a {} run: it is read by {who}",
-                    kind.name()
-                ));
+                match idle.iter_mut().find(|(w, _)| w == who) {
+                    Some((_, keys)) => keys.push(format!("`{key}`")),
+                    None => idle.push((who, vec![format!("`{key}`")])),
+                }
             }
+        }
+        for (who, keys) in idle {
+            out.push(format!(
+                "{} {} nothing in a {} run: read by {who}",
+                keys.join(", "),
+                if keys.len() == 1 { "does" } else { "do" },
+                kind.name()
+            ));
+        }
+        for key in &written {
             if kind == ModelKind::Tvm && key == "model.dr" {
                 out.push(
                     "`model.dr` does nothing in a tvm run: the thermal vertex model has no \
@@ -108,7 +120,7 @@ mod tests {
         let w = s.warnings(DEFAULT_SCENE, &o);
         assert!(
             w.iter()
-                .any(|l| l.starts_with("`t1.threshold` does nothing in a spv run")),
+                .any(|l| l.starts_with("`t1.interval`, `t1.lambda`, `t1.threshold` do nothing in a spv run: read by the vertex models")),
             "{w:?}"
         );
         assert!(
