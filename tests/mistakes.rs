@@ -120,6 +120,14 @@ fn each_mistake_gets_its_message() {
             &["sweep", "plan", "DIR/twice.toml"],
             "axis model.s0 appears twice",
         ),
+        (
+            &["sweep", "slurm", "DIR/twice.toml", "--out", "DIR/sw", "--mem", "lots"],
+            "--mem lots is not allowed: must be a size as sbatch takes it",
+        ),
+        (
+            &["sweep", "slurm", "DIR/twice.toml", "--out", "DIR/sw", "--sbatch-line", "mem=4G"],
+            "--sbatch-line \"mem=4G\" is not allowed: must be one sbatch option on one line",
+        ),
     ];
     let mut failures = Vec::new();
     for (args, needle) in cases {

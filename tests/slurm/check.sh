@@ -63,7 +63,7 @@ JobAcctGatherType=jobacct_gather/none
 AccountingStorageType=accounting_storage/none
 MpiDefault=none
 ReturnToService=2
-NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=1024 State=UNKNOWN
 PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
 
@@ -77,10 +77,18 @@ sinfo -h -o '%P %T %c' || { cat "$root"/log/*.log; exit 1; }
 
 sweep="$here/sweep.toml"
 out="$root/sweep/out"
-submit=$("$tissue" sweep slurm "$sweep" --out "$out" --partition test --max-parallel "$cpus")
+# The options most clusters require, written into the script and taken by
+# this cluster's sbatch (no accounting here: the account and the QOS are
+# recorded, not enforced).
+submit=$("$tissue" sweep slurm "$sweep" --out "$out" --partition test --max-parallel "$cpus" \
+  --mem 100M --account tissuetest --qos normal --sbatch-line=--comment=tissue-check)
+for line in "--mem=100M" "--account=tissuetest" "--qos=normal" "--comment=tissue-check"; do
+  grep -qx -- "#SBATCH $line" "$out/submit.sbatch" || { echo "no #SBATCH $line"; exit 1; }
+done
 echo "$submit"
 job=$(${submit/sbatch/sbatch --parsable})
 echo "submitted job array $job"
+scontrol show job "$job" | grep -q "Comment=tissue-check" || { echo "the extra line did not reach Slurm"; exit 1; }
 # Bounded wait: the array leaves the queue, or the test fails.
 for _ in $(seq 300); do
   if [ -z "$(squeue -h -j "$job" 2>/dev/null)" ]; then break; fi

@@ -69,6 +69,19 @@ enum Action {
         /// Slurm partition (default: the cluster's).
         #[arg(long)]
         partition: Option<String>,
+        /// Memory per task, as sbatch takes it (500M, 4G).
+        #[arg(long)]
+        mem: Option<String>,
+        /// Slurm account to charge.
+        #[arg(long)]
+        account: Option<String>,
+        /// Slurm quality of service.
+        #[arg(long)]
+        qos: Option<String>,
+        /// Another sbatch option for the script, written as `#SBATCH LINE`
+        /// (repeatable), for example --sbatch-line=--constraint=avx512.
+        #[arg(long = "sbatch-line", value_name = "LINE", allow_hyphen_values = true)]
+        sbatch_line: Vec<String>,
         /// Time limit of a task: the costliest point's estimate times this.
         #[arg(long, default_value_t = 3.0)]
         time_margin: f64,
@@ -112,6 +125,10 @@ pub fn main(args: Args) -> ExitCode {
             sweep,
             out,
             partition,
+            mem,
+            account,
+            qos,
+            sbatch_line,
             time_margin,
             max_parallel,
             calibrate,
@@ -120,6 +137,10 @@ pub fn main(args: Args) -> ExitCode {
             &out,
             slurm::Job {
                 partition,
+                mem,
+                account,
+                qos,
+                extra: sbatch_line,
                 time_margin,
                 max_parallel,
                 longest: 0.0,
@@ -236,6 +257,9 @@ fn slurm(sweep: &Path, out: &Path, mut job: slurm::Job, calibrate: f64) -> ExitC
     }
     if job.max_parallel == 0 {
         return input_error("--max-parallel 0 is not allowed: at least 1");
+    }
+    if let Err(e) = job.check() {
+        return input_error(e);
     }
     let s = match Sweep::from_file(sweep) {
         Ok(s) => s,

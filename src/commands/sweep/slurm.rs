@@ -13,12 +13,65 @@ use std::path::{Path, PathBuf};
 pub struct Job {
     /// `--partition`, when given.
     pub partition: Option<String>,
+    /// `--mem` per task (`500M`, `4G`), when given.
+    pub mem: Option<String>,
+    /// `--account`, when given.
+    pub account: Option<String>,
+    /// `--qos`, when given.
+    pub qos: Option<String>,
+    /// Further `#SBATCH` lines, each an sbatch option (`--constraint=avx512`).
+    pub extra: Vec<String>,
     /// Time limit = the costliest point's estimate times this.
     pub time_margin: f64,
     /// Tasks at once (`%M`).
     pub max_parallel: usize,
     /// The costliest point's estimated seconds (`super::cost`).
     pub longest: f64,
+}
+
+impl Job {
+    /// The job's options checked: each a single word (no space or line
+    /// break, which would break the script), `mem` a size as sbatch takes
+    /// it (a whole number with an optional K, M, G or T), every extra line
+    /// an option (`--name=value` or `-x value`). The message names the
+    /// option, the value and what is allowed.
+    pub fn check(&self) -> Result<(), String> {
+        for (option, value) in [
+            ("--partition", &self.partition),
+            ("--mem", &self.mem),
+            ("--account", &self.account),
+            ("--qos", &self.qos),
+        ] {
+            if let Some(v) = value {
+                if v.is_empty() || v.chars().any(|c| c.is_whitespace() || c == '#') {
+                    return Err(format!(
+                        "{option} {v:?} is not allowed: must be one word (no spaces, line breaks or #)"
+                    ));
+                }
+            }
+        }
+        if let Some(m) = &self.mem {
+            let digits = m.trim_end_matches(['K', 'M', 'G', 'T', 'k', 'm', 'g', 't']);
+            if digits.is_empty()
+                || !digits.chars().all(|c| c.is_ascii_digit())
+                || m.len() - digits.len() > 1
+            {
+                return Err(format!(
+                    "--mem {m} is not allowed: must be a size as sbatch takes it, a whole number \
+                     of megabytes with an optional unit K, M, G or T (500M, 4G)"
+                ));
+            }
+        }
+        for line in &self.extra {
+            if !line.starts_with('-') || line.contains(['\n', '\r']) {
+                return Err(format!(
+                    "--sbatch-line {line:?} is not allowed: must be one sbatch option on one line, \
+                     such as --constraint=avx512 (it is written as #SBATCH LINE)"
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The shortest time limit written (seconds): start-up and output of a
@@ -46,8 +99,18 @@ pub fn write(sweep_file: &Path, out: &Path, sweep: &Sweep, job: &Job) -> Result<
         "#SBATCH --output={0}/slurm/%A_%a.out\n#SBATCH --error={0}/slurm/%A_%a.err\n",
         out_abs.display()
     ));
-    if let Some(p) = &job.partition {
-        s.push_str(&format!("#SBATCH --partition={p}\n"));
+    for (option, value) in [
+        ("partition", &job.partition),
+        ("mem", &job.mem),
+        ("account", &job.account),
+        ("qos", &job.qos),
+    ] {
+        if let Some(v) = value {
+            s.push_str(&format!("#SBATCH --{option}={v}\n"));
+        }
+    }
+    for line in &job.extra {
+        s.push_str(&format!("#SBATCH {line}\n"));
     }
     s.push_str(&format!(
         "# {n} points; the costliest is estimated at {} (x {} margin).\n\
