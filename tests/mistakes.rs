@@ -210,3 +210,45 @@ fn check_takes_the_embedded_scene_and_prints_it() {
     assert!(out.lines().any(|l| l == "model.kind = \"avm\""), "{out}");
     assert!(out.contains("ok: avm with 300 cells"));
 }
+
+/// `sweep run` prints a line per finished point and `sweep status` counts
+/// the points by state from the files.
+#[test]
+fn a_sweep_says_how_far_it_is() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let base = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/avm.toml");
+    std::fs::write(
+        dir.join("sw.toml"),
+        format!(
+            "base = \"{base}\"\nreplicas = 2\nset = [\"model.n_cells=64\", \"run.duration=2\", \
+             \"run.relax=0.5\", \"observe.dynamics.max_lag=1\"]\n[[axis]]\nkey = \"model.v0\"\nvalues = [0.05, 0.1]\n"
+        ),
+    )
+    .unwrap();
+    let sw = dir.join("sw").display().to_string();
+    let file = dir.join("sw.toml").display().to_string();
+    let o = tissue(&["sweep", "run", &file, "--out", &sw, "--jobs", "1"]);
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = out.lines().filter(|l| l.starts_with("point ")).collect();
+    assert_eq!(lines.len(), 4, "{out}");
+    assert!(
+        lines[3].contains("complete in") && lines[3].contains("4 of 4 done"),
+        "{out}"
+    );
+    std::fs::remove_dir_all(
+        dir.join("sw/points")
+            .read_dir()
+            .unwrap()
+            .last()
+            .unwrap()
+            .unwrap()
+            .path(),
+    )
+    .unwrap();
+    let o = tissue(&["sweep", "status", &sw]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.starts_with("4 points: 3 complete, 0 failed, 0 interrupted, 0 started (running, or killed), 1 pending"), "{out}");
+    assert!(out.contains("the rest: about"), "{out}");
+}

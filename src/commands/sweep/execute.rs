@@ -36,6 +36,23 @@ pub struct Manifest {
     pub points: Vec<Entry>,
 }
 
+impl Manifest {
+    /// The `manifest.json` of the sweep directory `dir`, whatever sweep made
+    /// it; the error names the directory or the file.
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join("manifest.json");
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "{} is not a sweep directory (no manifest.json; tissue sweep run or sweep slurm \
+                 makes one)",
+                dir.display()
+            )
+        })?;
+        serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a sweep manifest", path.display()))
+    }
+}
+
 /// A point and its state.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Entry {
@@ -317,6 +334,8 @@ pub fn run_all(dir: &Path, manifest: Manifest, workers: Workers, retry: bool) ->
     }
     let skipped = manifest.points.len() - todo.len();
     let bar = count_bar(todo.len() as u64, "points");
+    let started = std::time::Instant::now();
+    let finished = AtomicUsize::new(0);
     let next = AtomicUsize::new(0);
     let errors: Mutex<Vec<anyhow::Error>> = Mutex::new(Vec::new());
     let jobs = match workers {
@@ -359,9 +378,27 @@ pub fn run_all(dir: &Path, manifest: Manifest, workers: Workers, retry: bool) ->
                 }
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(p) = todo.get(k) else { break };
+                let t = std::time::Instant::now();
                 if let Err(e) = run(p) {
                     errors.lock().unwrap_or_else(|e| e.into_inner()).push(e);
                 }
+                let done = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                // A line per finished point, with the time the rest should
+                // take at the pace so far.
+                let status = status_of(&point_dir(dir, p))
+                    .map_or("?".into(), |s| format!("{:?}", s.0).to_lowercase());
+                let left = todo.len() - done;
+                let eta = started.elapsed().as_secs_f64() / done as f64 * left as f64;
+                bar.suspend(|| {
+                    println!(
+                        "point {} ({}): {status} in {} s; {done} of {} done, about {} s left",
+                        p.index,
+                        p.name,
+                        crate::stats::plain(t.elapsed().as_secs_f64()),
+                        todo.len(),
+                        crate::stats::plain(eta)
+                    )
+                });
                 bar.inc(1);
             });
         }

@@ -9,6 +9,7 @@ mod cost;
 mod execute;
 mod file;
 mod slurm;
+mod status;
 
 use super::{failure, input_error, read_or_write_error};
 use cost::Source;
@@ -98,6 +99,12 @@ enum Action {
         /// Sweep directory.
         dir: PathBuf,
     },
+    /// How far a sweep directory is: points complete, failed, interrupted,
+    /// started, pending, and the time the rest should take.
+    Status {
+        /// Sweep directory.
+        dir: PathBuf,
+    },
 }
 
 /// `h:mm:ss` of `seconds`.
@@ -148,6 +155,13 @@ pub fn main(args: Args) -> ExitCode {
             calibrate,
         ),
         Action::Collect { dir } => collect_dir(&dir),
+        Action::Status { dir } => match status::counts(&dir) {
+            Ok(c) => {
+                print!("{}", status::report(&c));
+                ExitCode::SUCCESS
+            }
+            Err(e) => read_or_write_error(e),
+        },
     }
 }
 

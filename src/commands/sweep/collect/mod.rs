@@ -17,7 +17,7 @@ mod tables;
 
 use super::execute::Manifest;
 use crate::io::run_dir::{write_atomic, write_json};
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use collapse::collapse;
 use figures::{write_collapse, write_families, write_maps};
 use rows::{point_rows, read_run, RunRow};
@@ -28,15 +28,7 @@ use tables::{csv, POINT_COLUMNS, RUN_COLUMNS, RUN_LEAD};
 /// Writes the tables and figures of the sweep in `dir`; returns a short
 /// report.
 pub fn collect(dir: &Path) -> Result<String> {
-    let path = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!(
-            "{} is not a sweep directory (no manifest.json)",
-            dir.display()
-        )
-    })?;
-    let m: Manifest = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a sweep manifest", path.display()))?;
+    let m = Manifest::read(dir)?;
     if m.points.is_empty() {
         bail!("{}: the sweep has no points", dir.display());
     }
