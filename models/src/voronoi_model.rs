@@ -225,6 +225,20 @@ impl VoronoiModel {
         Ok(model)
     }
 
+    /// The model with its cells tagged `tags` (in cell order) instead of
+    /// `0..N`: a state read back from a run's `final/`.
+    pub fn with_tags(mut self, tags: Vec<u64>) -> Result<Self, MeshError> {
+        if tags.len() != self.tags.len() {
+            return Err(MeshError::Topology(format!(
+                "{} tags for {} cells",
+                tags.len(),
+                self.tags.len()
+            )));
+        }
+        self.tags = tags;
+        Ok(self)
+    }
+
     /// Rebuilds the triangulation of the current centres (the rescue of
     /// the flip repair, counted as `delaunay_rebuilds`).
     fn rebuild(&mut self) -> Result<(), MeshError> {

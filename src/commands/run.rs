@@ -22,10 +22,18 @@ pub struct Args {
     /// continued with --resume (runs in pieces; status `incomplete`).
     #[arg(long, value_name = "STEP")]
     stop_after: Option<u64>,
+    /// Start from the final state of the run in this directory (the same as
+    /// --set run.initial=RUN_DIR).
+    #[arg(long, value_name = "RUN_DIR", conflicts_with = "resume")]
+    from: Option<PathBuf>,
 }
 
 /// Runs `tissue run`.
-pub fn main(args: Args) -> ExitCode {
+pub fn main(mut args: Args) -> ExitCode {
+    if let Some(dir) = &args.from {
+        let dir = dir.display().to_string();
+        args.scene.set.push(format!("run.initial={dir:?}"));
+    }
     let options = RunOptions {
         threads: None,
         stop_after: args.stop_after,

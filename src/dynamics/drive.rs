@@ -37,7 +37,18 @@ pub struct ActiveDrive {
 impl ActiveDrive {
     /// Polarities uniform on the circle, drawn per cell tag.
     pub fn new(v0: f64, dr: f64, seed: u64, tags: &[u64]) -> Self {
-        let polarity: Vec<Vec2> = tags.iter().map(|&t| initial_polarity(seed, t)).collect();
+        let polarity = tags.iter().map(|&t| initial_polarity(seed, t)).collect();
+        Self::with_polarity(v0, dr, seed, polarity)
+    }
+
+    /// Polarities at the angles `angles` (radians, cell order), as a saved
+    /// state holds them.
+    pub fn from_angles(v0: f64, dr: f64, seed: u64, angles: &[f64]) -> Self {
+        let polarity = angles.iter().map(|a| Vec2::new(a.cos(), a.sin())).collect();
+        Self::with_polarity(v0, dr, seed, polarity)
+    }
+
+    fn with_polarity(v0: f64, dr: f64, seed: u64, polarity: Vec<Vec2>) -> Self {
         let propulsion = polarity.iter().map(|n| n * v0).collect();
         Self {
             v0,

@@ -64,31 +64,50 @@ pub fn initial_model(scene: &Scene) -> Result<Model, SceneError> {
         mesh = voronoi(&centres)?;
     }
     let model: Model = match m.kind {
-        ModelKind::Avm | ModelKind::Tvm => {
-            let motility = match m.motility {
-                MotilityRule::Centroid => Motility::Centroid,
-                MotilityRule::VertexMean => Motility::VertexMean,
-            };
-            let t1 = T1Protocol {
-                threshold: scene.t1.threshold,
-                lambda: scene.t1.lambda,
-            };
-            let shape = ShapeParams { ka: m.ka, kp: m.kp };
-            VertexModel::new(mesh, shape, m.a0, m.s0 * m.a0.sqrt(), motility, t1).into()
-        }
+        ModelKind::Avm | ModelKind::Tvm => vertex_model(scene, mesh),
         ModelKind::Spv => {
-            let shape = ShapeParams { ka: m.ka, kp: m.kp };
-            VoronoiModel::new(
-                bx,
-                &centres,
-                shape,
-                [m.a0, m.s0 * m.a0.sqrt()],
-                scene.division_distance() * m.a0.sqrt(),
-            )
-            .map_err(|e| bad_start(e.to_string()))?
-            .into()
+            voronoi_model(scene, bx, &centres, None).map_err(|e| bad_start(e.to_string()))?
         }
     };
     model.sanity_check().map_err(|e| bad_start(e.to_string()))?;
     Ok(model)
+}
+
+/// The vertex model of `scene` on `mesh` (uniform targets, the scene's
+/// moduli, motility rule and T1 protocol).
+pub fn vertex_model(scene: &Scene, mesh: VertexMesh) -> Model {
+    let m = &scene.model;
+    let motility = match m.motility {
+        MotilityRule::Centroid => Motility::Centroid,
+        MotilityRule::VertexMean => Motility::VertexMean,
+    };
+    let t1 = T1Protocol {
+        threshold: scene.t1.threshold,
+        lambda: scene.t1.lambda,
+    };
+    let shape = ShapeParams { ka: m.ka, kp: m.kp };
+    VertexModel::new(mesh, shape, m.a0, m.s0 * m.a0.sqrt(), motility, t1).into()
+}
+
+/// The Voronoi model of `scene` on the centres `centres` in `bx`, its
+/// cells tagged `tags` (default `0..N`).
+pub fn voronoi_model(
+    scene: &Scene,
+    bx: PeriodicBox,
+    centres: &[Vec2],
+    tags: Option<Vec<u64>>,
+) -> Result<Model, tissue_models::MeshError> {
+    let m = &scene.model;
+    let shape = ShapeParams { ka: m.ka, kp: m.kp };
+    let model = VoronoiModel::new(
+        bx,
+        centres,
+        shape,
+        [m.a0, m.s0 * m.a0.sqrt()],
+        scene.division_distance() * m.a0.sqrt(),
+    )?;
+    match tags {
+        Some(t) => model.with_tags(t).map(Into::into),
+        None => Ok(model.into()),
+    }
 }

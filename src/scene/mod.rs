@@ -466,6 +466,13 @@ pub struct RunSection {
     /// uses `seed`, the others seeds derived from it.
     #[serde(default = "defaults::replicas")]
     pub replicas: u32,
+    /// A run directory whose `final/` state the run starts from (cells,
+    /// vertices or centres, tags, polarity) instead of a random tissue of
+    /// the seed; a path relative to the working directory. Its model family
+    /// (vertex or Voronoi), box and cell count must be this scene's;
+    /// `run.relax` still applies (0: start from exactly that state).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial: Option<String>,
 }
 
 macro_rules! section_default {

@@ -15,6 +15,7 @@
 //! parameters and that state. Scratch arrays hold nothing between steps.
 
 mod change;
+mod initial;
 mod step;
 
 use crate::cycling::Cycling;
@@ -337,15 +338,21 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Builds the initial state. Fails (as a scene error naming `seed` and
+    /// Builds the initial state: a random tissue of the seed, or the saved
+    /// state `run.initial` names. Fails (as a scene error naming `seed` and
     /// `model.n_cells`) when the random tissue is not a valid mesh, which can
-    /// happen for very small N.
+    /// happen for very small N, or (naming `run.initial`) when the saved
+    /// state does not fit the scene.
     pub fn new(scene: &Scene) -> Result<Self, SceneError> {
-        let model = initial_model(scene)?;
+        let (model, saved_polarity) = match &scene.run.initial {
+            Some(dir) => initial::saved_state(scene, dir)?,
+            None => (initial_model(scene)?, None),
+        };
         let m = &scene.model;
-        let drive = m
-            .has_polarity()
-            .then(|| ActiveDrive::new(m.v0, m.dr, scene.seed, model.cell_tags()));
+        let drive = m.has_polarity().then(|| match &saved_polarity {
+            Some(angles) => ActiveDrive::from_angles(m.v0, m.dr, scene.seed, angles),
+            None => ActiveDrive::new(m.v0, m.dr, scene.seed, model.cell_tags()),
+        });
         let cycling = scene
             .cycling
             .as_ref()

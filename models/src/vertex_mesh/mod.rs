@@ -27,6 +27,7 @@ pub mod t1;
 pub mod untangle;
 
 use crate::delaunay::{DelaunayError, PeriodicDelaunay};
+use crate::error::MeshError;
 use crate::polygon;
 use crate::{PeriodicBox, Vec2};
 
@@ -102,6 +103,71 @@ impl VertexMesh {
             cell_len,
             stride,
             cell_tags: (0..n as u64).collect(),
+            vertex_slots: Vec::new(),
+        };
+        mesh.rebuild_vertex_slots();
+        Ok(mesh)
+    }
+
+    /// The mesh of saved arrays (a run's `final/`): vertex `positions`,
+    /// each cell's vertices counter-clockwise (`cells[a]`), its `tags`.
+    /// Numbering is kept as given. The combinatorics are derived (each
+    /// vertex's three cells and three neighbours) and refused, naming what
+    /// does not hold, when they are not those of a vertex mesh; the caller
+    /// runs the full [`VertexMesh::sanity_check`] on the result.
+    pub fn from_polygons(
+        periodic_box: PeriodicBox,
+        positions: Vec<Vec2>,
+        cells: &[&[u64]],
+        tags: Vec<u64>,
+    ) -> Result<Self, MeshError> {
+        let (nv, n) = (positions.len(), cells.len());
+        let bad = |why: String| MeshError::Topology(why);
+        if tags.len() != n {
+            return Err(bad(format!("{} tags for {n} cells", tags.len())));
+        }
+        let stride = cells.iter().map(|c| c.len()).max().unwrap_or(3) + 2;
+        let mut cell_vertices = vec![u32::MAX; n * stride];
+        let mut cell_len = Vec::with_capacity(n);
+        let mut vertex_cells: Vec<Vec<u32>> = vec![Vec::new(); nv];
+        let mut vertex_neighbours: Vec<Vec<u32>> = vec![Vec::new(); nv];
+        for (a, c) in cells.iter().enumerate() {
+            if c.len() < 3 {
+                return Err(bad(format!("cell {a} has {} vertices", c.len())));
+            }
+            for (k, &v) in c.iter().enumerate() {
+                if v as usize >= nv {
+                    return Err(bad(format!("cell {a} names vertex {v} of {nv}")));
+                }
+                cell_vertices[a * stride + k] = v as u32;
+                vertex_cells[v as usize].push(a as u32);
+                let next = c[(k + 1) % c.len()] as u32;
+                for (from, to) in [(v as u32, next), (next, v as u32)] {
+                    let list = &mut vertex_neighbours[from as usize];
+                    if !list.contains(&to) {
+                        list.push(to);
+                    }
+                }
+            }
+            cell_len.push(c.len() as u32);
+        }
+        let three = |v: usize, list: &[u32], what: &str| -> Result<[u32; 3], MeshError> {
+            <[u32; 3]>::try_from(list)
+                .map_err(|_| bad(format!("vertex {v} has {} {what}, not 3", list.len())))
+        };
+        let mut mesh = Self {
+            periodic_box,
+            vertex_cells: (0..nv)
+                .map(|v| three(v, &vertex_cells[v], "cells"))
+                .collect::<Result<_, _>>()?,
+            vertex_neighbours: (0..nv)
+                .map(|v| three(v, &vertex_neighbours[v], "neighbours"))
+                .collect::<Result<_, _>>()?,
+            positions,
+            cell_vertices,
+            cell_len,
+            stride,
+            cell_tags: tags,
             vertex_slots: Vec::new(),
         };
         mesh.rebuild_vertex_slots();
