@@ -31,8 +31,8 @@ def cli(binary, *args, check=True):
 
 
 def small(kind="avm", **extra):
-    """A small scene of `kind`: 100 cells, 40 time units, observers
-    sampling every 0.5 (short runs, full pipeline)."""
+    """A small scene of `kind`: 100 cells, 40 time units, lags up to 20
+    (short runs, full pipeline)."""
     base = {
         "avm": "configs/avm.toml",
         "avm-cycling": "configs/avm-cycling.toml",
@@ -43,6 +43,7 @@ def small(kind="avm", **extra):
         "model.n_cells": 100,
         "run.duration": 40.0,
         "run.relax": 5.0,
+        "observe.dynamics.max_lag": 20.0,
     }
     settings.update(extra)
     return tissue.Scene.from_file(ROOT / base, settings)

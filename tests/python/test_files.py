@@ -134,6 +134,19 @@ def test_bad_scene_values_are_refused_with_the_command_lines_message(settings, m
     assert scene.to_toml() == before, "a refused value leaves the scene as it was"
 
 
+def test_settings_that_do_nothing_are_python_warnings():
+    with pytest.warns(UserWarning, match="do nothing in a spv run: read by the vertex models"):
+        tissue.Scene.default({"model.kind": "spv"})
+    with pytest.warns(UserWarning, match="max_lag = 6000 is not below run.duration = 50"):
+        scene = tissue.Scene.default({"run.duration": 50})
+    import pickle
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert pickle.loads(pickle.dumps(scene)) == scene
+
+
 def test_other_bad_scenes():
     with pytest.raises(tissue.SceneError, match="cannot read scene file"):
         tissue.Scene.from_file("no/such/scene.toml")

@@ -29,6 +29,21 @@ impl Scene {
     }
 }
 
+/// Says, as Python `UserWarning`s, what `text` with `overrides` sets that
+/// `scene` will not use (the command line's `warning:` lines).
+fn warn(py: Python<'_>, scene: &CoreScene, text: &str, overrides: &[String]) -> PyResult<()> {
+    for w in scene.warnings(text, overrides) {
+        let message = std::ffi::CString::new(w).unwrap_or_default();
+        PyErr::warn(
+            py,
+            &py.get_type::<pyo3::exceptions::PyUserWarning>(),
+            &message,
+            1,
+        )?;
+    }
+    Ok(())
+}
+
 /// `--set` arguments of a dict of `key: value`.
 fn overrides(set: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
     let mut out = Vec::new();
@@ -44,17 +59,25 @@ impl Scene {
     /// values, as `--set KEY=VALUE`) applied.
     #[staticmethod]
     #[pyo3(signature = (path, set = None))]
-    fn from_file(path: PathBuf, set: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let scene = CoreScene::from_file(&path, &overrides(set)?).map_err(scene_error)?;
+    fn from_file(py: Python<'_>, path: PathBuf, set: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let o = overrides(set)?;
+        let scene = CoreScene::from_file(&path, &o).map_err(scene_error)?;
+        warn(
+            py,
+            &scene,
+            &std::fs::read_to_string(&path).unwrap_or_default(),
+            &o,
+        )?;
         Ok(Self::of(scene, &path.display().to_string()))
     }
 
     /// The scene written in `text` (TOML), with `set` applied.
     #[staticmethod]
     #[pyo3(signature = (text, set = None))]
-    fn from_toml(text: &str, set: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let scene =
-            CoreScene::from_text(text, "scene text", &overrides(set)?).map_err(scene_error)?;
+    fn from_toml(py: Python<'_>, text: &str, set: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let o = overrides(set)?;
+        let scene = CoreScene::from_text(text, "scene text", &o).map_err(scene_error)?;
+        warn(py, &scene, text, &o)?;
         Ok(Self::of(scene, "scene text"))
     }
 
@@ -62,10 +85,11 @@ impl Scene {
     /// `set` applied.
     #[staticmethod]
     #[pyo3(signature = (set = None))]
-    fn default(set: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn default(py: Python<'_>, set: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let name = "embedded default scene";
-        let scene =
-            CoreScene::from_text(DEFAULT_SCENE, name, &overrides(set)?).map_err(scene_error)?;
+        let o = overrides(set)?;
+        let scene = CoreScene::from_text(DEFAULT_SCENE, name, &o).map_err(scene_error)?;
+        warn(py, &scene, DEFAULT_SCENE, &o)?;
         Ok(Self::of(scene, name))
     }
 
@@ -132,10 +156,18 @@ impl Scene {
         self.to_toml() == other.to_toml()
     }
 
+    /// A scene's own resolved TOML read back (what pickling uses; no
+    /// warnings: every field of a resolved scene is written out).
+    #[staticmethod]
+    fn _from_resolved(text: &str) -> PyResult<Self> {
+        let scene = CoreScene::from_text(text, "scene text", &[]).map_err(scene_error)?;
+        Ok(Self::of(scene, "scene text"))
+    }
+
     /// Pickles as its TOML.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
-        let from_toml = py.get_type::<Self>().getattr("from_toml")?;
+        let from_toml = py.get_type::<Self>().getattr("_from_resolved")?;
         PyTuple::new(
             py,
             [
