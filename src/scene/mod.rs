@@ -15,6 +15,7 @@ mod overrides;
 mod validate;
 mod warnings;
 
+pub use overrides::override_argument;
 use overrides::{apply_override, line_column};
 
 /// The default scene (`configs/avm.toml`), embedded so that `tissue run`
@@ -648,6 +649,27 @@ impl Scene {
 
 #[cfg(test)]
 mod tests {
+    /// An override written by `override_argument` reads back as the
+    /// value it was made of: a string stays a string, a table a table.
+    #[test]
+    fn override_arguments_read_back_as_their_values() {
+        let table: toml::Table = "tau_delta = 30.0\ntracer_fraction = 0.2".parse().unwrap();
+        let o = [
+            override_argument("model.kind", &toml::Value::String("spv".into())),
+            override_argument("cycling", &toml::Value::Table(table)),
+            override_argument("model.s0", &toml::Value::Float(3.9)),
+            override_argument("run.max_move", &toml::Value::Float(0.01)),
+        ];
+        assert_eq!(o[0], "model.kind=\"spv\"");
+        let s = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
+        assert_eq!((s.model.kind, s.model.s0), (ModelKind::Spv, 3.9));
+        let c = s.cycling.unwrap();
+        assert_eq!((c.tau_delta, c.tracer_fraction), (30.0, 0.2));
+        let text = override_argument("seed", &toml::Value::String("7".into()));
+        let e = Scene::from_text(DEFAULT_SCENE, "test", &[text]).unwrap_err();
+        assert!(e.to_string().contains("invalid type: string \"7\""), "{e}");
+    }
+
     use super::*;
     use proptest::prelude::*;
 

@@ -11,6 +11,28 @@ pub(super) fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// `key=value` as `--set` takes it, the value written as a TOML literal
+/// (strings quoted, so `"3.9"` stays text; a table inline), which
+/// [`apply_override`] reads back as exactly `value`: what a sweep's axes
+/// and the Python module pass to a scene.
+pub fn override_argument(key: &str, value: &toml::Value) -> String {
+    format!("{key}={}", literal(value))
+}
+
+/// `value` as a TOML literal on one line.
+fn literal(value: &toml::Value) -> String {
+    match value {
+        toml::Value::Table(t) => {
+            let inner: Vec<String> = t
+                .iter()
+                .map(|(k, v)| format!("{k} = {}", literal(v)))
+                .collect();
+            format!("{{ {} }}", inner.join(", "))
+        }
+        other => other.to_string(),
+    }
+}
+
 /// Applies `key.path=value` to the table. The value is read as a TOML value
 /// (`3.9`, `true`, `"text"`, `[1, 2]`); anything that is not valid TOML is
 /// taken as a string, so `model.kind=avm` works unquoted.

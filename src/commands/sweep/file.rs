@@ -20,7 +20,7 @@
 //! A *point* is one combination and one replica: one ordinary run directory.
 
 use crate::io::meta::scene_hash;
-use crate::scene::{Scene, DEFAULT_SCENE};
+use crate::scene::{override_argument, Scene, DEFAULT_SCENE};
 use crate::stats::replica_seed;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -178,14 +178,6 @@ impl Axis {
     }
 }
 
-/// `key=value` for `--set`: numbers and booleans as TOML, strings bare.
-fn override_of(key: &str, v: &toml::Value) -> String {
-    match v {
-        toml::Value::String(s) => format!("{key}={s}"),
-        other => format!("{key}={other}"),
-    }
-}
-
 /// A value as it stands in a directory name.
 fn label(v: &toml::Value) -> String {
     match v {
@@ -295,12 +287,12 @@ impl Sweep {
             for replica in 0..file.replicas {
                 let index = points.len();
                 let mut overrides = file.set.clone();
-                overrides.extend(combo.iter().map(|(k, v)| override_of(k, v)));
+                overrides.extend(combo.iter().map(|(k, v)| override_argument(k, v)));
                 overrides.push("run.replicas=1".into());
                 let what = || {
                     combo
                         .iter()
-                        .map(|(k, v)| override_of(k, v))
+                        .map(|(k, v)| override_argument(k, v))
                         .collect::<Vec<_>>()
                         .join(", ")
                 };

@@ -72,18 +72,9 @@ pub fn to_toml(value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     )))
 }
 
-/// `key=value` as `--set` takes it, with the value written as TOML.
+/// `key=value` as `--set` takes it, the Python value written as TOML.
 pub fn override_of(key: &str, value: &Bound<'_, PyAny>) -> PyResult<String> {
-    let v = to_toml(value)?;
-    let text = match &v {
-        // A table is written inline, as the override parser reads it.
-        toml::Value::Table(t) => {
-            let inner: Vec<String> = t.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-            format!("{{ {} }}", inner.join(", "))
-        }
-        other => other.to_string(),
-    };
-    Ok(format!("{key}={text}"))
+    Ok(tissue::scene::override_argument(key, &to_toml(value)?))
 }
 
 /// A TOML value as the Python value of the same meaning.

@@ -59,7 +59,7 @@ impl Frame {
 }
 
 /// The PNG bytes of the snapshot picture of `frame` of a run of `scene`.
-pub fn picture_png(scene: &CoreScene, frame: &TissueFrame) -> PyResult<Vec<u8>> {
+fn picture_png(scene: &CoreScene, frame: &TissueFrame) -> PyResult<Vec<u8>> {
     let picture = snapshot_picture(scene, frame);
     let (layout, rgb) = render_rgb(&picture).map_err(run_error)?;
     png_bytes(layout.size, &rgb).map_err(run_error)
@@ -182,7 +182,7 @@ impl Frame {
     }
 
     /// The snapshot picture (`plots/tissue.png`'s drawing) as PNG bytes.
-    fn _repr_png_<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+    pub(crate) fn _repr_png_<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let bytes = py.detach(|| picture_png(&self.scene, &self.shapes))?;
         Ok(PyBytes::new(py, &bytes))
     }

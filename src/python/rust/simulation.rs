@@ -12,7 +12,7 @@
 use crate::convert::{
     arrays_dict, dir_error, from_json, override_of, run_error, scene_error, steps_of,
 };
-use crate::frame::{picture_png, Frame};
+use crate::frame::Frame;
 use crate::scene::Scene;
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -526,11 +526,7 @@ impl Simulation {
 
     /// The snapshot picture of the state now (`plots/tissue.png`'s drawing).
     fn _repr_png_<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
-        let snap = self.sim.snapshot();
-        let shapes = self.sim.frame(&snap).map_err(run_error)?;
-        let scene = self.sim.scene();
-        let bytes = py.detach(|| picture_png(scene, &shapes))?;
-        Ok(PyBytes::new(py, &bytes))
+        self.frame()?._repr_png_(py)
     }
 
     fn __repr__(&self) -> String {
