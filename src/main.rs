@@ -67,6 +67,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = commands::choose_lanes() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     commands::install_signal_handler();
     match cli.command {
         Command::Run(a) => commands::run::main(a),

@@ -7,6 +7,10 @@
 //! * [`par`]: parallel searches for the first index that satisfies a test
 //!   and element-wise updates, returning what a serial loop would (imports
 //!   nothing of this crate).
+//! * [`lanes`]: four `f64` lanes and the instruction set chosen at run
+//!   time to run them (the one `unsafe` call of this crate, into a kernel
+//!   compiled with AVX2 once the CPU said it has it; imports nothing of
+//!   this crate).
 //! * [`order`]: renumberings of per-item arrays by a permutation (imports
 //!   nothing of this crate).
 //! * [`periodic_box`]: the periodic simulation box and minimum-image vectors.
@@ -40,12 +44,13 @@
 //! fold repair, Delaunay flips) search in parallel and edit serially, in
 //! the serial scan's order, so results are bit-identical for any number of
 //! threads.
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod counter;
 pub mod delaunay;
 pub mod error;
+pub mod lanes;
 pub mod model;
 pub mod order;
 pub mod par;

@@ -21,6 +21,30 @@ use crate::scene::{Scene, SceneError, DEFAULT_SCENE};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// The instruction set of the kernels from the environment variable
+/// `TISSUE_SIMD` (`auto`, the default: the fastest the CPU has;
+/// `portable`; `avx2`). Every path writes the same outputs, byte for byte
+/// (`tests/lanes.rs`); the variable is for checking that, and for timing
+/// the paths against each other. An unknown value or a path the CPU cannot
+/// take is refused with the reason.
+pub fn choose_lanes() -> Result<(), String> {
+    use tissue_models::lanes::{force, Path as Lanes};
+    let Ok(value) = std::env::var("TISSUE_SIMD") else {
+        return Ok(());
+    };
+    if value.is_empty() || value == "auto" {
+        return Ok(());
+    }
+    let path = Lanes::from_name(&value).ok_or_else(|| {
+        let names: Vec<&str> = Lanes::ALL.iter().map(|p| p.name()).collect();
+        format!(
+            "TISSUE_SIMD = `{value}` is not allowed: must be auto, {}",
+            names.join(" or ")
+        )
+    })?;
+    force(path).map_err(|e| format!("TISSUE_SIMD = `{value}`: {e}"))
+}
+
 /// SIGINT and SIGTERM: the running loop checkpoints and stops. Without a
 /// handler (it cannot be installed) the default of dying stays.
 pub fn install_signal_handler() {

@@ -16,6 +16,7 @@
 use crate::noise::{standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
+use tissue_models::lanes::{Kernel, Lanes, F4};
 use tissue_models::order::gather;
 use tissue_models::Vec2;
 
@@ -119,18 +120,17 @@ impl ActiveDrive {
             .par_chunks_mut(CHUNK)
             .zip(self.propulsion.par_chunks_mut(CHUNK))
             .zip(tags.par_chunks(CHUNK))
-            .for_each(|((ns, ps), tags)| {
-                for ((ns, ps), tags) in ns
-                    .chunks_mut(LANES)
-                    .zip(ps.chunks_mut(LANES))
-                    .zip(tags.chunks(LANES))
-                {
-                    let sums = unit_angle_sums(seed, step, k, tags);
-                    for ((n, p), sum) in ns.iter_mut().zip(ps.iter_mut()).zip(sums) {
-                        *n = rotate_unit(*n, amplitude * sum);
-                        *p = *n * v0;
-                    }
-                }
+            .for_each(|((polarity, propulsion), tags)| {
+                tissue_models::lanes::dispatch(TurnChunk {
+                    polarity,
+                    propulsion,
+                    tags,
+                    seed,
+                    step,
+                    k,
+                    amplitude,
+                    v0,
+                })
             });
     }
 
@@ -163,6 +163,84 @@ impl ActiveDrive {
     /// Rotational diffusion constant.
     pub fn dr(&self) -> f64 {
         self.dr
+    }
+}
+
+// The streams computed together are the lanes rotated together.
+const _: () = assert!(LANES == tissue_models::lanes::LANES);
+
+/// One chunk of [`ActiveDrive::advance`] as a [`Kernel`]: the angle
+/// increments of four cells at a time (their streams' first blocks
+/// together), then the four rotations in lanes ([`rotate_four`]) where
+/// every angle is small, else one by one.
+struct TurnChunk<'a> {
+    polarity: &'a mut [Vec2],
+    propulsion: &'a mut [Vec2],
+    tags: &'a [u64],
+    seed: u64,
+    step: u64,
+    k: u64,
+    amplitude: f64,
+    v0: f64,
+}
+
+impl Kernel for TurnChunk<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, lanes: L) {
+        let (seed, step, k, v0) = (self.seed, self.step, self.k, self.v0);
+        for ((ns, ps), tags) in self
+            .polarity
+            .chunks_mut(LANES)
+            .zip(self.propulsion.chunks_mut(LANES))
+            .zip(self.tags.chunks(LANES))
+        {
+            let sums = unit_angle_sums(seed, step, k, tags);
+            let angles = sums.map(|s| self.amplitude * s);
+            if let (Ok(ns), Ok(ps)) = (
+                <&mut [Vec2; LANES]>::try_from(&mut *ns),
+                <&mut [Vec2; LANES]>::try_from(&mut *ps),
+            ) {
+                if angles.iter().all(|a| a.abs() <= 1.0) {
+                    rotate_four(lanes, ns, ps, angles, v0);
+                    continue;
+                }
+            }
+            for ((n, p), &angle) in ns.iter_mut().zip(ps.iter_mut()).zip(&angles) {
+                *n = rotate_unit(*n, angle);
+                *p = *n * v0;
+            }
+        }
+    }
+}
+
+/// [`rotate_unit`] of four polarities by angles of at most 1 in size (the
+/// series of [`sin_cos_small`]), in lanes, and their propulsion `v0 n`:
+/// lane `l` is bit for bit `rotate_unit(ns[l], angles[l])`.
+#[inline(always)]
+fn rotate_four<L: Lanes>(
+    lanes: L,
+    ns: &mut [Vec2; LANES],
+    ps: &mut [Vec2; LANES],
+    angles: [f64; LANES],
+    v0: f64,
+) {
+    let x = F4::from_fn(lanes, |l| angles[l]);
+    let x2 = x * x;
+    let one = F4::splat(lanes, 1.0);
+    let s = SIN.iter().rev().fold(one, |acc, &r| 1.0 - x2 * r * acc);
+    let c = COS.iter().rev().fold(one, |acc, &r| 1.0 - x2 * r * acc);
+    let s = x * s;
+    let (nx, ny) = (
+        F4::from_fn(lanes, |l| ns[l].x),
+        F4::from_fn(lanes, |l| ns[l].y),
+    );
+    let (rx, ry) = (c * nx - s * ny, s * nx + c * ny);
+    let factor = 1.5 - 0.5 * (rx * rx + ry * ry);
+    let (nx, ny) = ((rx * factor).to_array(), (ry * factor).to_array());
+    for l in 0..LANES {
+        ns[l] = Vec2::new(nx[l], ny[l]);
+        ps[l] = ns[l] * v0;
     }
 }
 
@@ -260,6 +338,34 @@ fn sin_cos_libm(x: f64) -> (f64, f64) {
     x.sin_cos()
 }
 
+/// The ratios of successive Taylor coefficients of `sin x / x` in `x^2`,
+/// `1 / ((2k)(2k+1))`, for Horner's rule ([`sin_cos_small`]).
+const SIN: [f64; 9] = [
+    1.0 / 6.0,
+    1.0 / 20.0,
+    1.0 / 42.0,
+    1.0 / 72.0,
+    1.0 / 110.0,
+    1.0 / 156.0,
+    1.0 / 210.0,
+    1.0 / 272.0,
+    1.0 / 342.0,
+];
+
+/// The same for `cos x`, `1 / ((2k-1)(2k))`.
+const COS: [f64; 10] = [
+    1.0 / 2.0,
+    1.0 / 12.0,
+    1.0 / 30.0,
+    1.0 / 56.0,
+    1.0 / 90.0,
+    1.0 / 132.0,
+    1.0 / 182.0,
+    1.0 / 240.0,
+    1.0 / 306.0,
+    1.0 / 380.0,
+];
+
 /// `(sin x, cos x)`: Taylor series to x^19 / x^20 for |x| <= 1 (truncation
 /// below 1e-19), libm otherwise.
 #[inline]
@@ -267,31 +373,6 @@ fn sin_cos_small(x: f64) -> (f64, f64) {
     if x.abs() > 1.0 {
         return sin_cos_libm(x);
     }
-    // Horner in x^2 with the ratios of successive Taylor coefficients,
-    // 1 / ((2k)(2k+1)) for sine and 1 / ((2k-1)(2k)) for cosine.
-    const SIN: [f64; 9] = [
-        1.0 / 6.0,
-        1.0 / 20.0,
-        1.0 / 42.0,
-        1.0 / 72.0,
-        1.0 / 110.0,
-        1.0 / 156.0,
-        1.0 / 210.0,
-        1.0 / 272.0,
-        1.0 / 342.0,
-    ];
-    const COS: [f64; 10] = [
-        1.0 / 2.0,
-        1.0 / 12.0,
-        1.0 / 30.0,
-        1.0 / 56.0,
-        1.0 / 90.0,
-        1.0 / 132.0,
-        1.0 / 182.0,
-        1.0 / 240.0,
-        1.0 / 306.0,
-        1.0 / 380.0,
-    ];
     let x2 = x * x;
     let s = SIN.iter().rev().fold(1.0, |acc, r| 1.0 - x2 * r * acc);
     let c = COS.iter().rev().fold(1.0, |acc, r| 1.0 - x2 * r * acc);
@@ -301,6 +382,52 @@ fn sin_cos_small(x: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The four rotations in lanes are the scalar rotations bit for bit,
+    /// on every path this CPU has.
+    #[test]
+    fn rotations_in_lanes_are_the_scalar_ones() {
+        struct Four(Vec<Vec2>, [f64; LANES]);
+        impl Kernel for Four {
+            type Output = Vec<Vec2>;
+            fn run<L: Lanes>(self, lanes: L) -> Vec<Vec2> {
+                let mut ns: [Vec2; LANES] = self.0.clone().try_into().unwrap();
+                let mut ps = [Vec2::zeros(); LANES];
+                rotate_four(lanes, &mut ns, &mut ps, self.1, 0.3);
+                ns.into_iter().chain(ps).collect()
+            }
+        }
+        for i in 0..200 {
+            let t = f64::from(i) * 0.7;
+            let ns: Vec<Vec2> = (0..LANES)
+                .map(|l| Vec2::new((t + l as f64).cos(), (t + l as f64).sin()))
+                .collect();
+            let angles =
+                std::array::from_fn(|l| (f64::from(i) - 100.0) * 0.0066 * (l as f64 - 1.5));
+            let scalar: Vec<Vec2> = {
+                let turned: Vec<Vec2> = ns
+                    .iter()
+                    .zip(angles)
+                    .map(|(&n, a)| rotate_unit(n, a))
+                    .collect();
+                turned
+                    .iter()
+                    .copied()
+                    .chain(turned.iter().map(|n| n * 0.3))
+                    .collect()
+            };
+            for path in tissue_models::lanes::Path::available() {
+                tissue_models::lanes::force(path).unwrap();
+                let lanes = tissue_models::lanes::dispatch(Four(ns.clone(), angles));
+                let bits = |v: &[Vec2]| -> Vec<u64> {
+                    v.iter()
+                        .flat_map(|x| [x.x.to_bits(), x.y.to_bits()])
+                        .collect()
+                };
+                assert_eq!(bits(&lanes), bits(&scalar), "{path:?}, angles {angles:?}");
+            }
+        }
+    }
 
     #[test]
     fn small_angle_sin_cos_matches_libm() {

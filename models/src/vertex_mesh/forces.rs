@@ -11,6 +11,7 @@
 //! in a fixed order. Both passes are race-free and their floating-point
 //! results do not depend on the number of threads.
 
+use super::cell_lanes::{ChunkForces, Groups};
 use super::VertexMesh;
 use crate::polygon::{area_gradient, centroid_pull, cross};
 use crate::shape::{ShapeParams, Targets};
@@ -51,6 +52,8 @@ pub struct ForceWorkspace {
 pub(crate) struct CellScratch {
     rel: Vec<Vec2>,
     unit: Vec<Vec2>,
+    /// The chunk's cells by number of corners (the lanes' groups).
+    groups: Groups,
 }
 
 impl CellScratch {
@@ -68,6 +71,12 @@ impl ForceWorkspace {
     /// Area and perimeter of every cell as of the last force evaluation.
     pub fn areas_perimeters(&self) -> &[(f64, f64)] {
         &self.cell_geometry
+    }
+
+    /// Each (cell, corner) slot's force as of the last evaluation.
+    #[cfg(test)]
+    pub(crate) fn slot_forces(&self) -> &[Vec2] {
+        &self.slot_force
     }
 }
 
@@ -95,18 +104,19 @@ impl VertexMesh {
             .zip(ws.scratch.par_iter_mut())
             .enumerate()
             .for_each(|(chunk, ((slots, geometry), scratch))| {
-                for (local, g) in geometry.iter_mut().enumerate() {
-                    let a = chunk * CELL_CHUNK + local;
-                    let prop = propulsion.map(|(p, rule)| (p[a], rule));
-                    *g = self.cell_forces(
-                        a,
-                        shape,
-                        targets,
-                        prop,
-                        scratch,
-                        &mut slots[local * stride..(local + 1) * stride],
-                    );
-                }
+                let mut groups = std::mem::take(&mut scratch.groups);
+                crate::lanes::dispatch(ChunkForces {
+                    mesh: self,
+                    first: chunk * CELL_CHUNK,
+                    shape,
+                    targets,
+                    propulsion,
+                    groups: &mut groups,
+                    scratch,
+                    slots,
+                    geometry,
+                });
+                scratch.groups = groups;
             });
         let slot_force = &ws.slot_force;
         crate::par::zip_apply(out, &self.vertex_slots, VERTEX_CHUNK, |v, s| {

@@ -17,6 +17,7 @@
 //! (tissue stress); `reorder` renumbers cells and vertices (the shared
 //! layer's periodic spatial sort).
 
+mod cell_lanes;
 mod cell_lists;
 pub mod cycling;
 pub mod forces;

@@ -274,7 +274,7 @@ pub(crate) fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
 /// round exactly once (counted as the times they pass from the lower to the
 /// upper half-plane, which a left turn of less than pi does through +x):
 /// then it is strictly convex and no two of its edges cross.
-fn strictly_convex(poly: &[Vec2]) -> bool {
+pub(crate) fn strictly_convex(poly: &[Vec2]) -> bool {
     let n = poly.len();
     let mut turns = 0;
     for k in 0..n {

@@ -221,7 +221,11 @@ impl VertexMesh {
         let stride = self.stride;
         let mut poly = Vec::new();
         let mut from = 0;
-        while let Some(a) = self.next_fold(from) {
+        // The cells that may be folded, for the state the pass has reached
+        // (computed again after every fold met, which may have edited it).
+        let mut candidates = Vec::new();
+        self.fold_candidates(&mut candidates, 0);
+        while let Some(a) = self.next_fold(from, &mut candidates) {
             from = a + 1;
             let n = self.cell_len[a] as usize;
             if n < 4 {
@@ -312,10 +316,17 @@ impl VertexMesh {
     }
 
     /// The first cell from `from` on whose polygon crosses itself (cells of
-    /// three sides cannot).
-    fn next_fold(&self, from: usize) -> Option<usize> {
+    /// three sides cannot). Only the `candidates` (cells that are not
+    /// strictly convex) are tested; they are found again from `from` on
+    /// when `from > 0`: the pass met a fold at `from - 1`, whose repair
+    /// may have moved vertices and changed cells, so the search sees the
+    /// state the serial scan would.
+    fn next_fold(&self, from: usize, candidates: &mut Vec<bool>) -> Option<usize> {
+        if from > 0 {
+            self.fold_candidates(candidates, from);
+        }
         first_index(from, self.n_cells(), SCAN_CHUNK / 4, Vec::new, |poly, a| {
-            self.cell_len[a] >= 4 && {
+            candidates[a] && {
                 self.cell_polygon(a, poly);
                 self_intersection(poly).is_some()
             }

@@ -1,0 +1,483 @@
+//! Four `f64` lanes, and the choice of the instruction set that runs them.
+//!
+//! [`F4`] holds one value of four cells (or vertices) side by side; each of
+//! its operations is the scalar operation in every lane (`+ - * /`,
+//! `sqrt`, comparisons and selects). These are correctly rounded IEEE
+//! operations in every instruction set, and Rust never fuses a multiply
+//! and an add, so a kernel written once with [`F4`], in the scalar code's
+//! order of operations, gives in lane `l` bit for bit what the scalar code
+//! gives for element `l`, whichever instructions carry it out.
+//!
+//! The kernels are compiled twice ([`dispatch`]): for the target's baseline
+//! ([`Path::Portable`]: SSE2 on x86-64, two lanes per instruction; NEON on
+//! aarch64; plain scalar code elsewhere) and, on x86-64, with AVX2 enabled
+//! ([`Path::Avx2`], four lanes per instruction), taken when the CPU has it
+//! (`is_x86_feature_detected!`) unless [`force`]d otherwise. This is
+//! function multiversioning by hand (as the `multiversion` and `pulp` crates
+//! do it): one source, so the paths cannot drift apart, and no dependency
+//! for about thirty lines. Outputs are the same on every path; the test
+//! `tests/lanes.rs` runs reference scenes on each path and compares them.
+//!
+//! Imports nothing of this crate.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// Lanes per vector.
+pub const LANES: usize = 4;
+
+/// The operations of four `f64` lanes on one instruction set: each is the
+/// scalar operation of Rust in every lane. Implemented by zero-sized
+/// tokens ([`Portable`], and on x86-64 `Avx2`, which exists only where the
+/// CPU has AVX2).
+pub trait Lanes: Copy {
+    /// Four lanes in this instruction set's registers.
+    type V: Copy;
+    /// `x` in every lane.
+    fn splat(self, x: f64) -> Self::V;
+    /// The lanes `x[0..4]`.
+    fn load(self, x: [f64; LANES]) -> Self::V;
+    /// The lanes as an array.
+    fn store(self, v: Self::V) -> [f64; LANES];
+    /// `a + b`.
+    fn add(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a - b`.
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a * b`.
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a / b`.
+    fn div(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `sqrt(a)`.
+    fn sqrt(self, a: Self::V) -> Self::V;
+    /// `-a` (the sign bit flipped, as scalar negation).
+    fn neg(self, a: Self::V) -> Self::V;
+    /// [`crate::PeriodicBox::min_image`]'s fold of one axis of side
+    /// `side`: `d - side` where `d > side / 2`, `d + side` where
+    /// `d < -side / 2`, else `d`.
+    fn fold(self, d: Self::V, side: f64) -> Self::V;
+}
+
+/// The target's baseline instructions: plain arrays, one lane after the
+/// other (which the compiler may pair into SSE2 or NEON instructions).
+#[derive(Clone, Copy, Debug)]
+pub struct Portable;
+
+impl Lanes for Portable {
+    type V = [f64; LANES];
+    #[inline(always)]
+    fn splat(self, x: f64) -> Self::V {
+        [x; LANES]
+    }
+    #[inline(always)]
+    fn load(self, x: [f64; LANES]) -> Self::V {
+        x
+    }
+    #[inline(always)]
+    fn store(self, v: Self::V) -> [f64; LANES] {
+        v
+    }
+    #[inline(always)]
+    fn add(self, a: Self::V, b: Self::V) -> Self::V {
+        [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+    }
+    #[inline(always)]
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V {
+        [a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]]
+    }
+    #[inline(always)]
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V {
+        [a[0] * b[0], a[1] * b[1], a[2] * b[2], a[3] * b[3]]
+    }
+    #[inline(always)]
+    fn div(self, a: Self::V, b: Self::V) -> Self::V {
+        [a[0] / b[0], a[1] / b[1], a[2] / b[2], a[3] / b[3]]
+    }
+    #[inline(always)]
+    fn sqrt(self, a: Self::V) -> Self::V {
+        a.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn neg(self, a: Self::V) -> Self::V {
+        a.map(|x| -x)
+    }
+    #[inline(always)]
+    fn fold(self, d: Self::V, side: f64) -> Self::V {
+        let half = 0.5 * side;
+        d.map(|d| {
+            if d > half {
+                d - side
+            } else if d < -half {
+                d + side
+            } else {
+                d
+            }
+        })
+    }
+}
+
+/// Four lanes of `f64` on the instruction set `L`, with the arithmetic
+/// operators (lane-wise, as the scalar operators).
+#[derive(Clone, Copy, Debug)]
+pub struct F4<L: Lanes> {
+    v: L::V,
+    lanes: L,
+}
+
+impl<L: Lanes> F4<L> {
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(lanes: L, x: f64) -> Self {
+        F4 {
+            v: lanes.splat(x),
+            lanes,
+        }
+    }
+
+    /// Lane `l` from `f(l)`.
+    #[inline(always)]
+    pub fn from_fn(lanes: L, f: impl FnMut(usize) -> f64) -> Self {
+        F4 {
+            v: lanes.load(std::array::from_fn(f)),
+            lanes,
+        }
+    }
+
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [f64; LANES] {
+        self.lanes.store(self.v)
+    }
+
+    /// Lane-wise square root.
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        self.with(self.lanes.sqrt(self.v))
+    }
+
+    /// The periodic fold of [`crate::PeriodicBox::min_image`] for one axis
+    /// of side `side` (see [`Lanes::fold`]).
+    #[inline(always)]
+    pub fn fold(self, side: f64) -> Self {
+        self.with(self.lanes.fold(self.v, side))
+    }
+
+    #[inline(always)]
+    fn with(self, v: L::V) -> Self {
+        F4 {
+            v,
+            lanes: self.lanes,
+        }
+    }
+}
+
+macro_rules! lane_op {
+    ($trait:ident, $method:ident) => {
+        impl<L: Lanes> $trait for F4<L> {
+            type Output = F4<L>;
+            #[inline(always)]
+            fn $method(self, rhs: F4<L>) -> F4<L> {
+                self.with(self.lanes.$method(self.v, rhs.v))
+            }
+        }
+        impl<L: Lanes> $trait<f64> for F4<L> {
+            type Output = F4<L>;
+            #[inline(always)]
+            fn $method(self, rhs: f64) -> F4<L> {
+                self.with(self.lanes.$method(self.v, self.lanes.splat(rhs)))
+            }
+        }
+        impl<L: Lanes> $trait<F4<L>> for f64 {
+            type Output = F4<L>;
+            #[inline(always)]
+            fn $method(self, rhs: F4<L>) -> F4<L> {
+                rhs.with(rhs.lanes.$method(rhs.lanes.splat(self), rhs.v))
+            }
+        }
+    };
+}
+lane_op!(Add, add);
+lane_op!(Sub, sub);
+lane_op!(Mul, mul);
+lane_op!(Div, div);
+
+impl<L: Lanes> Neg for F4<L> {
+    type Output = F4<L>;
+    #[inline(always)]
+    fn neg(self) -> F4<L> {
+        self.with(self.lanes.neg(self.v))
+    }
+}
+
+/// A computation written once for any [`Lanes`] ([`dispatch`] runs it on
+/// the path in use).
+pub trait Kernel {
+    /// What it returns.
+    type Output;
+    /// The computation on instruction set `lanes`; it and what it calls
+    /// should be `#[inline(always)]`, so that they are compiled inside the
+    /// path's function, with its instruction set.
+    fn run<L: Lanes>(self, lanes: L) -> Self::Output;
+}
+
+/// An instruction set the kernels run on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Path {
+    /// The target's baseline (SSE2 on x86-64, NEON on aarch64).
+    Portable,
+    /// AVX2 on x86-64 (four `f64` lanes per instruction).
+    Avx2,
+}
+
+impl Path {
+    /// Every path, slowest first.
+    pub const ALL: [Path; 2] = [Path::Portable, Path::Avx2];
+
+    /// The name `TISSUE_SIMD` takes (`portable`, `avx2`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Path::Portable => "portable",
+            Path::Avx2 => "avx2",
+        }
+    }
+
+    /// The path named `name` (see [`Path::name`]).
+    pub fn from_name(name: &str) -> Option<Path> {
+        Path::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// Whether this CPU can run the path.
+    pub fn is_available(self) -> bool {
+        match self {
+            Path::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Path::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            Path::Avx2 => false,
+        }
+    }
+
+    /// The paths this CPU can run, slowest first.
+    pub fn available() -> Vec<Path> {
+        Path::ALL.into_iter().filter(|p| p.is_available()).collect()
+    }
+}
+
+/// The path in use: 0 until chosen, else 1 + its index in [`Path::ALL`].
+static CHOSEN: AtomicU8 = AtomicU8::new(0);
+
+/// The path the kernels take: the one [`force`]d, else the fastest this CPU
+/// has (chosen on first use).
+pub fn path() -> Path {
+    match CHOSEN.load(Ordering::Relaxed) {
+        0 => {
+            let fastest = *Path::available().last().unwrap_or(&Path::Portable);
+            CHOSEN.store(1 + fastest as u8, Ordering::Relaxed);
+            fastest
+        }
+        i => Path::ALL[(i - 1) as usize],
+    }
+}
+
+/// Makes every later kernel take `path` (for the whole process); refused,
+/// naming what the CPU has, when it cannot run it.
+pub fn force(path: Path) -> Result<(), String> {
+    if !path.is_available() {
+        let have: Vec<&str> = Path::available().iter().map(|p| p.name()).collect();
+        return Err(format!(
+            "this CPU cannot take the `{}` path; it has: {}",
+            path.name(),
+            have.join(", ")
+        ));
+    }
+    CHOSEN.store(1 + path as u8, Ordering::Relaxed);
+    Ok(())
+}
+
+/// Runs `kernel` compiled for the path in use.
+#[inline(always)]
+pub fn dispatch<K: Kernel>(kernel: K) -> K::Output {
+    match path() {
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2 => avx2::run(kernel),
+        _ => kernel.run(Portable),
+    }
+}
+
+/// The AVX2 lanes: `__m256d` registers, four lanes per instruction. Every
+/// `unsafe` block here calls an intrinsic whose one requirement is a CPU
+/// with AVX; the token [`avx2::Avx2`] is made only by [`avx2::run`] after
+/// [`path`] chose this path, which it does only when
+/// `is_x86_feature_detected!("avx2")` says so (or [`force`] checked the
+/// same). The reason for it: the vertex models' force pass in four lanes
+/// per instruction instead of one (`benchmarks/results/speed.md`); the
+/// compiler does not vectorise the portable lanes by itself (checked in
+/// its assembly: scalar `vmulsd` and shuffles).
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod avx2 {
+    use super::{Kernel, Lanes, LANES};
+    use std::arch::x86_64::*;
+
+    /// Proof that the CPU has AVX2 (made only in [`run`]).
+    #[derive(Clone, Copy, Debug)]
+    pub(super) struct Avx2(());
+
+    /// `kernel` compiled with AVX2, on the [`Avx2`] lanes.
+    #[inline(always)]
+    pub(super) fn run<K: Kernel>(kernel: K) -> K::Output {
+        debug_assert!(std::is_x86_feature_detected!("avx2"));
+        // SAFETY: see the module: `dispatch` calls this only on the AVX2 path.
+        unsafe { with_avx2(kernel) }
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn with_avx2<K: Kernel>(kernel: K) -> K::Output {
+        kernel.run(Avx2(()))
+    }
+
+    // SAFETY (every block below): an `Avx2` exists only on a CPU with AVX2
+    // (see the module), and these intrinsics need AVX.
+    impl Lanes for Avx2 {
+        type V = __m256d;
+        #[inline(always)]
+        fn splat(self, x: f64) -> __m256d {
+            unsafe { _mm256_set1_pd(x) }
+        }
+        #[inline(always)]
+        fn load(self, x: [f64; LANES]) -> __m256d {
+            unsafe { _mm256_loadu_pd(x.as_ptr()) }
+        }
+        #[inline(always)]
+        fn store(self, v: __m256d) -> [f64; LANES] {
+            let mut x = [0.0; LANES];
+            unsafe { _mm256_storeu_pd(x.as_mut_ptr(), v) };
+            x
+        }
+        #[inline(always)]
+        fn add(self, a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_add_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sub(self, a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_sub_pd(a, b) }
+        }
+        #[inline(always)]
+        fn mul(self, a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_mul_pd(a, b) }
+        }
+        #[inline(always)]
+        fn div(self, a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_div_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sqrt(self, a: __m256d) -> __m256d {
+            unsafe { _mm256_sqrt_pd(a) }
+        }
+        #[inline(always)]
+        fn neg(self, a: __m256d) -> __m256d {
+            unsafe { _mm256_xor_pd(a, _mm256_set1_pd(-0.0)) }
+        }
+        #[inline(always)]
+        fn fold(self, d: __m256d, side: f64) -> __m256d {
+            unsafe {
+                let half = _mm256_set1_pd(0.5 * side);
+                let minus_half = _mm256_xor_pd(half, _mm256_set1_pd(-0.0));
+                let l = _mm256_set1_pd(side);
+                // Ordered comparisons: false for NaN, as `>` and `<` are.
+                let above = _mm256_cmp_pd::<_CMP_GT_OQ>(d, half);
+                let below = _mm256_cmp_pd::<_CMP_LT_OQ>(d, minus_half);
+                let folded = _mm256_blendv_pd(d, _mm256_add_pd(d, l), below);
+                _mm256_blendv_pd(folded, _mm256_sub_pd(d, l), above)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every path's lanes against the scalar operators, bit for bit, on
+    /// values that include the fold's edges, signed zeros and NaN.
+    #[test]
+    fn every_path_is_the_scalar_arithmetic() {
+        struct Ops([f64; LANES], [f64; LANES]);
+        impl Kernel for Ops {
+            type Output = Vec<[f64; LANES]>;
+            fn run<L: Lanes>(self, l: L) -> Self::Output {
+                let (a, b) = (F4::from_fn(l, |i| self.0[i]), F4::from_fn(l, |i| self.1[i]));
+                [
+                    a + b,
+                    a - b,
+                    a * b,
+                    a / b,
+                    a.sqrt(),
+                    -a,
+                    a.fold(10.0),
+                    2.0 * a - b * 0.5,
+                ]
+                .map(F4::to_array)
+                .to_vec()
+            }
+        }
+        let bx = crate::PeriodicBox::new(10.0, 6.0);
+        let xs = [
+            -7.0,
+            -5.0,
+            -4.999,
+            0.0,
+            -0.0,
+            5.0,
+            5.0001,
+            9.0,
+            f64::NAN,
+            1e-300,
+            3.0,
+            -2.5,
+        ];
+        let ys = [
+            3.0,
+            -0.0,
+            7.0,
+            1e-3,
+            2.0,
+            -5.0,
+            0.3,
+            f64::INFINITY,
+            1.0,
+            3.0,
+            0.0,
+            1e300,
+        ];
+        for (a, b) in xs.chunks(LANES).zip(ys.chunks(LANES)) {
+            let (a, b): ([f64; LANES], [f64; LANES]) =
+                (a.try_into().unwrap(), b.try_into().unwrap());
+            let scalar: Vec<[f64; LANES]> = vec![
+                std::array::from_fn(|i| a[i] + b[i]),
+                std::array::from_fn(|i| a[i] - b[i]),
+                std::array::from_fn(|i| a[i] * b[i]),
+                std::array::from_fn(|i| a[i] / b[i]),
+                a.map(f64::sqrt),
+                a.map(|x| -x),
+                a.map(|x| bx.min_image(crate::Vec2::new(x, 0.0)).x),
+                std::array::from_fn(|i| 2.0 * a[i] - b[i] * 0.5),
+            ];
+            let bits = |v: &[[f64; LANES]]| -> Vec<u64> {
+                v.iter().flatten().map(|x| x.to_bits()).collect()
+            };
+            for p in Path::available() {
+                force(p).unwrap();
+                assert_eq!(bits(&dispatch(Ops(a, b))), bits(&scalar), "{p:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn names_round_trip_and_portable_is_always_there() {
+        for p in Path::ALL {
+            assert_eq!(Path::from_name(p.name()), Some(p));
+        }
+        assert!(Path::available().contains(&Path::Portable));
+        assert_eq!(Path::from_name("sse9"), None);
+    }
+}

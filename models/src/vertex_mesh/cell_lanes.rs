@@ -1,0 +1,555 @@
+//! The per-cell force pass of [`super::forces`] for four cells of the same
+//! number of corners at once, one cell per lane of [`F4`].
+//!
+//! Each lane performs the operations of [`VertexMesh::cell_forces`] for
+//! its cell in the same order (corners relative to the first one, the
+//! edge loop summing twice the area, the perimeter and the centroid sum,
+//! then the corner forces), so its results are those of the scalar pass
+//! bit for bit (`lanes_are_the_scalar_pass` below, and the path test
+//! `tests/lanes.rs`). Cells are grouped by their number of corners so that
+//! every lane runs the same loop; cells left over, and cells of more than
+//! [`MAX_LANE_CORNERS`] corners, take the scalar pass.
+
+use super::forces::{CellScratch, Motility};
+use super::sanity::strictly_convex;
+use super::VertexMesh;
+use crate::lanes::{Kernel, Lanes, F4, LANES};
+use crate::shape::{ShapeParams, Targets};
+use crate::Vec2;
+
+/// The largest cell the lanes take (larger ones are rare: the scalar pass).
+pub(crate) const MAX_LANE_CORNERS: usize = 12;
+
+/// Two coordinates in lanes.
+#[derive(Clone, Copy)]
+struct V4<L: Lanes> {
+    x: F4<L>,
+    y: F4<L>,
+}
+
+impl<L: Lanes> V4<L> {
+    #[inline(always)]
+    fn zero(lanes: L) -> Self {
+        V4 {
+            x: F4::splat(lanes, 0.0),
+            y: F4::splat(lanes, 0.0),
+        }
+    }
+}
+
+/// `a.x b.y - a.y b.x` ([`crate::polygon::cross`]).
+#[inline(always)]
+fn cross<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
+    a.x * b.y - a.y * b.x
+}
+
+/// `a.x b.x + a.y b.y` (nalgebra's `dot` of two 2-vectors).
+#[inline(always)]
+fn dot<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
+    a.x * b.x + a.y * b.y
+}
+
+/// `a + b` lane-wise on both coordinates.
+#[inline(always)]
+fn add<L: Lanes>(a: V4<L>, b: V4<L>) -> V4<L> {
+    V4 {
+        x: a.x + b.x,
+        y: a.y + b.y,
+    }
+}
+
+/// The per-cell pass over one chunk of cells ([`VertexMesh::chunk_forces`])
+/// as a [`Kernel`], for [`crate::lanes::dispatch`].
+pub(crate) struct ChunkForces<'a> {
+    pub mesh: &'a VertexMesh,
+    pub first: usize,
+    pub shape: ShapeParams,
+    pub targets: &'a Targets,
+    pub propulsion: Option<(&'a [Vec2], Motility)>,
+    pub groups: &'a mut Groups,
+    pub scratch: &'a mut CellScratch,
+    pub slots: &'a mut [Vec2],
+    pub geometry: &'a mut [(f64, f64)],
+}
+
+/// Cells per parallel task of [`VertexMesh::fold_candidates`].
+const FOLD_CHUNK: usize = 512;
+
+impl VertexMesh {
+    /// `out[a]`: whether cell `a` may be folded (at least four corners and
+    /// not strictly convex, the pre-test of [`super::sanity`]'s
+    /// `self_intersection`), for every cell: a cell marked false has no
+    /// crossing edges. Only cells from `from` on are sure to be set (the
+    /// chunks that reach them; those before keep their old entries). In
+    /// parallel chunks, four cells per lane group.
+    pub(crate) fn fold_candidates(&self, out: &mut Vec<bool>, from: usize) {
+        use rayon::prelude::*;
+        out.resize(self.n_cells(), false);
+        let skip = from / FOLD_CHUNK;
+        out.par_chunks_mut(FOLD_CHUNK)
+            .enumerate()
+            .skip(skip)
+            .for_each(|(chunk, out)| {
+                crate::lanes::dispatch(FoldCandidates {
+                    mesh: self,
+                    first: chunk * FOLD_CHUNK,
+                    out,
+                })
+            });
+    }
+}
+
+/// One chunk of [`VertexMesh::fold_candidates`] as a [`Kernel`].
+struct FoldCandidates<'a> {
+    mesh: &'a VertexMesh,
+    first: usize,
+    out: &'a mut [bool],
+}
+
+impl Kernel for FoldCandidates<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, lanes: L) {
+        let (mut groups, mut poly) = (Groups::default(), Vec::new());
+        self.mesh
+            .chunk_fold_candidates(lanes, self.first, &mut groups, &mut poly, self.out);
+    }
+}
+
+impl Kernel for ChunkForces<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, lanes: L) {
+        self.mesh.chunk_forces(
+            lanes,
+            self.first,
+            self.shape,
+            self.targets,
+            self.propulsion,
+            self.groups,
+            self.scratch,
+            self.slots,
+            self.geometry,
+        );
+    }
+}
+
+/// Cell indices of a chunk sorted by number of corners: reused scratch.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Groups {
+    by_corners: Vec<Vec<u32>>,
+}
+
+/// What [`Groups::visit`] hands over: four cells of `n` corners each, or
+/// one cell (by index in the chunk).
+enum Visit {
+    Four(usize, [usize; LANES]),
+    One(usize),
+}
+
+impl Groups {
+    /// Visits the cells `first..first + count` (by index from `first`):
+    /// groups of four of the same number of corners (at most
+    /// [`MAX_LANE_CORNERS`]), then each cell left over. Every cell is
+    /// visited once; the order is not the cells' order.
+    #[inline(always)]
+    fn visit(&mut self, cell_len: &[u32], first: usize, count: usize, mut f: impl FnMut(Visit)) {
+        self.by_corners.resize_with(MAX_LANE_CORNERS + 1, Vec::new);
+        for local in 0..count {
+            let n = cell_len[first + local] as usize;
+            if n <= MAX_LANE_CORNERS {
+                self.by_corners[n].push(local as u32);
+            } else {
+                f(Visit::One(local));
+            }
+        }
+        for n in 0..=MAX_LANE_CORNERS {
+            let cells = &mut self.by_corners[n];
+            let mut four = cells.chunks_exact(LANES);
+            for group in &mut four {
+                f(Visit::Four(n, std::array::from_fn(|l| group[l] as usize)));
+            }
+            for &local in four.remainder() {
+                f(Visit::One(local as usize));
+            }
+            cells.clear();
+        }
+    }
+}
+
+impl VertexMesh {
+    /// The per-cell pass over cells `first..first + geometry.len()`: writes
+    /// each cell's corner forces into `slots` (the chunk's slots, cell
+    /// `first + i` at `i * stride`) and its (area, perimeter) into
+    /// `geometry[i]`. Groups of four cells of equal size take the lanes,
+    /// the others [`VertexMesh::cell_forces`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn chunk_forces<L: Lanes>(
+        &self,
+        lanes: L,
+        first: usize,
+        shape: ShapeParams,
+        targets: &Targets,
+        propulsion: Option<(&[Vec2], Motility)>,
+        groups: &mut Groups,
+        scratch: &mut CellScratch,
+        slots: &mut [Vec2],
+        geometry: &mut [(f64, f64)],
+    ) {
+        let stride = self.stride;
+        groups.visit(
+            &self.cell_len,
+            first,
+            geometry.len(),
+            #[inline(always)]
+            |visit| match visit {
+                Visit::Four(n, locals) => {
+                    let results = self.four_cell_forces(
+                        lanes, first, locals, n, shape, targets, propulsion, slots,
+                    );
+                    for (l, r) in results.into_iter().enumerate() {
+                        geometry[locals[l]] = r;
+                    }
+                }
+                Visit::One(local) => {
+                    let a = first + local;
+                    let prop = propulsion.map(|(p, rule)| (p[a], rule));
+                    geometry[local] = self.cell_forces(
+                        a,
+                        shape,
+                        targets,
+                        prop,
+                        scratch,
+                        &mut slots[local * stride..(local + 1) * stride],
+                    );
+                }
+            },
+        );
+    }
+
+    /// Whether each cell of `first..first + out.len()` may be folded: not
+    /// strictly convex ([`strictly_convex`], the fold-repair pass's
+    /// pre-test) with at least four corners; in lanes for groups of four.
+    #[inline(always)]
+    fn chunk_fold_candidates<L: Lanes>(
+        &self,
+        lanes: L,
+        first: usize,
+        groups: &mut Groups,
+        poly: &mut Vec<Vec2>,
+        out: &mut [bool],
+    ) {
+        groups.visit(
+            &self.cell_len,
+            first,
+            out.len(),
+            #[inline(always)]
+            |visit| match visit {
+                Visit::Four(n, locals) if n >= 4 => {
+                    let convex = self.four_strictly_convex(lanes, first, locals, n);
+                    for l in 0..LANES {
+                        out[locals[l]] = !convex[l];
+                    }
+                }
+                Visit::Four(_, locals) => {
+                    for local in locals {
+                        out[local] = false;
+                    }
+                }
+                Visit::One(local) => {
+                    let a = first + local;
+                    out[local] = self.cell_len[a] >= 4 && {
+                        self.cell_polygon(a, poly);
+                        !strictly_convex(poly)
+                    };
+                }
+            },
+        );
+    }
+
+    /// [`strictly_convex`] of the polygons ([`VertexMesh::cell_polygon`])
+    /// of the four cells `first + locals[l]` of `n` corners each: the edge
+    /// vectors and their cross products in lanes, the tests on them as in
+    /// the scalar function.
+    #[inline(always)]
+    fn four_strictly_convex<L: Lanes>(
+        &self,
+        lanes: L,
+        first: usize,
+        locals: [usize; LANES],
+        n: usize,
+    ) -> [bool; LANES] {
+        let rel = self.four_corners(lanes, first, locals, n);
+        // edge[k] = poly[k + 1] - poly[k] (cyclic), corner k at rel[k + 1].
+        let mut edge_y = [[0.0; LANES]; MAX_LANE_CORNERS];
+        let mut turn = [[0.0; LANES]; MAX_LANE_CORNERS];
+        let edge = |k: usize| V4 {
+            x: rel[k + 2].x - rel[k + 1].x,
+            y: rel[k + 2].y - rel[k + 1].y,
+        };
+        let first_edge = edge(0);
+        let mut d0 = first_edge;
+        for k in 0..n {
+            let d1 = if k + 1 < n { edge(k + 1) } else { first_edge };
+            turn[k] = cross(d0, d1).to_array();
+            edge_y[k] = d0.y.to_array();
+            d0 = d1;
+        }
+        std::array::from_fn(|l| {
+            let (mut left, mut turns) = (true, 0);
+            for k in 0..n {
+                let next_y = edge_y[if k + 1 < n { k + 1 } else { 0 }][l];
+                left &= turn[k][l] > 0.0;
+                turns += u32::from(edge_y[k][l] < 0.0 && next_y >= 0.0);
+            }
+            left && turns == 1
+        })
+    }
+
+    /// The corners of the four cells `first + locals[l]` (`n` each)
+    /// relative to their first corner by minimum image, as
+    /// [`VertexMesh::cell_polygon`] computes them: corner `k` at `k + 1`;
+    /// entry 0 is corner `n - 1` and entry `n + 1` corner 0 again.
+    #[inline(always)]
+    fn four_corners<L: Lanes>(
+        &self,
+        lanes: L,
+        first: usize,
+        locals: [usize; LANES],
+        n: usize,
+    ) -> [V4<L>; MAX_LANE_CORNERS + 2] {
+        let corners: [&[u32]; LANES] = std::array::from_fn(|l| self.cell(first + locals[l]));
+        let pos = &self.positions;
+        let (lx, ly) = (self.periodic_box.lx(), self.periodic_box.ly());
+        let origin: [Vec2; LANES] = std::array::from_fn(|l| pos[corners[l][0] as usize]);
+        let mut rel = [V4::zero(lanes); MAX_LANE_CORNERS + 2];
+        for k in 1..n {
+            let p: [Vec2; LANES] = std::array::from_fn(|l| pos[corners[l][k] as usize]);
+            rel[k + 1] = V4 {
+                x: F4::from_fn(lanes, |l| p[l].x - origin[l].x).fold(lx),
+                y: F4::from_fn(lanes, |l| p[l].y - origin[l].y).fold(ly),
+            };
+        }
+        rel[0] = rel[n];
+        rel
+    }
+
+    /// [`VertexMesh::cell_forces`] of the four cells `first + locals[l]`,
+    /// each of `n` corners, in lanes; returns their (area, perimeter).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn four_cell_forces<L: Lanes>(
+        &self,
+        lanes: L,
+        first: usize,
+        locals: [usize; LANES],
+        n: usize,
+        shape: ShapeParams,
+        targets: &Targets,
+        propulsion: Option<(&[Vec2], Motility)>,
+        slots: &mut [Vec2],
+    ) -> [(f64, f64); LANES] {
+        let stride = self.stride;
+        let cells: [usize; LANES] = std::array::from_fn(|l| first + locals[l]);
+        // rel[k + 1] = corner k relative to corner 0 (minimum image);
+        // rel[0] = corner n - 1, rel[n + 1] = corner 0: windows of three
+        // are (prev, cur, next), as in the scalar pass.
+        let rel = self.four_corners(lanes, first, locals, n);
+
+        // unit[k + 1]: edge from corner k to k + 1; unit[0] = unit[n].
+        let mut unit = [V4::zero(lanes); MAX_LANE_CORNERS + 1];
+        let centroid_rule = matches!(propulsion, Some((_, Motility::Centroid)));
+        let zero = F4::splat(lanes, 0.0);
+        let (mut twice_area, mut perimeter) = (zero, zero);
+        let mut s = V4::zero(lanes);
+        for k in 0..n {
+            let (cur, next) = (rel[k + 1], rel[k + 2]);
+            let c = cross(cur, next);
+            twice_area = twice_area + c;
+            let edge = V4 {
+                x: next.x - cur.x,
+                y: next.y - cur.y,
+            };
+            let length = (edge.x * edge.x + edge.y * edge.y).sqrt();
+            perimeter = perimeter + length;
+            unit[k + 1] = V4 {
+                x: edge.x / length,
+                y: edge.y / length,
+            };
+            if centroid_rule {
+                let sum = add(cur, next);
+                s = V4 {
+                    x: s.x + sum.x * c,
+                    y: s.y + sum.y * c,
+                };
+            }
+        }
+        unit[0] = unit[n];
+        let area = 0.5 * twice_area;
+        let a0 = F4::from_fn(lanes, |l| targets.a0[cells[l]]);
+        let p0 = F4::from_fn(lanes, |l| targets.p0[cells[l]]);
+        let pressure = 2.0 * shape.ka * (area - a0);
+        let tension = 2.0 * shape.kp * (perimeter - p0);
+
+        // The propulsion of each lane and what the rule needs of it.
+        let p = propulsion.map(|(p, _)| V4 {
+            x: F4::from_fn(lanes, |l| p[cells[l]].x),
+            y: F4::from_fn(lanes, |l| p[cells[l]].y),
+        });
+        let centroid = V4 {
+            x: s.x / (3.0 * twice_area),
+            y: s.y / (3.0 * twice_area),
+        };
+        for k in 0..n {
+            let (prev, cur, next) = (rel[k], rel[k + 1], rel[k + 2]);
+            let (u0, u1) = (unit[k], unit[k + 1]);
+            // area_gradient(prev, next)
+            let grad = V4 {
+                x: 0.5 * (next.y - prev.y),
+                y: 0.5 * (prev.x - next.x),
+            };
+            let mut f = V4 {
+                x: -(grad.x * pressure + (u0.x - u1.x) * tension),
+                y: -(grad.y * pressure + (u0.y - u1.y) * tension),
+            };
+            match (propulsion, p) {
+                (Some((_, Motility::VertexMean)), Some(p)) => {
+                    f = V4 {
+                        x: f.x + p.x / 3.0,
+                        y: f.y + p.y / 3.0,
+                    };
+                }
+                (Some((_, Motility::Centroid)), Some(p)) => {
+                    // centroid_pull(prev, cur, next, area, centroid, p)
+                    let c_prev = cross(prev, cur);
+                    let c_cur = cross(cur, next);
+                    let along = c_prev + c_cur;
+                    let d_prev = dot(p, add(prev, cur));
+                    let d_cur = dot(p, add(cur, next));
+                    let ds = V4 {
+                        x: p.x * along + (-prev.y) * d_prev + next.y * d_cur,
+                        y: p.y * along + prev.x * d_prev + (-next.x) * d_cur,
+                    };
+                    let six_area = 6.0 * area;
+                    let pull = dot(p, centroid) / area;
+                    f = V4 {
+                        x: f.x + (ds.x / six_area - grad.x * pull),
+                        y: f.y + (ds.y / six_area - grad.y * pull),
+                    };
+                }
+                _ => {}
+            }
+            let (fx, fy) = (f.x.to_array(), f.y.to_array());
+            for l in 0..LANES {
+                slots[locals[l] * stride + k] = Vec2::new(fx[l], fy[l]);
+            }
+        }
+        let (area, perimeter) = (area.to_array(), perimeter.to_array());
+        std::array::from_fn(|l| (area[l], perimeter[l]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vertex_mesh::forces::ForceWorkspace;
+    use crate::vertex_mesh::test_support::random_mesh;
+
+    /// The lanes against the scalar pass, bit for bit, for every motility
+    /// rule, on meshes with cells of four to nine corners (random, so the
+    /// groups have remainders), with targets that differ per cell.
+    #[test]
+    fn lanes_are_the_scalar_pass() {
+        for seed in 0..3 {
+            let mesh = random_mesh(300, seed);
+            let n = mesh.n_cells();
+            let targets = Targets {
+                a0: (0..n).map(|a| 1.0 + 0.01 * (a % 7) as f64).collect(),
+                p0: (0..n).map(|a| 3.7 + 0.02 * (a % 5) as f64).collect(),
+            };
+            let shape = ShapeParams { ka: 1.3, kp: 0.7 };
+            let prop: Vec<Vec2> = (0..n)
+                .map(|a| Vec2::new((a as f64 * 1.7).cos(), (a as f64 * 1.7).sin()) * 0.3)
+                .collect();
+            for rule in [None, Some(Motility::Centroid), Some(Motility::VertexMean)] {
+                let propulsion = rule.map(|r| (&prop[..], r));
+                let stride = mesh.stride;
+                let mut scratch = CellScratch::default();
+                let mut scalar = vec![Vec2::zeros(); n * stride];
+                let mut scalar_geometry = vec![(0.0, 0.0); n];
+                for a in 0..n {
+                    scalar_geometry[a] = mesh.cell_forces(
+                        a,
+                        shape,
+                        &targets,
+                        propulsion.map(|(p, r)| (p[a], r)),
+                        &mut scratch,
+                        &mut scalar[a * stride..(a + 1) * stride],
+                    );
+                }
+                let mut ws = ForceWorkspace::default();
+                let mut vel = vec![Vec2::zeros(); mesh.n_vertices()];
+                mesh.velocities(shape, &targets, propulsion, &mut ws, &mut vel);
+                let bits = |v: &[Vec2]| -> Vec<u64> {
+                    v.iter()
+                        .flat_map(|x| [x.x.to_bits(), x.y.to_bits()])
+                        .collect()
+                };
+                for (a, s) in scalar_geometry.iter().enumerate() {
+                    let k = mesh.cell(a).len();
+                    let range = a * stride..a * stride + k;
+                    assert_eq!(
+                        bits(&ws.slot_forces()[range.clone()]),
+                        bits(&scalar[range]),
+                        "cell {a} ({k} corners), rule {rule:?}"
+                    );
+                    let g = ws.areas_perimeters()[a];
+                    assert_eq!(
+                        (g.0.to_bits(), g.1.to_bits()),
+                        (s.0.to_bits(), s.1.to_bits())
+                    );
+                }
+            }
+        }
+    }
+
+    /// The fold candidates in lanes are the scalar pre-test's answer for
+    /// every cell, on meshes whose vertices were moved far enough to make
+    /// cells non-convex and some fold; a cell not marked has no crossing.
+    #[test]
+    fn fold_candidates_are_the_scalar_pretest() {
+        use crate::vertex_mesh::sanity::self_intersection;
+        use rand::{Rng, SeedableRng};
+        for (seed, kick) in [(1, 0.05), (2, 0.15), (3, 0.3)] {
+            let mut mesh = random_mesh(300, seed);
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            let moved: Vec<Vec2> = mesh
+                .positions()
+                .iter()
+                .map(|p| {
+                    p + Vec2::new(rng.random_range(-kick..kick), rng.random_range(-kick..kick))
+                })
+                .collect();
+            mesh.set_positions(&moved);
+            let mut candidates = Vec::new();
+            mesh.fold_candidates(&mut candidates, 0);
+            let mut poly = Vec::new();
+            let (mut marked, mut folded) = (0, 0);
+            for (a, &marked_a) in candidates.iter().enumerate() {
+                mesh.cell_polygon(a, &mut poly);
+                let scalar = poly.len() >= 4 && !strictly_convex(&poly);
+                assert_eq!(marked_a, scalar, "cell {a}, kick {kick}");
+                let crossing = self_intersection(&poly).is_some();
+                assert!(marked_a || !crossing, "cell {a} folds unmarked");
+                marked += usize::from(scalar);
+                folded += usize::from(crossing);
+            }
+            // The cases are not trivial: some cells are marked, some fold.
+            assert!(marked > 0, "kick {kick}: no candidate");
+            if kick > 0.2 {
+                assert!(folded > 0, "kick {kick}: no fold");
+            }
+        }
+    }
+}
