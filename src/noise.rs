@@ -56,47 +56,75 @@ const W1: u32 = 0xBB67_AE85;
 /// samplers of `rand_distr` call them (plain `#[inline]` made stream draws
 /// several times slower: `benchmarks/results/speed.md`).
 #[inline(always)]
-pub fn philox4x32_10(mut ctr: [u32; 4], key: [u32; 2]) -> [u32; 4] {
+pub fn philox4x32_10(ctr: [u32; 4], key: [u32; 2]) -> [u32; 4] {
+    let mul_hi_lo = |c: u32, m: u32| {
+        let p = u64::from(c) * u64::from(m);
+        (p as u32, (p >> 32) as u32)
+    };
+    philox_rounds(ctr, key, [M0, M1], mul_hi_lo, |a, b, k| a ^ b ^ k)
+}
+
+/// The ten rounds of Philox4x32-10 on the four words of a counter, each
+/// word `V` one counter's (`u32`) or a register of several counters'
+/// (SSE2, AVX2); `mul_hi_lo(c, m)` is the low and high words of the 64-bit
+/// products, `xor(a, b, k)` is `a ^ b ^ k` with `k` in every lane. One
+/// round function for every width, so the widths compute the same numbers.
+#[inline(always)]
+fn philox_rounds<V: Copy>(
+    mut c: [V; 4],
+    key: [u32; 2],
+    m: [V; 2],
+    mul_hi_lo: impl Fn(V, V) -> (V, V),
+    xor: impl Fn(V, V, u32) -> V,
+) -> [V; 4] {
     let (mut k0, mut k1) = (key[0], key[1]);
     for round in 0..10 {
         if round > 0 {
             k0 = k0.wrapping_add(W0);
             k1 = k1.wrapping_add(W1);
         }
-        let p0 = u64::from(M0) * u64::from(ctr[0]);
-        let p1 = u64::from(M1) * u64::from(ctr[2]);
-        ctr = [
-            (p1 >> 32) as u32 ^ ctr[1] ^ k0,
-            p1 as u32,
-            (p0 >> 32) as u32 ^ ctr[3] ^ k1,
-            p0 as u32,
-        ];
+        let (lo0, hi0) = mul_hi_lo(c[0], m[0]);
+        let (lo1, hi1) = mul_hi_lo(c[2], m[1]);
+        c = [xor(hi1, c[1], k0), lo1, xor(hi0, c[3], k1), lo0];
     }
-    ctr
+    c
 }
 
 /// Streams whose first blocks [`Stream::lanes`] computes together.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 
 /// [`philox4x32_10`] of `LANES` counters under one key, stored word-major
 /// (`ctr[w][l]` = word `w` of counter `l`); lane `l` of the result is
 /// exactly `philox4x32_10` of counter `l` (`lanes_are_the_single_streams`).
-/// On x86-64 the four lanes run in SSE2 registers ([`sse2`]); elsewhere one
-/// after the other.
+/// On x86-64 the eight lanes run in one AVX2 register per word where the
+/// CPU has AVX2 (the kernels' path, [`tissue_models::lanes::path`]), else
+/// four at a time in SSE2 registers; elsewhere one after the other.
 #[inline(always)]
 #[allow(unsafe_code)]
 fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 4] {
-    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    #[cfg(target_arch = "x86_64")]
     {
+        use tissue_models::lanes::{path, Path};
+        if path() == Path::Avx2 {
+            // SAFETY: the one requirement of `avx2::philox` is a CPU with
+            // AVX2, which `path()` returns only where
+            // `is_x86_feature_detected!("avx2")` said so. The reason for
+            // it: eight lanes per instruction halve the cost of the noise
+            // of a step (`benchmarks/results/speed.md`).
+            return unsafe { avx2::philox(ctr, key) };
+        }
+        let half = |h: usize| -> [[u32; 4]; 4] {
+            std::array::from_fn(|w| std::array::from_fn(|l| ctr[w][4 * h + l]))
+        };
         // SAFETY: the only requirement of `sse2::philox` is the SSE2
-        // instruction set, which the cfg above guarantees (SSE2 is part of
-        // the x86-64 baseline). The reason for it: four lanes in SSE2 take
-        // fewer instructions than one block at a time or four scalar lanes,
-        // which the compiler does not vectorise (callgrind counts in
-        // `benchmarks/results/speed.md`).
-        unsafe { sse2::philox(ctr, key) }
+        // instruction set, part of the x86-64 baseline. The reason for
+        // it: four lanes in SSE2 take fewer instructions than one block at
+        // a time or four scalar lanes, which the compiler does not
+        // vectorise (callgrind counts in `benchmarks/results/speed.md`).
+        let (a, b) = unsafe { (sse2::philox(half(0), key), sse2::philox(half(1), key)) };
+        std::array::from_fn(|w| std::array::from_fn(|l| if l < 4 { a[w][l] } else { b[w][l - 4] }))
     }
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    #[cfg(not(target_arch = "x86_64"))]
     {
         let blocks: [[u32; 4]; LANES] =
             std::array::from_fn(|l| philox4x32_10(std::array::from_fn(|w| ctr[w][l]), key));
@@ -104,12 +132,65 @@ fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 
     }
 }
 
+/// Philox4x32-10 on eight counters at once in AVX2 registers: one register
+/// per counter word, lane `l` = counter `l`.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{philox_rounds, LANES, M0, M1};
+    use std::arch::x86_64::{
+        __m256i, _mm256_blend_epi32, _mm256_extract_epi32, _mm256_mul_epu32, _mm256_set1_epi32,
+        _mm256_set_epi32, _mm256_slli_epi64, _mm256_srli_epi64, _mm256_xor_si256,
+    };
+
+    /// The Philox rounds; see [`super::philox4x32_10`] for one counter.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn philox(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 4] {
+        let load = |w: [u32; LANES]| {
+            let w = w.map(|x| x as i32);
+            _mm256_set_epi32(w[7], w[6], w[5], w[4], w[3], w[2], w[1], w[0])
+        };
+        let m = [M0, M1].map(|m| _mm256_set1_epi32(m as i32));
+        let xor =
+            |a, b, k: u32| _mm256_xor_si256(_mm256_xor_si256(a, b), _mm256_set1_epi32(k as i32));
+        let [c0, c1, c2, c3] = philox_rounds(ctr.map(load), key, m, |c, m| mul_hi_lo(c, m), xor);
+        [words(c0), words(c1), words(c2), words(c3)]
+    }
+
+    /// The eight lanes of `v`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn words(v: __m256i) -> [u32; LANES] {
+        [
+            _mm256_extract_epi32::<0>(v) as u32,
+            _mm256_extract_epi32::<1>(v) as u32,
+            _mm256_extract_epi32::<2>(v) as u32,
+            _mm256_extract_epi32::<3>(v) as u32,
+            _mm256_extract_epi32::<4>(v) as u32,
+            _mm256_extract_epi32::<5>(v) as u32,
+            _mm256_extract_epi32::<6>(v) as u32,
+            _mm256_extract_epi32::<7>(v) as u32,
+        ]
+    }
+
+    /// Lane-wise 32 x 32 -> 64-bit products of `c` and `m`, as (low words,
+    /// high words), lanes in place.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn mul_hi_lo(c: __m256i, m: __m256i) -> (__m256i, __m256i) {
+        let even = _mm256_mul_epu32(c, m); // lo0 hi0 lo2 hi2 | lo4 hi4 lo6 hi6
+        let odd = _mm256_mul_epu32(_mm256_srli_epi64::<32>(c), m); // lo1 hi1 ... lo7 hi7
+        let lo = _mm256_blend_epi32::<0b1010_1010>(even, _mm256_slli_epi64::<32>(odd));
+        let hi = _mm256_blend_epi32::<0b1010_1010>(_mm256_srli_epi64::<32>(even), odd);
+        (lo, hi)
+    }
+}
+
 /// Philox4x32-10 on four counters at once in SSE2 registers: one register
 /// per counter word, lane `l` = counter `l`. The compiler does not find this
 /// vectorisation by itself (checked in its assembly: scalar `mul` only).
-#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[cfg(target_arch = "x86_64")]
 mod sse2 {
-    use super::{LANES, M0, M1, W0, W1};
+    use super::{philox_rounds, M0, M1};
     use std::arch::x86_64::{
         __m128i, _mm_cvtsi128_si32, _mm_mul_epu32, _mm_set1_epi32, _mm_set_epi32,
         _mm_shuffle_epi32, _mm_srli_epi64, _mm_unpackhi_epi32, _mm_unpackhi_epi64,
@@ -119,23 +200,11 @@ mod sse2 {
     /// The Philox rounds; see [`super::philox4x32_10`] for one counter.
     #[inline]
     #[target_feature(enable = "sse2")]
-    pub(super) fn philox(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 4] {
+    pub(super) fn philox(ctr: [[u32; 4]; 4], key: [u32; 2]) -> [[u32; 4]; 4] {
         let load = |w: [u32; 4]| _mm_set_epi32(w[3] as i32, w[2] as i32, w[1] as i32, w[0] as i32);
-        let [mut c0, mut c1, mut c2, mut c3] = ctr.map(load);
-        let (m0, m1) = (_mm_set1_epi32(M0 as i32), _mm_set1_epi32(M1 as i32));
-        let (mut k0, mut k1) = (key[0], key[1]);
-        for round in 0..10 {
-            if round > 0 {
-                k0 = k0.wrapping_add(W0);
-                k1 = k1.wrapping_add(W1);
-            }
-            let (lo0, hi0) = mul_hi_lo(c0, m0);
-            let (lo1, hi1) = mul_hi_lo(c2, m1);
-            c0 = _mm_xor_si128(_mm_xor_si128(hi1, c1), _mm_set1_epi32(k0 as i32));
-            c1 = lo1;
-            c2 = _mm_xor_si128(_mm_xor_si128(hi0, c3), _mm_set1_epi32(k1 as i32));
-            c3 = lo0;
-        }
+        let m = [M0, M1].map(|m| _mm_set1_epi32(m as i32));
+        let xor = |a, b, k: u32| _mm_xor_si128(_mm_xor_si128(a, b), _mm_set1_epi32(k as i32));
+        let [c0, c1, c2, c3] = philox_rounds(ctr.map(load), key, m, |c, m| mul_hi_lo(c, m), xor);
         [words(c0), words(c1), words(c2), words(c3)]
     }
 
@@ -305,15 +374,19 @@ mod tests {
     }
 
     /// Every lane of `Stream::lanes` is the stream `Stream::new` makes, past
-    /// its first block too.
+    /// its first block too, on every kernel path (AVX2's eight lanes, SSE2's
+    /// four twice, or one by one).
     #[test]
     fn lanes_are_the_single_streams() {
-        let ids = [3, 1 << 40, 17, 3];
-        let mut lanes = Stream::lanes(11, 5, ids, Purpose::ThermalNoise);
-        for (l, &id) in ids.iter().enumerate() {
-            let mut single = Stream::new(11, 5, id, Purpose::ThermalNoise);
-            for _ in 0..20 {
-                assert_eq!(lanes[l].next_u32(), single.next_u32(), "lane {l}");
+        let ids = [3, 1 << 40, 17, 3, 0, u32::MAX as u64, (1 << 48) - 1, 99];
+        for path in tissue_models::lanes::Path::available() {
+            tissue_models::lanes::force(path).unwrap();
+            let mut lanes = Stream::lanes(11, 5, ids, Purpose::ThermalNoise);
+            for (l, &id) in ids.iter().enumerate() {
+                let mut single = Stream::new(11, 5, id, Purpose::ThermalNoise);
+                for _ in 0..20 {
+                    assert_eq!(lanes[l].next_u32(), single.next_u32(), "lane {l}, {path:?}");
+                }
             }
         }
     }

@@ -102,3 +102,33 @@ fn an_unknown_path_is_refused_naming_the_choices() {
         "{err}"
     );
 }
+
+/// The AVX2 path is fast only where its lane operations are inlined into
+/// the AVX2 functions (`tissue_models::lanes::Kernel`): an intrinsic called
+/// out of line means lane arithmetic was left in a function compiled
+/// without AVX. Checked in the binary's disassembly where `objdump` is
+/// installed (binutils).
+#[test]
+fn the_avx2_kernels_call_no_intrinsic_out_of_line() {
+    let Ok(o) = Command::new("objdump")
+        .args([
+            "-d",
+            "--no-show-raw-insn",
+            "-C",
+            env!("CARGO_BIN_EXE_tissue"),
+        ])
+        .output()
+    else {
+        eprintln!("objdump is not installed: not checked");
+        return;
+    };
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let calls: Vec<&str> = text
+        .lines()
+        // Any x86 arithmetic intrinsic (feature detection's `xgetbv` is a
+        // call by nature).
+        .filter(|l| l.contains("call") && l.contains("core_arch::x86::") && !l.contains("xsave"))
+        .collect();
+    assert!(calls.is_empty(), "intrinsics called out of line: {calls:?}");
+}

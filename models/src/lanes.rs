@@ -117,7 +117,7 @@ impl Lanes for Portable {
 
 /// Four lanes of `f64` on the instruction set `L`, with the arithmetic
 /// operators (lane-wise, as the scalar operators).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy)]
 pub struct F4<L: Lanes> {
     v: L::V,
     lanes: L,
@@ -208,8 +208,179 @@ impl<L: Lanes> Neg for F4<L> {
     }
 }
 
+/// A 2-vector in lanes (four 2-vectors side by side).
+#[derive(Clone, Copy)]
+pub struct V4<L: Lanes> {
+    /// The x coordinates.
+    pub x: F4<L>,
+    /// The y coordinates.
+    pub y: F4<L>,
+}
+
+impl<L: Lanes> V4<L> {
+    /// Four zero vectors.
+    #[inline(always)]
+    pub fn zero(lanes: L) -> Self {
+        V4 {
+            x: F4::splat(lanes, 0.0),
+            y: F4::splat(lanes, 0.0),
+        }
+    }
+
+    /// Lane `l` from `f(l)`.
+    #[inline(always)]
+    pub fn from_fn(lanes: L, f: impl Fn(usize) -> crate::Vec2) -> Self {
+        let v: [crate::Vec2; LANES] = std::array::from_fn(f);
+        V4 {
+            x: F4::from_fn(lanes, |l| v[l].x),
+            y: F4::from_fn(lanes, |l| v[l].y),
+        }
+    }
+
+    /// Lane `l` as a 2-vector.
+    #[inline(always)]
+    pub fn to_array(self) -> [crate::Vec2; LANES] {
+        let (x, y) = (self.x.to_array(), self.y.to_array());
+        std::array::from_fn(|l| crate::Vec2::new(x[l], y[l]))
+    }
+
+    /// `self + b` (nalgebra's vector sum).
+    #[inline(always)]
+    pub fn plus(self, b: Self) -> Self {
+        V4 {
+            x: self.x + b.x,
+            y: self.y + b.y,
+        }
+    }
+
+    /// `self - b`.
+    #[inline(always)]
+    pub fn minus(self, b: Self) -> Self {
+        V4 {
+            x: self.x - b.x,
+            y: self.y - b.y,
+        }
+    }
+
+    /// `self * s` (each coordinate times `s`).
+    #[inline(always)]
+    pub fn scale(self, s: F4<L>) -> Self {
+        V4 {
+            x: self.x * s,
+            y: self.y * s,
+        }
+    }
+
+    /// `self / s` (each coordinate over `s`, as nalgebra divides).
+    #[inline(always)]
+    pub fn over(self, s: F4<L>) -> Self {
+        V4 {
+            x: self.x / s,
+            y: self.y / s,
+        }
+    }
+
+    /// `x^2 + y^2` (nalgebra's `norm_squared`: its sum from zero adds
+    /// nothing to this non-negative value).
+    #[inline(always)]
+    pub fn norm_squared(self) -> F4<L> {
+        self.x * self.x + self.y * self.y
+    }
+
+    /// `sqrt(x^2 + y^2)` (nalgebra's `norm`).
+    #[inline(always)]
+    pub fn norm(self) -> F4<L> {
+        self.norm_squared().sqrt()
+    }
+
+    /// [`crate::PeriodicBox::min_image`] of each lane.
+    #[inline(always)]
+    pub fn min_image(self, bx: crate::PeriodicBox) -> Self {
+        V4 {
+            x: self.x.fold(bx.lx()),
+            y: self.y.fold(bx.ly()),
+        }
+    }
+}
+
+/// `a.x b.y - a.y b.x` ([`crate::polygon::cross`]).
+#[inline(always)]
+pub fn cross<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
+    a.x * b.y - a.y * b.x
+}
+
+/// `a.x b.x + a.y b.y` (nalgebra's `dot` of two 2-vectors).
+#[inline(always)]
+pub fn dot<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
+    a.x * b.x + a.y * b.y
+}
+
+/// The largest item (cell) [`Groups`] puts in groups of four; larger ones
+/// are rare and visited alone.
+pub const MAX_GROUPED: usize = 12;
+
+/// Items of a chunk (cells) sorted by their length (number of corners),
+/// so that the four lanes of a group run the same loop: reused scratch.
+#[derive(Clone, Debug, Default)]
+pub struct Groups {
+    by_len: Vec<Vec<u32>>,
+}
+
+/// What [`Groups::visit`] hands over: four items of length `n` each, or
+/// one item (by index from the chunk's first).
+pub enum Visit {
+    /// Four items of the same length.
+    Four(usize, [usize; LANES]),
+    /// One item.
+    One(usize),
+}
+
+impl Groups {
+    /// Visits the items `first..first + count` (by index from `first`),
+    /// item `i` of length `len(i)`: groups of four of the same length (at
+    /// most [`MAX_GROUPED`]), then each item left over. Every item is
+    /// visited once; the order is not the items' order.
+    #[inline(always)]
+    pub fn visit(
+        &mut self,
+        len: impl Fn(usize) -> usize,
+        first: usize,
+        count: usize,
+        mut f: impl FnMut(Visit),
+    ) {
+        self.by_len.resize_with(MAX_GROUPED + 1, Vec::new);
+        for local in 0..count {
+            let n = len(first + local);
+            if n <= MAX_GROUPED {
+                self.by_len[n].push(local as u32);
+            } else {
+                f(Visit::One(local));
+            }
+        }
+        for (n, items) in self.by_len.iter_mut().enumerate() {
+            let mut four = items.chunks_exact(LANES);
+            for group in &mut four {
+                f(Visit::Four(n, std::array::from_fn(|l| group[l] as usize)));
+            }
+            for &local in four.remainder() {
+                f(Visit::One(local as usize));
+            }
+            items.clear();
+        }
+    }
+}
+
 /// A computation written once for any [`Lanes`] ([`dispatch`] runs it on
 /// the path in use).
+///
+/// The AVX2 path is fast only where every lane operation is inlined into
+/// the AVX2 function: a lane operation inside a closure handed to a
+/// standard function (`std::array::from_fn`, `Iterator::map`) may stay in
+/// that function, compiled without AVX, and call each intrinsic out of
+/// line (same results, several times slower: it happened, and
+/// `objdump -d` showed `call ..._mm256_mul_pd`). Kernels keep their lane
+/// arithmetic in plain loops and `#[inline(always)]` functions; the
+/// closures they pass around only load scalars.
 pub trait Kernel {
     /// What it returns.
     type Output;

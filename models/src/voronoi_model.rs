@@ -24,39 +24,23 @@ use crate::{PeriodicBox, Vec2};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+mod force_lanes;
 mod local;
+
+use crate::lanes::V4;
+use force_lanes::{CellGradients, TriangleTerms};
 
 /// Cells per parallel task of the per-cell passes.
 const CELL_CHUNK: usize = 256;
 
 /// `dh/db` and `dh/dc` (row-major 2 x 2: `m[r][c] = d h_r / d x_c`) of the
-/// circumcentre `h` of the triangle `(0, b, c)`.
+/// circumcentre `h` of the triangle `(0, b, c)`: the lane formula
+/// ([`force_lanes`]) in every lane of the portable lanes, lane 0 taken, so
+/// that the one-triangle and the four-triangle passes share one formula.
 pub fn circumcentre_jacobians(b: Vec2, c: Vec2) -> [[[f64; 2]; 2]; 2] {
-    let d = 2.0 * (b.x * c.y - b.y * c.x);
-    let (b2, c2) = (b.norm_squared(), c.norm_squared());
-    let nx = c.y * b2 - b.y * c2;
-    let ny = b.x * c2 - c.x * b2;
-    // Derivatives of (nx, ny, d) with respect to (bx, by) and (cx, cy).
-    let dn_b = [
-        [2.0 * b.x * c.y, 2.0 * b.y * c.y - c2],
-        [c2 - 2.0 * b.x * c.x, -2.0 * b.y * c.x],
-    ];
-    let dd_b = [2.0 * c.y, -2.0 * c.x];
-    let dn_c = [
-        [-2.0 * c.x * b.y, b2 - 2.0 * c.y * b.y],
-        [2.0 * c.x * b.x - b2, 2.0 * c.y * b.x],
-    ];
-    let dd_c = [-2.0 * b.y, 2.0 * b.x];
-    let quotient = |dn: [[f64; 2]; 2], dd: [f64; 2]| {
-        let mut m = [[0.0; 2]; 2];
-        for (r, num) in [nx, ny].into_iter().enumerate() {
-            for col in 0..2 {
-                m[r][col] = (dn[r][col] * d - num * dd[col]) / (d * d);
-            }
-        }
-        m
-    };
-    [quotient(dn_b, dd_b), quotient(dn_c, dd_c)]
+    let lanes = crate::lanes::Portable;
+    let (b, c) = (V4::from_fn(lanes, |_| b), V4::from_fn(lanes, |_| c));
+    force_lanes::circumcentre_jacobians(b, c).map(|m| m.map(|row| row.map(|x| x.to_array()[0])))
 }
 
 /// The Voronoi model: centres, their triangulation, energy parameters.
@@ -430,19 +414,28 @@ impl Tissue for VoronoiModel {
         (0..n.div_ceil(CELL_CHUNK))
             .into_par_iter()
             .for_each(|chunk| {
-                // One polygon buffer per chunk of cells.
-                let mut stack = [Vec2::zeros(); 32];
-                let mut heap = Vec::new();
-                for a in chunk * CELL_CHUNK..((chunk + 1) * CELL_CHUNK).min(n) {
-                    model.write_corner_gradients(a, &mut stack, &mut heap);
-                }
+                let first = chunk * CELL_CHUNK;
+                crate::lanes::dispatch(CellGradients {
+                    model,
+                    first,
+                    count: CELL_CHUNK.min(n - first),
+                })
             });
         let (delaunay, points, gradients) =
             (&self.delaunay, &self.points, &self.corner_gradients.0);
-        (0..gradients.len())
+        let nt = gradients.len();
+        (0..nt.div_ceil(TRIANGLE_CHUNK))
             .into_par_iter()
-            .with_min_len(TRIANGLE_CHUNK)
-            .for_each(|t| triangle_terms(delaunay, points, gradients, t));
+            .for_each(|chunk| {
+                let first = chunk * TRIANGLE_CHUNK;
+                crate::lanes::dispatch(TriangleTerms {
+                    delaunay,
+                    points,
+                    gradients,
+                    first,
+                    count: TRIANGLE_CHUNK.min(nt - first),
+                })
+            });
         self.forces_through_triangles(propulsion, out);
     }
 

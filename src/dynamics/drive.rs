@@ -166,8 +166,11 @@ impl ActiveDrive {
     }
 }
 
-// The streams computed together are the lanes rotated together.
-const _: () = assert!(LANES == tissue_models::lanes::LANES);
+/// Cells rotated together in lanes ([`rotate_four`]).
+const CELL_LANES: usize = tissue_models::lanes::LANES;
+
+// The streams computed together are whole groups of rotated cells.
+const _: () = assert!(LANES.is_multiple_of(CELL_LANES));
 
 /// One chunk of [`ActiveDrive::advance`] as a [`Kernel`]: the angle
 /// increments of four cells at a time (their streams' first blocks
@@ -197,16 +200,29 @@ impl Kernel for TurnChunk<'_> {
         {
             let sums = unit_angle_sums(seed, step, k, tags);
             let angles = sums.map(|s| self.amplitude * s);
-            if let (Ok(ns), Ok(ps)) = (
-                <&mut [Vec2; LANES]>::try_from(&mut *ns),
-                <&mut [Vec2; LANES]>::try_from(&mut *ps),
-            ) {
-                if angles.iter().all(|a| a.abs() <= 1.0) {
-                    rotate_four(lanes, ns, ps, angles, v0);
-                    continue;
+            let n = tags.len();
+            // Four cells at a time in lanes where all four turn by small
+            // angles, the others one by one.
+            let mut done = 0;
+            if angles[..n].iter().all(|a| a.abs() <= 1.0) {
+                for (four, (ns, ps)) in ns
+                    .chunks_exact_mut(CELL_LANES)
+                    .zip(ps.chunks_exact_mut(CELL_LANES))
+                    .enumerate()
+                {
+                    let at = four * CELL_LANES;
+                    let four_angles = std::array::from_fn(|l| angles[at + l]);
+                    if let (Ok(ns), Ok(ps)) = (ns.try_into(), ps.try_into()) {
+                        rotate_four(lanes, ns, ps, four_angles, v0);
+                        done = at + CELL_LANES;
+                    }
                 }
             }
-            for ((n, p), &angle) in ns.iter_mut().zip(ps.iter_mut()).zip(&angles) {
+            for ((n, p), &angle) in ns[done..]
+                .iter_mut()
+                .zip(ps[done..].iter_mut())
+                .zip(&angles[done..])
+            {
                 *n = rotate_unit(*n, angle);
                 *p = *n * v0;
             }
@@ -220,16 +236,22 @@ impl Kernel for TurnChunk<'_> {
 #[inline(always)]
 fn rotate_four<L: Lanes>(
     lanes: L,
-    ns: &mut [Vec2; LANES],
-    ps: &mut [Vec2; LANES],
-    angles: [f64; LANES],
+    ns: &mut [Vec2; CELL_LANES],
+    ps: &mut [Vec2; CELL_LANES],
+    angles: [f64; CELL_LANES],
     v0: f64,
 ) {
     let x = F4::from_fn(lanes, |l| angles[l]);
     let x2 = x * x;
-    let one = F4::splat(lanes, 1.0);
-    let s = SIN.iter().rev().fold(one, |acc, &r| 1.0 - x2 * r * acc);
-    let c = COS.iter().rev().fold(one, |acc, &r| 1.0 - x2 * r * acc);
+    // Horner as in `sin_cos_small`, in a plain loop (lane arithmetic stays
+    // out of closures: `tissue_models::lanes::Kernel`).
+    let (mut s, mut c) = (F4::splat(lanes, 1.0), F4::splat(lanes, 1.0));
+    for &r in SIN.iter().rev() {
+        s = 1.0 - x2 * r * s;
+    }
+    for &r in COS.iter().rev() {
+        c = 1.0 - x2 * r * c;
+    }
     let s = x * s;
     let (nx, ny) = (
         F4::from_fn(lanes, |l| ns[l].x),
@@ -238,7 +260,7 @@ fn rotate_four<L: Lanes>(
     let (rx, ry) = (c * nx - s * ny, s * nx + c * ny);
     let factor = 1.5 - 0.5 * (rx * rx + ry * ry);
     let (nx, ny) = ((rx * factor).to_array(), (ry * factor).to_array());
-    for l in 0..LANES {
+    for l in 0..CELL_LANES {
         ns[l] = Vec2::new(nx[l], ny[l]);
         ps[l] = ns[l] * v0;
     }
@@ -387,19 +409,19 @@ mod tests {
     /// on every path this CPU has.
     #[test]
     fn rotations_in_lanes_are_the_scalar_ones() {
-        struct Four(Vec<Vec2>, [f64; LANES]);
+        struct Four(Vec<Vec2>, [f64; CELL_LANES]);
         impl Kernel for Four {
             type Output = Vec<Vec2>;
             fn run<L: Lanes>(self, lanes: L) -> Vec<Vec2> {
-                let mut ns: [Vec2; LANES] = self.0.clone().try_into().unwrap();
-                let mut ps = [Vec2::zeros(); LANES];
+                let mut ns: [Vec2; CELL_LANES] = self.0.clone().try_into().unwrap();
+                let mut ps = [Vec2::zeros(); CELL_LANES];
                 rotate_four(lanes, &mut ns, &mut ps, self.1, 0.3);
                 ns.into_iter().chain(ps).collect()
             }
         }
         for i in 0..200 {
             let t = f64::from(i) * 0.7;
-            let ns: Vec<Vec2> = (0..LANES)
+            let ns: Vec<Vec2> = (0..CELL_LANES)
                 .map(|l| Vec2::new((t + l as f64).cos(), (t + l as f64).sin()))
                 .collect();
             let angles =
@@ -425,6 +447,44 @@ mod tests {
                         .collect()
                 };
                 assert_eq!(bits(&lanes), bits(&scalar), "{path:?}, angles {angles:?}");
+            }
+        }
+    }
+
+    /// A step of the polarities (streams eight at a time, rotations four
+    /// at a time in lanes, the rest one by one) is the scalar step, the
+    /// increments applied one cell after the other, bit for bit, on every
+    /// path: for a number of cells that leaves remainders, and for a
+    /// rotational diffusion fast enough that some angles exceed 1 (the
+    /// libm sine and cosine).
+    #[test]
+    fn a_polarity_step_is_the_scalar_one() {
+        let tags: Vec<u64> = (0..1003).map(|t| t * 7 + 1).collect();
+        for (dr, dt) in [(1.0, 0.01), (40.0, 0.01)] {
+            for path in tissue_models::lanes::Path::available() {
+                tissue_models::lanes::force(path).unwrap();
+                let mut lanes = ActiveDrive::new(0.1, dr, 5, &tags);
+                let mut scalar = lanes.clone();
+                for step in 1..=3 {
+                    lanes.advance(step, dt, 1, &tags);
+                    let angles = scalar.increments(step, dt, 1, &tags);
+                    scalar.rotate(&angles);
+                }
+                let bits = |v: &[Vec2]| -> Vec<u64> {
+                    v.iter()
+                        .flat_map(|x| [x.x.to_bits(), x.y.to_bits()])
+                        .collect()
+                };
+                assert_eq!(
+                    bits(&lanes.polarity),
+                    bits(&scalar.polarity),
+                    "{path:?}, Dr {dr}"
+                );
+                assert_eq!(
+                    bits(&lanes.propulsion),
+                    bits(&scalar.propulsion),
+                    "{path:?}"
+                );
             }
         }
     }

@@ -15,6 +15,7 @@
 use crate::{PeriodicBox, Vec2};
 
 mod upkeep;
+mod upkeep_lanes;
 
 use rayon::prelude::*;
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};

@@ -3,6 +3,7 @@
 //! and Lawson's edge flips. The points are the caller's (the Voronoi model's
 //! centres, in cell order); the triangulation holds only their indices.
 
+use super::upkeep_lanes::{Circumcentres, FailingEdges};
 use super::{circumcentre, PeriodicDelaunay, Side};
 use crate::par::{first_index, first_map};
 use crate::periodic_box::PeriodicBox;
@@ -42,17 +43,19 @@ impl PeriodicDelaunay {
         let bx = self.periodic_box;
         self.triangles
             .par_chunks_mut(TRIANGLE_CHUNK)
-            .for_each(|chunk| {
-                for tri in chunk {
-                    tri.circumcentre = circumcentre_at(bx, points, tri.corners);
-                }
+            .for_each(|triangles| {
+                crate::lanes::dispatch(Circumcentres {
+                    periodic_box: bx,
+                    points,
+                    triangles,
+                })
             });
     }
 
     /// The squared circumradius of triangle `t` (from its stored
     /// circumcentre to its first corner).
     #[inline]
-    fn radius2(&self, points: &[Vec2], t: usize) -> f64 {
+    pub(super) fn radius2(&self, points: &[Vec2], t: usize) -> f64 {
         let tri = &self.triangles[t];
         self.periodic_box
             .delta(tri.circumcentre, points[tri.corners[0] as usize])
@@ -63,7 +66,7 @@ impl PeriodicDelaunay {
     /// inside the circle of triangle `t` of squared radius `r2`, by
     /// [`IN_CIRCLE_TOLERANCE`].
     #[inline]
-    fn inside(&self, t: usize, r2: f64, point: Vec2) -> bool {
+    pub(super) fn inside(&self, t: usize, r2: f64, point: Vec2) -> bool {
         let h = self.triangles[t].circumcentre;
         self.periodic_box.delta(h, point).norm_squared() < r2 * (1.0 - IN_CIRCLE_TOLERANCE)
     }
@@ -76,7 +79,7 @@ impl PeriodicDelaunay {
 
     /// The corner of the neighbouring triangle across edge `k` of `t`.
     #[inline]
-    fn opposite(&self, t: usize, k: usize) -> usize {
+    pub(super) fn opposite(&self, t: usize, k: usize) -> usize {
         let (nt, ne) = self.triangles[t].neighbours[k].get();
         self.triangles[nt as usize].corners[(ne as usize + 2) % 3] as usize
     }
@@ -133,14 +136,14 @@ impl PeriodicDelaunay {
         parts.resize_with(nt.div_ceil(chunk), Vec::new);
         parts.par_iter_mut().enumerate().for_each(|(c, part)| {
             part.clear();
-            for t in c * chunk..((c + 1) * chunk).min(nt) {
-                let r2 = self.radius2(points, t);
-                for k in 0..3 {
-                    if self.inside(t, r2, points[self.opposite(t, k)]) {
-                        part.push((t as u32, k as u8));
-                    }
-                }
-            }
+            let first = c * chunk;
+            crate::lanes::dispatch(FailingEdges {
+                delaunay: self,
+                points,
+                first,
+                count: chunk.min(nt - first),
+                part,
+            })
         });
         queue.clear();
         for part in parts.iter() {
@@ -288,7 +291,7 @@ fn corners_at(bx: PeriodicBox, points: &[Vec2], corners: [u32; 3]) -> [Vec2; 3] 
 
 /// The circumcentre of the triangle with corners `corners`, wrapped.
 #[inline]
-fn circumcentre_at(bx: PeriodicBox, points: &[Vec2], corners: [u32; 3]) -> Vec2 {
+pub(super) fn circumcentre_at(bx: PeriodicBox, points: &[Vec2], corners: [u32; 3]) -> Vec2 {
     let [p0, p1, p2] = corners_at(bx, points, corners);
     bx.wrap(p0 + circumcentre(p1 - p0, p2 - p0))
 }

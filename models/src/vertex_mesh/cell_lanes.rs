@@ -8,55 +8,14 @@
 //! bit for bit (`lanes_are_the_scalar_pass` below, and the path test
 //! `tests/lanes.rs`). Cells are grouped by their number of corners so that
 //! every lane runs the same loop; cells left over, and cells of more than
-//! [`MAX_LANE_CORNERS`] corners, take the scalar pass.
+//! [`MAX_GROUPED`] corners, take the scalar pass.
 
 use super::forces::{CellScratch, Motility};
 use super::sanity::strictly_convex;
 use super::VertexMesh;
-use crate::lanes::{Kernel, Lanes, F4, LANES};
+use crate::lanes::{cross, dot, Groups, Kernel, Lanes, Visit, F4, LANES, MAX_GROUPED, V4};
 use crate::shape::{ShapeParams, Targets};
 use crate::Vec2;
-
-/// The largest cell the lanes take (larger ones are rare: the scalar pass).
-pub(crate) const MAX_LANE_CORNERS: usize = 12;
-
-/// Two coordinates in lanes.
-#[derive(Clone, Copy)]
-struct V4<L: Lanes> {
-    x: F4<L>,
-    y: F4<L>,
-}
-
-impl<L: Lanes> V4<L> {
-    #[inline(always)]
-    fn zero(lanes: L) -> Self {
-        V4 {
-            x: F4::splat(lanes, 0.0),
-            y: F4::splat(lanes, 0.0),
-        }
-    }
-}
-
-/// `a.x b.y - a.y b.x` ([`crate::polygon::cross`]).
-#[inline(always)]
-fn cross<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
-    a.x * b.y - a.y * b.x
-}
-
-/// `a.x b.x + a.y b.y` (nalgebra's `dot` of two 2-vectors).
-#[inline(always)]
-fn dot<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
-    a.x * b.x + a.y * b.y
-}
-
-/// `a + b` lane-wise on both coordinates.
-#[inline(always)]
-fn add<L: Lanes>(a: V4<L>, b: V4<L>) -> V4<L> {
-    V4 {
-        x: a.x + b.x,
-        y: a.y + b.y,
-    }
-}
 
 /// The per-cell pass over one chunk of cells ([`VertexMesh::chunk_forces`])
 /// as a [`Kernel`], for [`crate::lanes::dispatch`].
@@ -134,49 +93,6 @@ impl Kernel for ChunkForces<'_> {
     }
 }
 
-/// Cell indices of a chunk sorted by number of corners: reused scratch.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct Groups {
-    by_corners: Vec<Vec<u32>>,
-}
-
-/// What [`Groups::visit`] hands over: four cells of `n` corners each, or
-/// one cell (by index in the chunk).
-enum Visit {
-    Four(usize, [usize; LANES]),
-    One(usize),
-}
-
-impl Groups {
-    /// Visits the cells `first..first + count` (by index from `first`):
-    /// groups of four of the same number of corners (at most
-    /// [`MAX_LANE_CORNERS`]), then each cell left over. Every cell is
-    /// visited once; the order is not the cells' order.
-    #[inline(always)]
-    fn visit(&mut self, cell_len: &[u32], first: usize, count: usize, mut f: impl FnMut(Visit)) {
-        self.by_corners.resize_with(MAX_LANE_CORNERS + 1, Vec::new);
-        for local in 0..count {
-            let n = cell_len[first + local] as usize;
-            if n <= MAX_LANE_CORNERS {
-                self.by_corners[n].push(local as u32);
-            } else {
-                f(Visit::One(local));
-            }
-        }
-        for n in 0..=MAX_LANE_CORNERS {
-            let cells = &mut self.by_corners[n];
-            let mut four = cells.chunks_exact(LANES);
-            for group in &mut four {
-                f(Visit::Four(n, std::array::from_fn(|l| group[l] as usize)));
-            }
-            for &local in four.remainder() {
-                f(Visit::One(local as usize));
-            }
-            cells.clear();
-        }
-    }
-}
-
 impl VertexMesh {
     /// The per-cell pass over cells `first..first + geometry.len()`: writes
     /// each cell's corner forces into `slots` (the chunk's slots, cell
@@ -199,7 +115,7 @@ impl VertexMesh {
     ) {
         let stride = self.stride;
         groups.visit(
-            &self.cell_len,
+            |a| self.cell_len[a] as usize,
             first,
             geometry.len(),
             #[inline(always)]
@@ -241,7 +157,7 @@ impl VertexMesh {
         out: &mut [bool],
     ) {
         groups.visit(
-            &self.cell_len,
+            |a| self.cell_len[a] as usize,
             first,
             out.len(),
             #[inline(always)]
@@ -282,8 +198,8 @@ impl VertexMesh {
     ) -> [bool; LANES] {
         let rel = self.four_corners(lanes, first, locals, n);
         // edge[k] = poly[k + 1] - poly[k] (cyclic), corner k at rel[k + 1].
-        let mut edge_y = [[0.0; LANES]; MAX_LANE_CORNERS];
-        let mut turn = [[0.0; LANES]; MAX_LANE_CORNERS];
+        let mut edge_y = [[0.0; LANES]; MAX_GROUPED];
+        let mut turn = [[0.0; LANES]; MAX_GROUPED];
         let edge = |k: usize| V4 {
             x: rel[k + 2].x - rel[k + 1].x,
             y: rel[k + 2].y - rel[k + 1].y,
@@ -318,12 +234,12 @@ impl VertexMesh {
         first: usize,
         locals: [usize; LANES],
         n: usize,
-    ) -> [V4<L>; MAX_LANE_CORNERS + 2] {
+    ) -> [V4<L>; MAX_GROUPED + 2] {
         let corners: [&[u32]; LANES] = std::array::from_fn(|l| self.cell(first + locals[l]));
         let pos = &self.positions;
         let (lx, ly) = (self.periodic_box.lx(), self.periodic_box.ly());
         let origin: [Vec2; LANES] = std::array::from_fn(|l| pos[corners[l][0] as usize]);
-        let mut rel = [V4::zero(lanes); MAX_LANE_CORNERS + 2];
+        let mut rel = [V4::zero(lanes); MAX_GROUPED + 2];
         for k in 1..n {
             let p: [Vec2; LANES] = std::array::from_fn(|l| pos[corners[l][k] as usize]);
             rel[k + 1] = V4 {
@@ -358,7 +274,7 @@ impl VertexMesh {
         let rel = self.four_corners(lanes, first, locals, n);
 
         // unit[k + 1]: edge from corner k to k + 1; unit[0] = unit[n].
-        let mut unit = [V4::zero(lanes); MAX_LANE_CORNERS + 1];
+        let mut unit = [V4::zero(lanes); MAX_GROUPED + 1];
         let centroid_rule = matches!(propulsion, Some((_, Motility::Centroid)));
         let zero = F4::splat(lanes, 0.0);
         let (mut twice_area, mut perimeter) = (zero, zero);
@@ -378,7 +294,7 @@ impl VertexMesh {
                 y: edge.y / length,
             };
             if centroid_rule {
-                let sum = add(cur, next);
+                let sum = cur.plus(next);
                 s = V4 {
                     x: s.x + sum.x * c,
                     y: s.y + sum.y * c,
@@ -425,8 +341,8 @@ impl VertexMesh {
                     let c_prev = cross(prev, cur);
                     let c_cur = cross(cur, next);
                     let along = c_prev + c_cur;
-                    let d_prev = dot(p, add(prev, cur));
-                    let d_cur = dot(p, add(cur, next));
+                    let d_prev = dot(p, prev.plus(cur));
+                    let d_cur = dot(p, cur.plus(next));
                     let ds = V4 {
                         x: p.x * along + (-prev.y) * d_prev + next.y * d_cur,
                         y: p.y * along + prev.x * d_prev + (-next.x) * d_cur,

@@ -11,8 +11,9 @@
 //! in a fixed order. Both passes are race-free and their floating-point
 //! results do not depend on the number of threads.
 
-use super::cell_lanes::{ChunkForces, Groups};
+use super::cell_lanes::ChunkForces;
 use super::VertexMesh;
+use crate::lanes::Groups;
 use crate::polygon::{area_gradient, centroid_pull, cross};
 use crate::shape::{ShapeParams, Targets};
 use crate::Vec2;

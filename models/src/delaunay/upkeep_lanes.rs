@@ -1,0 +1,165 @@
+//! The two per-triangle passes of the Delaunay upkeep after every move, in
+//! lanes of four consecutive triangles: the circumcentres
+//! ([`PeriodicDelaunay::update_circumcentres`]) and the in-circle test of
+//! every edge ([`PeriodicDelaunay::failing_edges`]).
+//!
+//! Each lane performs the scalar pass's operations for its triangle in the
+//! same order (the comparisons and the wrap into the box are then made on
+//! each lane's value as the scalar code makes them), so the results are
+//! the scalar ones bit for bit (`lanes_are_the_scalar_upkeep` below and
+//! `tests/lanes.rs`); triangles left over take the scalar pass.
+
+use super::upkeep::{circumcentre_at, IN_CIRCLE_TOLERANCE};
+use super::{PeriodicDelaunay, Triangle};
+use crate::lanes::{Kernel, Lanes, LANES, V4};
+use crate::periodic_box::PeriodicBox;
+use crate::Vec2;
+
+/// Circumcentres of the triangles of one chunk, as a [`Kernel`].
+pub(super) struct Circumcentres<'a> {
+    pub periodic_box: PeriodicBox,
+    pub points: &'a [Vec2],
+    pub triangles: &'a mut [Triangle],
+}
+
+impl Kernel for Circumcentres<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, lanes: L) {
+        let (bx, points) = (self.periodic_box, self.points);
+        let mut four = self.triangles.chunks_exact_mut(LANES);
+        for tris in &mut four {
+            let corner = |i: usize| V4::from_fn(lanes, |l| points[tris[l].corners[i] as usize]);
+            // corners_at: corners 1 and 2 unwrapped around corner 0.
+            let p0 = corner(0);
+            let p1 = p0.plus(corner(1).minus(p0).min_image(bx));
+            let p2 = p0.plus(corner(2).minus(p0).min_image(bx));
+            let (b, c) = (p1.minus(p0), p2.minus(p0));
+            // circumcentre(b, c)
+            let d = 2.0 * (b.x * c.y - b.y * c.x);
+            let (b2, c2) = (b.norm_squared(), c.norm_squared());
+            let h = V4 {
+                x: c.y * b2 - b.y * c2,
+                y: b.x * c2 - c.x * b2,
+            }
+            .over(d);
+            let unwrapped = p0.plus(h).to_array();
+            for (tri, h) in tris.iter_mut().zip(unwrapped) {
+                tri.circumcentre = bx.wrap(h);
+            }
+        }
+        for tri in four.into_remainder() {
+            tri.circumcentre = circumcentre_at(bx, points, tri.corners);
+        }
+    }
+}
+
+/// The failing edges of the triangles `first..first + count`, as a
+/// [`Kernel`]: appended to `part` as `(t, k)` in triangle order.
+pub(super) struct FailingEdges<'a> {
+    pub delaunay: &'a PeriodicDelaunay,
+    pub points: &'a [Vec2],
+    pub first: usize,
+    pub count: usize,
+    pub part: &'a mut Vec<(u32, u8)>,
+}
+
+impl Kernel for FailingEdges<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, lanes: L) {
+        let (dt, points) = (self.delaunay, self.points);
+        let bx = dt.periodic_box;
+        let end = self.first + self.count;
+        let mut t = self.first;
+        while t + LANES <= end {
+            let tris = &dt.triangles[t..t + LANES];
+            let h = V4::from_fn(lanes, |l| tris[l].circumcentre);
+            // radius2: from the circumcentre to corner 0.
+            let r2 = V4::from_fn(lanes, |l| points[tris[l].corners[0] as usize])
+                .minus(h)
+                .min_image(bx)
+                .norm_squared();
+            let threshold = (r2 * (1.0 - IN_CIRCLE_TOLERANCE)).to_array();
+            let mut distances = [[0.0; LANES]; 3];
+            for (k, d) in distances.iter_mut().enumerate() {
+                *d = V4::from_fn(lanes, |l| points[dt.opposite(t + l, k)])
+                    .minus(h)
+                    .min_image(bx)
+                    .norm_squared()
+                    .to_array();
+            }
+            for l in 0..LANES {
+                for (k, d) in distances.iter().enumerate() {
+                    if d[l] < threshold[l] {
+                        self.part.push(((t + l) as u32, k as u8));
+                    }
+                }
+            }
+            t += LANES;
+        }
+        for t in t..end {
+            let r2 = dt.radius2(points, t);
+            for k in 0..3 {
+                if dt.inside(t, r2, points[dt.opposite(t, k)]) {
+                    self.part.push((t as u32, k as u8));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::delaunay::PeriodicDelaunay;
+    use crate::lanes::{force, Path};
+    use crate::{PeriodicBox, Vec2};
+    use rand::{Rng, SeedableRng};
+
+    /// Circumcentres and failing edges of the lanes are the scalar ones,
+    /// bit for bit, on every path, after moves that leave many edges
+    /// failing (so the test sees hits in every lane and corner).
+    #[test]
+    fn lanes_are_the_scalar_upkeep() {
+        for (n, seed) in [(300, 3), (301, 4)] {
+            let l = (n as f64).sqrt();
+            let bx = PeriodicBox::new(l, l);
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            let mut points: Vec<Vec2> = (0..n)
+                .map(|_| Vec2::new(rng.random_range(0.0..l), rng.random_range(0.0..l)))
+                .collect();
+            let mut dt = PeriodicDelaunay::new(bx, &points).unwrap();
+            for p in &mut points {
+                *p = bx
+                    .wrap(*p + Vec2::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2)));
+            }
+            let scalar_centres: Vec<Vec2> = (0..dt.triangles.len())
+                .map(|t| dt.circumcentre_of(&points, t))
+                .collect();
+            for path in Path::available() {
+                force(path).unwrap();
+                dt.update_circumcentres(&points);
+                for (t, h) in scalar_centres.iter().enumerate() {
+                    let lanes = dt.triangles[t].circumcentre;
+                    assert_eq!(
+                        (lanes.x.to_bits(), lanes.y.to_bits()),
+                        (h.x.to_bits(), h.y.to_bits()),
+                        "{path:?}: triangle {t}"
+                    );
+                }
+                let mut scalar = Vec::new();
+                for t in 0..dt.triangles.len() {
+                    for k in 0..3 {
+                        if dt.edge_fails(&points, t, k) {
+                            scalar.push((t as u32, k as u8));
+                        }
+                    }
+                }
+                let (mut parts, mut queue) = (Vec::new(), Vec::new());
+                dt.failing_edges(&points, &mut parts, &mut queue);
+                assert_eq!(queue, scalar, "{path:?}");
+                assert!(scalar.len() > 20, "too few failing edges: {}", scalar.len());
+            }
+        }
+    }
+}
