@@ -9,6 +9,8 @@
 
 use rand::RngCore;
 
+mod ziggurat;
+
 /// What a stream of random numbers is for; part of the counter, so two
 /// purposes never share numbers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -331,9 +333,29 @@ impl RngCore for Stream {
     }
 }
 
-/// A standard normal deviate from `stream` (rand_distr's ziggurat).
-#[inline]
+/// A standard normal deviate from `stream` (rand_distr's ziggurat): the
+/// common case read directly from the stream's block ([`ziggurat`]), the
+/// others by the sampler from the same state, so the deviate and the state
+/// after it are the sampler's, bit for bit. Inlined into the noise loops;
+/// the sampler, one draw in 80, stays out of line.
+#[inline(always)]
 pub fn standard_normal(stream: &mut Stream) -> f64 {
+    // `next_u64` without a refill reads these two words.
+    if stream.used <= 2 {
+        let bits =
+            u64::from(stream.block[stream.used]) | (u64::from(stream.block[stream.used + 1]) << 32);
+        if let Some(x) = ziggurat::fast_normal(bits) {
+            stream.used += 2;
+            return x;
+        }
+    }
+    sampled_normal(stream)
+}
+
+/// `rand_distr`'s standard normal sampler on `stream`.
+#[cold]
+#[inline(never)]
+fn sampled_normal(stream: &mut Stream) -> f64 {
     use rand_distr::Distribution;
     rand_distr::StandardNormal.sample(stream)
 }
@@ -389,6 +411,32 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The direct common case gives the sampler's deviates and leaves the
+    /// stream as the sampler does: 200k streams, four deviates each and a
+    /// word after them (which reads the state), compared bit for bit; the
+    /// cases the fast test rejects (about 1.2% of draws, so thousands here,
+    /// the tail layer among them) go through the sampler in both.
+    #[test]
+    fn fast_normals_are_the_samplers() {
+        let mut rejected = 0;
+        for i in 0..200_000 {
+            let mut fast = Stream::new(3, i, 11, Purpose::ThermalNoise);
+            let mut sampler = fast.clone();
+            for _ in 0..4 {
+                let before = fast.used;
+                let x = standard_normal(&mut fast);
+                let y = sampled_normal(&mut sampler);
+                assert_eq!(x.to_bits(), y.to_bits(), "stream {i}");
+                rejected += usize::from(before <= 2 && fast.used != before + 2);
+            }
+            assert_eq!(fast.next_u32(), sampler.next_u32(), "stream {i}");
+        }
+        assert!(
+            rejected > 1000,
+            "only {rejected} draws took the sampler's slow path"
+        );
     }
 
     /// Mean and variance of 200k normals from distinct streams: the standard
