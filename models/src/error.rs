@@ -103,16 +103,25 @@ pub enum ModelError {
     },
 }
 
+/// Degrees of freedom per task of [`check_finite`].
+const FINITE_CHUNK: usize = 2048;
+
 /// The error for the first degree of freedom whose move in `displacement`
 /// is not finite (from `positions`), if any: every model's `displace` checks
 /// this before it moves anything.
 pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<(), ModelError> {
-    // The first non-finite one, as a serial scan would find it.
-    let bad = |i: usize| {
-        let d = displacement[i];
-        !(d.x.is_finite() && d.y.is_finite())
+    // The first non-finite one, as a serial scan would find it: chunks
+    // are counted without stopping at a hit (a loop the compiler turns into
+    // vector compares), and only a chunk with a hit is searched.
+    let finite = |d: &Vec2| d.x.is_finite() & d.y.is_finite();
+    let first_bad = |chunk: usize| {
+        let lo = chunk * FINITE_CHUNK;
+        let part = &displacement[lo..(lo + FINITE_CHUNK).min(displacement.len())];
+        let bad: u32 = part.iter().map(|d| u32::from(!finite(d))).sum();
+        (bad > 0).then(|| lo + part.iter().position(|d| !finite(d)).unwrap_or(0))
     };
-    match crate::par::first_index(0, displacement.len(), 2048, || (), |_, i| bad(i)) {
+    let chunks = displacement.len().div_ceil(FINITE_CHUNK);
+    match crate::par::first_map(0, chunks, 1, || (), |_, c| first_bad(c)) {
         Some(index) => {
             let r = positions[index] + displacement[index];
             Err(ModelError::NonFinite {
@@ -159,4 +168,37 @@ pub enum CyclingRefusal {
     /// The triangulation of the new centres could not be built.
     #[error("the new centres could not be triangulated")]
     Triangulation,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The first non-finite move is found wherever it is (both ends of a
+    /// chunk, the last partial chunk), with one or two threads; finite
+    /// moves pass.
+    #[test]
+    fn the_first_non_finite_move_is_reported() {
+        let n = 5000;
+        let positions = vec![Vec2::new(1.0, 2.0); n];
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut d = vec![Vec2::new(1e-3, -1e-3); n];
+                assert!(check_finite(&positions, &d).is_ok());
+                for (bad, also) in [(0, 4999), (2047, 2048), (2048, 4000), (4999, 4999)] {
+                    d.fill(Vec2::new(1e-3, -1e-3));
+                    d[bad].y = f64::NAN;
+                    d[also].x = f64::INFINITY;
+                    match check_finite(&positions, &d) {
+                        Err(ModelError::NonFinite { index, .. }) => assert_eq!(index, bad),
+                        other => panic!("{other:?}"),
+                    }
+                }
+            });
+        }
+    }
 }

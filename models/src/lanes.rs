@@ -317,7 +317,7 @@ pub fn dot<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
 
 /// The largest item (cell) [`Groups`] puts in groups of four; larger ones
 /// are rare and visited alone.
-pub const MAX_GROUPED: usize = 12;
+pub const MAX_GROUPED: usize = 10;
 
 /// Items of a chunk (cells) sorted by their length (number of corners),
 /// so that the four lanes of a group run the same loop: reused scratch.

@@ -70,6 +70,9 @@ pub struct VoronoiModel {
     /// the force term `J_k^T dE/dh` on corner `k`'s cell (pass 2).
     #[serde(skip)]
     corner_gradients: CornerGradients,
+    /// Per chunk of pass 1, its cells by number of sides (scratch).
+    #[serde(skip)]
+    cell_groups: Vec<crate::lanes::Groups>,
     /// Scratch of the Delaunay upkeep.
     #[serde(skip)]
     upkeep: Upkeep,
@@ -198,6 +201,7 @@ impl VoronoiModel {
             topology_changes: 0,
             division_distance,
             corner_gradients: CornerGradients::default(),
+            cell_groups: Vec::new(),
             upkeep: Upkeep::default(),
             local: local::Local::default(),
         };
@@ -410,17 +414,22 @@ impl Tissue for VoronoiModel {
         // (3) per cell, the sum of the terms in its slots.
         let n = self.points.len();
         self.size_force_scratch();
+        let mut groups = std::mem::take(&mut self.cell_groups);
+        groups.resize_with(n.div_ceil(CELL_CHUNK), Default::default);
         let model = &*self;
-        (0..n.div_ceil(CELL_CHUNK))
-            .into_par_iter()
-            .for_each(|chunk| {
+        groups
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(chunk, groups)| {
                 let first = chunk * CELL_CHUNK;
                 crate::lanes::dispatch(CellGradients {
                     model,
                     first,
                     count: CELL_CHUNK.min(n - first),
+                    groups,
                 })
             });
+        self.cell_groups = groups;
         let (delaunay, points, gradients) =
             (&self.delaunay, &self.points, &self.corner_gradients.0);
         let nt = gradients.len();

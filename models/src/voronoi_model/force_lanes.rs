@@ -20,6 +20,7 @@ pub(super) struct CellGradients<'a> {
     pub model: &'a VoronoiModel,
     pub first: usize,
     pub count: usize,
+    pub groups: &'a mut Groups,
 }
 
 impl Kernel for CellGradients<'_> {
@@ -27,11 +28,10 @@ impl Kernel for CellGradients<'_> {
     #[inline(always)]
     fn run<L: Lanes>(self, lanes: L) {
         let model = self.model;
-        let mut groups = Groups::default();
         // One polygon buffer per chunk of cells (the scalar pass's).
         let mut stack = [Vec2::zeros(); 32];
         let mut heap = Vec::new();
-        groups.visit(
+        self.groups.visit(
             |a| model.rings[a].len(),
             self.first,
             self.count,
