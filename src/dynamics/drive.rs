@@ -13,7 +13,7 @@
 //! this is cheaper than evaluating `sin_cos(theta)` each step (the profile
 //! is in `benchmarks/results/speed.md`).
 
-use crate::noise::{standard_normal, Purpose, Stream, LANES};
+use crate::noise::{common_normal, first_blocks, standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
 use tissue_models::lanes::{Kernel, Lanes, F4};
@@ -284,9 +284,14 @@ fn unit_angle_sums(seed: u64, step: u64, k: u64, tags: &[u64]) -> [f64; LANES] {
     let mut sums = [0.0; LANES];
     for j in 1..=k {
         let fine = (step - 1) * k + j;
-        let mut lanes = Stream::lanes(seed, fine, ids, Purpose::PolarityNoise);
-        for (sum, stream) in sums.iter_mut().zip(&mut lanes).take(tags.len()) {
-            let xi = standard_normal(stream);
+        let purpose = Purpose::PolarityNoise;
+        let blocks = first_blocks(seed, fine, ids, purpose);
+        for ((sum, b), &id) in sums.iter_mut().zip(blocks).zip(&ids).take(tags.len()) {
+            // From the first block when the ziggurat's common case takes
+            // it, else from the stream itself (the same deviate).
+            let xi = common_normal(b[0], b[1]).unwrap_or_else(|| {
+                standard_normal(&mut Stream::after_first_block(seed, fine, id, purpose, b))
+            });
             // Summed from the first normal on, as `Iterator::sum` (from
             // -0.0) did: bit for bit the same angles.
             *sum = if j == 1 { xi } else { *sum + xi };
@@ -338,10 +343,19 @@ impl ThermalDrive {
                     let ids = std::array::from_fn(|l| id0 + l as u64);
                     for j in 1..=k {
                         let fine = (step - 1) * k + j;
-                        let mut lanes = Stream::lanes(seed, fine, ids, Purpose::ThermalNoise);
-                        for (d, noise) in ds.iter_mut().zip(&mut lanes) {
-                            let x = standard_normal(noise);
-                            let y = standard_normal(noise);
+                        let purpose = Purpose::ThermalNoise;
+                        let blocks = first_blocks(seed, fine, ids, purpose);
+                        for ((d, b), &id) in ds.iter_mut().zip(blocks).zip(&ids) {
+                            // Both normals from the first block when the
+                            // ziggurat's common case takes them, else the
+                            // stream itself (the same deviates).
+                            let (x, y) = match (common_normal(b[0], b[1]), common_normal(b[2], b[3])) {
+                                (Some(x), Some(y)) => (x, y),
+                                _ => {
+                                    let mut s = Stream::after_first_block(seed, fine, id, purpose, b);
+                                    (standard_normal(&mut s), standard_normal(&mut s))
+                                }
+                            };
                             *d += amplitude * Vec2::new(x, y);
                         }
                     }
@@ -485,6 +499,35 @@ mod tests {
                     bits(&scalar.propulsion),
                     "{path:?}"
                 );
+            }
+        }
+    }
+
+    /// The noise drawn sixteen streams at a time from their first blocks
+    /// is each stream's own, drawn alone from `Stream::new`: thermal
+    /// increments of every degree of freedom and polarity increments of
+    /// every cell, bit for bit, on every path, for sizes that leave
+    /// partial groups.
+    #[test]
+    fn noise_in_lanes_is_each_streams_own() {
+        let (seed, step, dt) = (13, 7, 0.01);
+        for path in tissue_models::lanes::Path::available() {
+            tissue_models::lanes::force(path).unwrap();
+            let mut d = vec![Vec2::zeros(); 2053];
+            ThermalDrive::new(0.5, seed).add_noise(step, dt, 1, &mut d);
+            let amplitude = (2.0 * 0.5 * dt).sqrt();
+            for (i, d) in d.iter().enumerate() {
+                let mut s = Stream::new(seed, step, i as u64, Purpose::ThermalNoise);
+                let (x, y) = (standard_normal(&mut s), standard_normal(&mut s));
+                let alone = amplitude * Vec2::new(x, y);
+                assert_eq!((d.x.to_bits(), d.y.to_bits()), (alone.x.to_bits(), alone.y.to_bits()), "{path:?}, {i}");
+            }
+            let tags: Vec<u64> = (0..1003).map(|t| 3 * t + 2).collect();
+            let drive = ActiveDrive::new(0.1, 1.0, seed, &tags);
+            let amplitude = (2.0 * 1.0 * dt).sqrt();
+            for (a, &tag) in drive.increments(step, dt, 1, &tags).iter().zip(&tags) {
+                let xi = standard_normal(&mut Stream::new(seed, step, tag, Purpose::PolarityNoise));
+                assert_eq!(a.to_bits(), (amplitude * xi).to_bits(), "{path:?}, tag {tag}");
             }
         }
     }

@@ -92,15 +92,17 @@ fn philox_rounds<V: Copy>(
     c
 }
 
-/// Streams whose first blocks [`Stream::lanes`] computes together.
-pub const LANES: usize = 8;
+/// Streams whose first blocks [`first_blocks`] computes together.
+pub const LANES: usize = 16;
 
 /// [`philox4x32_10`] of `LANES` counters under one key, stored word-major
 /// (`ctr[w][l]` = word `w` of counter `l`); lane `l` of the result is
 /// exactly `philox4x32_10` of counter `l` (`lanes_are_the_single_streams`).
-/// On x86-64 the eight lanes run in one AVX2 register per word where the
-/// CPU has AVX2 (the kernels' path, [`tissue_models::lanes::path`]), else
-/// four at a time in SSE2 registers; elsewhere one after the other.
+/// On x86-64 the sixteen lanes run in two AVX2 registers per word (two
+/// independent chains, so that one multiplication's latency hides behind
+/// the other's) where the CPU has AVX2 (the kernels' path,
+/// [`tissue_models::lanes::path`]), else four at a time in SSE2 registers;
+/// elsewhere one after the other.
 #[inline(always)]
 #[allow(unsafe_code)]
 fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 4] {
@@ -111,20 +113,25 @@ fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 
             // SAFETY: the one requirement of `avx2::philox` is a CPU with
             // AVX2, which `path()` returns only where
             // `is_x86_feature_detected!("avx2")` said so. The reason for
-            // it: eight lanes per instruction halve the cost of the noise
-            // of a step (`benchmarks/results/speed.md`).
+            // it: sixteen lanes in flight cut the noise's share of a
+            // thermal step by half (`benchmarks/results/speed.md`).
             return unsafe { avx2::philox(ctr, key) };
         }
-        let half = |h: usize| -> [[u32; 4]; 4] {
-            std::array::from_fn(|w| std::array::from_fn(|l| ctr[w][4 * h + l]))
-        };
-        // SAFETY: the only requirement of `sse2::philox` is the SSE2
-        // instruction set, part of the x86-64 baseline. The reason for
-        // it: four lanes in SSE2 take fewer instructions than one block at
-        // a time or four scalar lanes, which the compiler does not
-        // vectorise (callgrind counts in `benchmarks/results/speed.md`).
-        let (a, b) = unsafe { (sse2::philox(half(0), key), sse2::philox(half(1), key)) };
-        std::array::from_fn(|w| std::array::from_fn(|l| if l < 4 { a[w][l] } else { b[w][l - 4] }))
+        let mut out = [[0u32; LANES]; 4];
+        for quarter in 0..LANES / 4 {
+            let part: [[u32; 4]; 4] =
+                std::array::from_fn(|w| std::array::from_fn(|l| ctr[w][4 * quarter + l]));
+            // SAFETY: the only requirement of `sse2::philox` is the SSE2
+            // instruction set, part of the x86-64 baseline. The reason for
+            // it: four lanes in SSE2 take fewer instructions than one block
+            // at a time or four scalar lanes, which the compiler does not
+            // vectorise (callgrind counts in `benchmarks/results/speed.md`).
+            let blocks = unsafe { sse2::philox(part, key) };
+            for (o, b) in out.iter_mut().zip(blocks) {
+                o[4 * quarter..4 * quarter + 4].copy_from_slice(&b);
+            }
+        }
+        out
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -132,6 +139,25 @@ fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 
             std::array::from_fn(|l| philox4x32_10(std::array::from_fn(|w| ctr[w][l]), key));
         std::array::from_fn(|w| std::array::from_fn(|l| blocks[l][w]))
     }
+}
+
+/// The first blocks of the streams `(seed, step, ids[l], purpose)`,
+/// computed together: `blocks[l]` is the first block of [`Stream::new`]'s
+/// stream for `ids[l]`.
+#[inline(always)]
+pub fn first_blocks(seed: u64, step: u64, ids: [u64; LANES], purpose: Purpose) -> [[u32; 4]; LANES] {
+    let ctrs: [[u32; 4]; LANES] = std::array::from_fn(|l| Stream::counter(step, ids[l], purpose));
+    let words = std::array::from_fn(|w| std::array::from_fn(|l| ctrs[l][w]));
+    let blocks = philox4x32_10_lanes(words, Stream::key(seed));
+    std::array::from_fn(|l| std::array::from_fn(|w| blocks[w][l]))
+}
+
+/// The standard normal a stream whose next two words are `lo` and `hi`
+/// gives, when the ziggurat's common case takes it (98.8% of draws); see
+/// [`standard_normal`].
+#[inline(always)]
+pub fn common_normal(lo: u32, hi: u32) -> Option<f64> {
+    ziggurat::fast_normal(u64::from(lo) | (u64::from(hi) << 32))
 }
 
 /// Philox4x32-10 on eight counters at once in AVX2 registers: one register
@@ -145,23 +171,38 @@ mod avx2 {
     };
 
     /// The Philox rounds; see [`super::philox4x32_10`] for one counter.
+    /// Each word is two registers of eight lanes, two chains in flight.
     #[target_feature(enable = "avx2")]
     pub(super) fn philox(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 4] {
         let load = |w: [u32; LANES]| {
             let w = w.map(|x| x as i32);
-            _mm256_set_epi32(w[7], w[6], w[5], w[4], w[3], w[2], w[1], w[0])
+            [
+                _mm256_set_epi32(w[7], w[6], w[5], w[4], w[3], w[2], w[1], w[0]),
+                _mm256_set_epi32(w[15], w[14], w[13], w[12], w[11], w[10], w[9], w[8]),
+            ]
         };
-        let m = [M0, M1].map(|m| _mm256_set1_epi32(m as i32));
-        let xor =
-            |a, b, k: u32| _mm256_xor_si256(_mm256_xor_si256(a, b), _mm256_set1_epi32(k as i32));
-        let [c0, c1, c2, c3] = philox_rounds(ctr.map(load), key, m, |c, m| mul_hi_lo(c, m), xor);
-        [words(c0), words(c1), words(c2), words(c3)]
+        let m = [M0, M1].map(|m| [_mm256_set1_epi32(m as i32); 2]);
+        let xor = |a: [__m256i; 2], b: [__m256i; 2], k: u32| {
+            let k = _mm256_set1_epi32(k as i32);
+            [
+                _mm256_xor_si256(_mm256_xor_si256(a[0], b[0]), k),
+                _mm256_xor_si256(_mm256_xor_si256(a[1], b[1]), k),
+            ]
+        };
+        let mul = |c: [__m256i; 2], m: [__m256i; 2]| {
+            let ((lo0, hi0), (lo1, hi1)) = (mul_hi_lo(c[0], m[0]), mul_hi_lo(c[1], m[1]));
+            ([lo0, lo1], [hi0, hi1])
+        };
+        philox_rounds(ctr.map(load), key, m, mul, xor).map(|[a, b]| {
+            let (a, b) = (words(a), words(b));
+            std::array::from_fn(|l| if l < 8 { a[l] } else { b[l - 8] })
+        })
     }
 
     /// The eight lanes of `v`.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn words(v: __m256i) -> [u32; LANES] {
+    fn words(v: __m256i) -> [u32; 8] {
         [
             _mm256_extract_epi32::<0>(v) as u32,
             _mm256_extract_epi32::<1>(v) as u32,
@@ -259,25 +300,25 @@ impl Stream {
         }
     }
 
-    /// The streams `(seed, step, ids[l], purpose)`, `l < LANES`, each
-    /// exactly as [`Stream::new`] makes it, with their first blocks computed
-    /// together (in SIMD lanes on x86-64).
-    #[inline(always)]
-    pub fn lanes(seed: u64, step: u64, ids: [u64; LANES], purpose: Purpose) -> [Self; LANES] {
-        let key = Self::key(seed);
-        let ctrs: [[u32; 4]; LANES] = std::array::from_fn(|l| Self::counter(step, ids[l], purpose));
-        let words = std::array::from_fn(|w| std::array::from_fn(|l| ctrs[l][w]));
-        let blocks = philox4x32_10_lanes(words, key);
-        std::array::from_fn(|l| {
-            let mut ctr = ctrs[l];
-            ctr[1] = ctr[1].wrapping_add(BLOCK_STEP);
-            Self {
-                key,
-                ctr,
-                block: std::array::from_fn(|w| blocks[w][l]),
-                used: 0,
-            }
-        })
+    /// The stream `(seed, step, id, purpose)` as [`Stream::new`] makes it,
+    /// given its first block (from [`first_blocks`]) so as not to compute
+    /// it again.
+    #[inline]
+    pub fn after_first_block(
+        seed: u64,
+        step: u64,
+        id: u64,
+        purpose: Purpose,
+        block: [u32; 4],
+    ) -> Self {
+        let mut ctr = Self::counter(step, id, purpose);
+        ctr[1] = ctr[1].wrapping_add(BLOCK_STEP);
+        Self {
+            key: Self::key(seed),
+            ctr,
+            block,
+            used: 0,
+        }
     }
 
     /// The Philox key of `seed`.
@@ -395,15 +436,19 @@ mod tests {
         assert_eq!(base, first(1, 2, 3, Purpose::PolarityNoise));
     }
 
-    /// Every lane of `Stream::lanes` is the stream `Stream::new` makes, past
-    /// its first block too, on every kernel path (AVX2's eight lanes, SSE2's
-    /// four twice, or one by one).
+    /// Every lane of `first_blocks` starts the stream `Stream::new` makes,
+    /// and `after_first_block` continues it, past
+    /// its first block too, on every kernel path (AVX2's two registers of
+    /// eight lanes, SSE2's four at a time, or one by one).
     #[test]
     fn lanes_are_the_single_streams() {
-        let ids = [3, 1 << 40, 17, 3, 0, u32::MAX as u64, (1 << 48) - 1, 99];
+        let ids = [3, 1 << 40, 17, 3, 0, u32::MAX as u64, (1 << 48) - 1, 99, 5, 6, 7, 8, 9, 10, 1 << 33, 12];
         for path in tissue_models::lanes::Path::available() {
             tissue_models::lanes::force(path).unwrap();
-            let mut lanes = Stream::lanes(11, 5, ids, Purpose::ThermalNoise);
+            let blocks = first_blocks(11, 5, ids, Purpose::ThermalNoise);
+            let mut lanes: Vec<Stream> = (0..LANES)
+                .map(|l| Stream::after_first_block(11, 5, ids[l], Purpose::ThermalNoise, blocks[l]))
+                .collect();
             for (l, &id) in ids.iter().enumerate() {
                 let mut single = Stream::new(11, 5, id, Purpose::ThermalNoise);
                 for _ in 0..20 {
