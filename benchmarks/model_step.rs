@@ -11,7 +11,9 @@
 //! temperature, and the SPV step (forces through the circumcentres,
 //! self-propulsion, Delaunay test and rebuild when needed) at v0 = 0.1.
 //!
-//! Run: `cargo bench --bench model_step`.
+//! Run: `cargo bench --bench model_step`; `MODEL_STEP_SIZES=300,3000,100000`
+//! chooses the sizes (default 300 and 3000; the warm-up of N = 100000 takes
+//! minutes).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use tissue::scene::Scene;
@@ -47,7 +49,14 @@ fn model_step(c: &mut Criterion) {
         .build()
         .expect("thread pool");
     let mut group = c.benchmark_group("step_1thread");
-    for n in [300, 3000] {
+    let sizes: Vec<usize> = std::env::var("MODEL_STEP_SIZES")
+        .map(|v| {
+            v.split(',')
+                .map(|n| n.trim().parse().expect("MODEL_STEP_SIZES: cell counts"))
+                .collect()
+        })
+        .unwrap_or_else(|_| vec![300, 3000]);
+    for n in sizes {
         for motility in ["vertex-mean", "centroid", "thermal", "voronoi"] {
             let mut sim = Simulation::new(&scene(n, motility)).expect("initial state");
             let mut step = 0u64;

@@ -133,11 +133,12 @@ impl<L: Lanes> F4<L> {
         }
     }
 
-    /// Lane `l` from `f(l)`.
+    /// Lane `l` from `f(l)` (written out, not `std::array::from_fn`, which
+    /// the compiler left out of line in the hot loops).
     #[inline(always)]
     pub fn from_fn(lanes: L, f: impl FnMut(usize) -> f64) -> Self {
         F4 {
-            v: lanes.load(std::array::from_fn(f)),
+            v: lanes.load(each(f)),
             lanes,
         }
     }
@@ -230,7 +231,7 @@ impl<L: Lanes> V4<L> {
     /// Lane `l` from `f(l)`.
     #[inline(always)]
     pub fn from_fn(lanes: L, f: impl Fn(usize) -> crate::Vec2) -> Self {
-        let v: [crate::Vec2; LANES] = std::array::from_fn(f);
+        let v = each(f);
         V4 {
             x: F4::from_fn(lanes, |l| v[l].x),
             y: F4::from_fn(lanes, |l| v[l].y),
@@ -241,7 +242,7 @@ impl<L: Lanes> V4<L> {
     #[inline(always)]
     pub fn to_array(self) -> [crate::Vec2; LANES] {
         let (x, y) = (self.x.to_array(), self.y.to_array());
-        std::array::from_fn(|l| crate::Vec2::new(x[l], y[l]))
+        each(|l| crate::Vec2::new(x[l], y[l]))
     }
 
     /// `self + b` (nalgebra's vector sum).
@@ -313,6 +314,14 @@ pub fn cross<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
 #[inline(always)]
 pub fn dot<L: Lanes>(a: V4<L>, b: V4<L>) -> F4<L> {
     a.x * b.x + a.y * b.y
+}
+
+/// `[f(0), f(1), f(2), f(3)]`: what kernels use instead of
+/// `std::array::from_fn` and `array::map`, which the compiler left out of
+/// line in hot loops (`try_from_fn` and `try_map` in the profiles).
+#[inline(always)]
+pub fn each<T>(mut f: impl FnMut(usize) -> T) -> [T; LANES] {
+    [f(0), f(1), f(2), f(3)]
 }
 
 /// The largest item (cell) [`Groups`] puts in groups of four; larger ones

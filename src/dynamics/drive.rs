@@ -16,7 +16,7 @@
 use crate::noise::{common_normal, first_blocks, standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
-use tissue_models::lanes::{Kernel, Lanes, F4};
+use tissue_models::lanes::{each, Kernel, Lanes, F4};
 use tissue_models::order::gather;
 use tissue_models::Vec2;
 
@@ -199,7 +199,10 @@ impl Kernel for TurnChunk<'_> {
             .zip(self.tags.chunks(LANES))
         {
             let sums = unit_angle_sums(seed, step, k, tags);
-            let angles = sums.map(|s| self.amplitude * s);
+            let mut angles = sums;
+            for a in &mut angles {
+                *a *= self.amplitude;
+            }
             let n = tags.len();
             // Four cells at a time in lanes where all four turn by small
             // angles, the others one by one.
@@ -211,7 +214,7 @@ impl Kernel for TurnChunk<'_> {
                     .enumerate()
                 {
                     let at = four * CELL_LANES;
-                    let four_angles = std::array::from_fn(|l| angles[at + l]);
+                    let four_angles = each(|l| angles[at + l]);
                     if let (Ok(ns), Ok(ps)) = (ns.try_into(), ps.try_into()) {
                         rotate_four(lanes, ns, ps, four_angles, v0);
                         done = at + CELL_LANES;
@@ -349,13 +352,15 @@ impl ThermalDrive {
                             // Both normals from the first block when the
                             // ziggurat's common case takes them, else the
                             // stream itself (the same deviates).
-                            let (x, y) = match (common_normal(b[0], b[1]), common_normal(b[2], b[3])) {
-                                (Some(x), Some(y)) => (x, y),
-                                _ => {
-                                    let mut s = Stream::after_first_block(seed, fine, id, purpose, b);
-                                    (standard_normal(&mut s), standard_normal(&mut s))
-                                }
-                            };
+                            let (x, y) =
+                                match (common_normal(b[0], b[1]), common_normal(b[2], b[3])) {
+                                    (Some(x), Some(y)) => (x, y),
+                                    _ => {
+                                        let mut s =
+                                            Stream::after_first_block(seed, fine, id, purpose, b);
+                                        (standard_normal(&mut s), standard_normal(&mut s))
+                                    }
+                                };
                             *d += amplitude * Vec2::new(x, y);
                         }
                     }
@@ -520,14 +525,22 @@ mod tests {
                 let mut s = Stream::new(seed, step, i as u64, Purpose::ThermalNoise);
                 let (x, y) = (standard_normal(&mut s), standard_normal(&mut s));
                 let alone = amplitude * Vec2::new(x, y);
-                assert_eq!((d.x.to_bits(), d.y.to_bits()), (alone.x.to_bits(), alone.y.to_bits()), "{path:?}, {i}");
+                assert_eq!(
+                    (d.x.to_bits(), d.y.to_bits()),
+                    (alone.x.to_bits(), alone.y.to_bits()),
+                    "{path:?}, {i}"
+                );
             }
             let tags: Vec<u64> = (0..1003).map(|t| 3 * t + 2).collect();
             let drive = ActiveDrive::new(0.1, 1.0, seed, &tags);
             let amplitude = (2.0 * 1.0 * dt).sqrt();
             for (a, &tag) in drive.increments(step, dt, 1, &tags).iter().zip(&tags) {
                 let xi = standard_normal(&mut Stream::new(seed, step, tag, Purpose::PolarityNoise));
-                assert_eq!(a.to_bits(), (amplitude * xi).to_bits(), "{path:?}, tag {tag}");
+                assert_eq!(
+                    a.to_bits(),
+                    (amplitude * xi).to_bits(),
+                    "{path:?}, tag {tag}"
+                );
             }
         }
     }

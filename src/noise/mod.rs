@@ -145,7 +145,12 @@ fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 
 /// computed together: `blocks[l]` is the first block of [`Stream::new`]'s
 /// stream for `ids[l]`.
 #[inline(always)]
-pub fn first_blocks(seed: u64, step: u64, ids: [u64; LANES], purpose: Purpose) -> [[u32; 4]; LANES] {
+pub fn first_blocks(
+    seed: u64,
+    step: u64,
+    ids: [u64; LANES],
+    purpose: Purpose,
+) -> [[u32; 4]; LANES] {
     let ctrs: [[u32; 4]; LANES] = std::array::from_fn(|l| Stream::counter(step, ids[l], purpose));
     let words = std::array::from_fn(|w| std::array::from_fn(|l| ctrs[l][w]));
     let blocks = philox4x32_10_lanes(words, Stream::key(seed));
@@ -442,7 +447,24 @@ mod tests {
     /// eight lanes, SSE2's four at a time, or one by one).
     #[test]
     fn lanes_are_the_single_streams() {
-        let ids = [3, 1 << 40, 17, 3, 0, u32::MAX as u64, (1 << 48) - 1, 99, 5, 6, 7, 8, 9, 10, 1 << 33, 12];
+        let ids = [
+            3,
+            1 << 40,
+            17,
+            3,
+            0,
+            u32::MAX as u64,
+            (1 << 48) - 1,
+            99,
+            5,
+            6,
+            7,
+            8,
+            9,
+            10,
+            1 << 33,
+            12,
+        ];
         for path in tissue_models::lanes::Path::available() {
             tissue_models::lanes::force(path).unwrap();
             let blocks = first_blocks(11, 5, ids, Purpose::ThermalNoise);

@@ -13,7 +13,7 @@
 use super::forces::{CellScratch, Motility};
 use super::sanity::strictly_convex;
 use super::VertexMesh;
-use crate::lanes::{cross, dot, Groups, Kernel, Lanes, Visit, F4, LANES, MAX_GROUPED, V4};
+use crate::lanes::{cross, dot, each, Groups, Kernel, Lanes, Visit, F4, LANES, MAX_GROUPED, V4};
 use crate::shape::{ShapeParams, Targets};
 use crate::Vec2;
 
@@ -212,7 +212,7 @@ impl VertexMesh {
             edge_y[k] = d0.y.to_array();
             d0 = d1;
         }
-        std::array::from_fn(|l| {
+        each(|l| {
             let (mut left, mut turns) = (true, 0);
             for k in 0..n {
                 let next_y = edge_y[if k + 1 < n { k + 1 } else { 0 }][l];
@@ -235,17 +235,14 @@ impl VertexMesh {
         locals: [usize; LANES],
         n: usize,
     ) -> [V4<L>; MAX_GROUPED + 2] {
-        let corners: [&[u32]; LANES] = std::array::from_fn(|l| self.cell(first + locals[l]));
+        let corners: [&[u32]; LANES] = each(|l| self.cell(first + locals[l]));
         let pos = &self.positions;
-        let (lx, ly) = (self.periodic_box.lx(), self.periodic_box.ly());
-        let origin: [Vec2; LANES] = std::array::from_fn(|l| pos[corners[l][0] as usize]);
+        let origin = V4::from_fn(lanes, |l| pos[corners[l][0] as usize]);
         let mut rel = [V4::zero(lanes); MAX_GROUPED + 2];
         for k in 1..n {
-            let p: [Vec2; LANES] = std::array::from_fn(|l| pos[corners[l][k] as usize]);
-            rel[k + 1] = V4 {
-                x: F4::from_fn(lanes, |l| p[l].x - origin[l].x).fold(lx),
-                y: F4::from_fn(lanes, |l| p[l].y - origin[l].y).fold(ly),
-            };
+            rel[k + 1] = V4::from_fn(lanes, |l| pos[corners[l][k] as usize])
+                .minus(origin)
+                .min_image(self.periodic_box);
         }
         rel[0] = rel[n];
         rel
@@ -267,7 +264,7 @@ impl VertexMesh {
         slots: &mut [Vec2],
     ) -> [(f64, f64); LANES] {
         let stride = self.stride;
-        let cells: [usize; LANES] = std::array::from_fn(|l| first + locals[l]);
+        let cells: [usize; LANES] = each(|l| first + locals[l]);
         // rel[k + 1] = corner k relative to corner 0 (minimum image);
         // rel[0] = corner n - 1, rel[n + 1] = corner 0: windows of three
         // are (prev, cur, next), as in the scalar pass.
@@ -362,7 +359,7 @@ impl VertexMesh {
             }
         }
         let (area, perimeter) = (area.to_array(), perimeter.to_array());
-        std::array::from_fn(|l| (area[l], perimeter[l]))
+        each(|l| (area[l], perimeter[l]))
     }
 }
 

@@ -12,7 +12,7 @@
 
 use super::{triangle_terms, SharedVec2, VoronoiModel};
 use crate::delaunay::PeriodicDelaunay;
-use crate::lanes::{cross, Groups, Kernel, Lanes, Visit, F4, LANES, MAX_GROUPED, V4};
+use crate::lanes::{cross, each, Groups, Kernel, Lanes, Visit, F4, LANES, MAX_GROUPED, V4};
 use crate::Vec2;
 
 /// Pass 1 over the cells `first..first + count` as a [`Kernel`].
@@ -38,7 +38,7 @@ impl Kernel for CellGradients<'_> {
             #[inline(always)]
             |visit| match visit {
                 Visit::Four(n, locals) if n >= 3 => {
-                    model.four_cell_gradients(lanes, locals.map(|l| self.first + l), n)
+                    model.four_cell_gradients(lanes, each(|l| self.first + locals[l]), n)
                 }
                 Visit::Four(_, locals) => {
                     for l in locals {
@@ -58,7 +58,7 @@ impl VoronoiModel {
     /// sides, in lanes.
     #[inline(always)]
     fn four_cell_gradients<L: Lanes>(&self, lanes: L, cells: [usize; LANES], n: usize) {
-        let rings: [&[(u32, u8)]; LANES] = cells.map(|a| &self.rings[a][..]);
+        let rings: [&[(u32, u8)]; LANES] = each(|l| &self.rings[cells[l]][..]);
         let triangles = &self.delaunay.triangles;
         let centre = V4::from_fn(lanes, |l| self.points[cells[l]]);
         let mut poly = [V4::zero(lanes); MAX_GROUPED];
@@ -133,12 +133,12 @@ impl TriangleTerms<'_> {
     #[inline(always)]
     fn four_terms<L: Lanes>(&self, lanes: L, t: usize) {
         let bx = self.delaunay.periodic_box;
-        let corners: [[u32; 3]; LANES] =
-            std::array::from_fn(|l| self.delaunay.triangles[t + l].corners);
-        let slots: [&[SharedVec2; 3]; LANES] = std::array::from_fn(|l| &self.gradients[t + l]);
+        let corners: [[u32; 3]; LANES] = each(|l| self.delaunay.triangles[t + l].corners);
+        let slots: [&[SharedVec2; 3]; LANES] = each(|l| &self.gradients[t + l]);
         // dE/dh: the three slots in ascending cell order, summed from zero.
         let g = {
-            let order: [[usize; 3]; LANES] = corners.map(|c| {
+            let order: [[usize; 3]; LANES] = each(|l| {
+                let c = corners[l];
                 let mut o = [0, 1, 2];
                 for (x, y) in [(0, 1), (1, 2), (0, 1)] {
                     if c[o[x]] > c[o[y]] {
