@@ -39,6 +39,11 @@ pub trait Lanes: Copy {
     fn load(self, x: [f64; LANES]) -> Self::V;
     /// The lanes as an array.
     fn store(self, v: Self::V) -> [f64; LANES];
+    /// The x and the y coordinates of four 2-vectors, as two vectors of
+    /// lanes (a transposition: no arithmetic).
+    fn load_pairs(self, v: [crate::Vec2; LANES]) -> (Self::V, Self::V);
+    /// The four 2-vectors `(x[l], y[l])` (the inverse transposition).
+    fn store_pairs(self, x: Self::V, y: Self::V) -> [crate::Vec2; LANES];
     /// `a + b`.
     fn add(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a - b`.
@@ -75,6 +80,17 @@ impl Lanes for Portable {
     #[inline(always)]
     fn store(self, v: Self::V) -> [f64; LANES] {
         v
+    }
+    #[inline(always)]
+    fn load_pairs(self, v: [crate::Vec2; LANES]) -> (Self::V, Self::V) {
+        (
+            [v[0].x, v[1].x, v[2].x, v[3].x],
+            [v[0].y, v[1].y, v[2].y, v[3].y],
+        )
+    }
+    #[inline(always)]
+    fn store_pairs(self, x: Self::V, y: Self::V) -> [crate::Vec2; LANES] {
+        each(|l| crate::Vec2::new(x[l], y[l]))
     }
     #[inline(always)]
     fn add(self, a: Self::V, b: Self::V) -> Self::V {
@@ -231,18 +247,17 @@ impl<L: Lanes> V4<L> {
     /// Lane `l` from `f(l)`.
     #[inline(always)]
     pub fn from_fn(lanes: L, f: impl Fn(usize) -> crate::Vec2) -> Self {
-        let v = each(f);
+        let (x, y) = lanes.load_pairs(each(f));
         V4 {
-            x: F4::from_fn(lanes, |l| v[l].x),
-            y: F4::from_fn(lanes, |l| v[l].y),
+            x: F4 { v: x, lanes },
+            y: F4 { v: y, lanes },
         }
     }
 
     /// Lane `l` as a 2-vector.
     #[inline(always)]
     pub fn to_array(self) -> [crate::Vec2; LANES] {
-        let (x, y) = (self.x.to_array(), self.y.to_array());
-        each(|l| crate::Vec2::new(x[l], y[l]))
+        self.x.lanes.store_pairs(self.x.v, self.y.v)
     }
 
     /// `self + b` (nalgebra's vector sum).
@@ -532,6 +547,35 @@ mod avx2 {
             let mut x = [0.0; LANES];
             unsafe { _mm256_storeu_pd(x.as_mut_ptr(), v) };
             x
+        }
+        #[inline(always)]
+        fn load_pairs(self, v: [crate::Vec2; LANES]) -> (__m256d, __m256d) {
+            unsafe {
+                let pair = |p: &crate::Vec2| _mm_set_pd(p.y, p.x);
+                // [x0 y0 x1 y1] and [x2 y2 x3 y3] ...
+                let a = _mm256_set_m128d(pair(&v[1]), pair(&v[0]));
+                let b = _mm256_set_m128d(pair(&v[3]), pair(&v[2]));
+                // ... [x0 x2 x1 x3] and [y0 y2 y1 y3], then in lane order.
+                let x = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a, b));
+                let y = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a, b));
+                (x, y)
+            }
+        }
+        #[inline(always)]
+        fn store_pairs(self, x: __m256d, y: __m256d) -> [crate::Vec2; LANES] {
+            unsafe {
+                // [x0 x2 x1 x3] and [y0 y2 y1 y3] ...
+                let x = _mm256_permute4x64_pd::<0b11_01_10_00>(x);
+                let y = _mm256_permute4x64_pd::<0b11_01_10_00>(y);
+                // ... [x0 y0 x1 y1] and [x2 y2 x3 y3].
+                let (a, b) = (_mm256_unpacklo_pd(x, y), _mm256_unpackhi_pd(x, y));
+                let mut out = [[0.0; 2]; LANES];
+                _mm_storeu_pd(out[0].as_mut_ptr(), _mm256_castpd256_pd128(a));
+                _mm_storeu_pd(out[1].as_mut_ptr(), _mm256_extractf128_pd::<1>(a));
+                _mm_storeu_pd(out[2].as_mut_ptr(), _mm256_castpd256_pd128(b));
+                _mm_storeu_pd(out[3].as_mut_ptr(), _mm256_extractf128_pd::<1>(b));
+                super::each(|l| crate::Vec2::new(out[l][0], out[l][1]))
+            }
         }
         #[inline(always)]
         fn add(self, a: __m256d, b: __m256d) -> __m256d {

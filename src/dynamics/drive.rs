@@ -16,7 +16,7 @@
 use crate::noise::{common_normal, first_blocks, standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
-use tissue_models::lanes::{each, Kernel, Lanes, F4};
+use tissue_models::lanes::{each, Kernel, Lanes, F4, V4};
 use tissue_models::order::gather;
 use tissue_models::Vec2;
 
@@ -256,17 +256,15 @@ fn rotate_four<L: Lanes>(
         c = 1.0 - x2 * r * c;
     }
     let s = x * s;
-    let (nx, ny) = (
-        F4::from_fn(lanes, |l| ns[l].x),
-        F4::from_fn(lanes, |l| ns[l].y),
-    );
-    let (rx, ry) = (c * nx - s * ny, s * nx + c * ny);
+    let n = V4::from_fn(lanes, |l| ns[l]);
+    let (rx, ry) = (c * n.x - s * n.y, s * n.x + c * n.y);
     let factor = 1.5 - 0.5 * (rx * rx + ry * ry);
-    let (nx, ny) = ((rx * factor).to_array(), (ry * factor).to_array());
-    for l in 0..CELL_LANES {
-        ns[l] = Vec2::new(nx[l], ny[l]);
-        ps[l] = ns[l] * v0;
-    }
+    let turned = V4 {
+        x: rx * factor,
+        y: ry * factor,
+    };
+    *ns = turned.to_array();
+    *ps = turned.scale(F4::splat(lanes, v0)).to_array();
 }
 
 /// The polarity a cell of tag `tag` starts with: uniform on the circle.

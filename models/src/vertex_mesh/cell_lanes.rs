@@ -353,9 +353,8 @@ impl VertexMesh {
                 }
                 _ => {}
             }
-            let (fx, fy) = (f.x.to_array(), f.y.to_array());
-            for l in 0..LANES {
-                slots[locals[l] * stride + k] = Vec2::new(fx[l], fy[l]);
+            for (l, f) in f.to_array().into_iter().enumerate() {
+                slots[locals[l] * stride + k] = f;
             }
         }
         let (area, perimeter) = (area.to_array(), perimeter.to_array());

@@ -229,7 +229,7 @@ impl VertexMesh {
         // (computed again after every fold met, which may have edited it).
         let mut candidates = Vec::new();
         self.fold_candidates(&mut candidates, 0);
-        while let Some(a) = self.next_fold(from, &mut candidates) {
+        while let Some(a) = self.next_fold(from, &candidates) {
             from = a + 1;
             let n = self.cell_len[a] as usize;
             if n < 4 {
@@ -250,6 +250,8 @@ impl VertexMesh {
                 failed += 1;
                 continue;
             }
+            // What the repair can edit, taken before it edits anything.
+            let region = self.fold_region(a);
             let c = self.cell(a);
             let edge = |e: usize| (c[e % n] as usize, c[(e + 1) % n] as usize);
             let mut middle: Vec<(usize, usize)> = (first..first + count).map(edge).collect();
@@ -308,6 +310,7 @@ impl VertexMesh {
             } else {
                 failed += 1;
             }
+            self.refresh_fold_candidates(&region, from, &mut candidates);
         }
         if repaired > 0 || self.stride != stride {
             self.rebuild_vertex_slots();
@@ -321,20 +324,54 @@ impl VertexMesh {
 
     /// The first cell from `from` on whose polygon crosses itself (cells of
     /// three sides cannot). Only the `candidates` (cells that are not
-    /// strictly convex) are tested; they are found again from `from` on
-    /// when `from > 0`: the pass met a fold at `from - 1`, whose repair
-    /// may have moved vertices and changed cells, so the search sees the
-    /// state the serial scan would.
-    fn next_fold(&self, from: usize, candidates: &mut Vec<bool>) -> Option<usize> {
-        if from > 0 {
-            self.fold_candidates(candidates, from);
-        }
+    /// strictly convex, kept up to date by the pass:
+    /// [`VertexMesh::refresh_fold_candidates`]) are tested, so the search
+    /// sees what the serial scan of every cell would.
+    fn next_fold(&self, from: usize, candidates: &[bool]) -> Option<usize> {
         first_index(from, self.n_cells(), SCAN_CHUNK / 4, Vec::new, |poly, a| {
             candidates[a] && {
                 self.cell_polygon(a, poly);
                 self_intersection(poly).is_some()
             }
         })
+    }
+
+    /// The vertices a repair of cell `a`'s fold can move or re-link: every
+    /// flip it tries is of an edge of `a` (its middle edges, the far edge),
+    /// which moves the edge's ends and edits their neighbours' lists; so
+    /// `a`'s vertices and their neighbours, sorted.
+    fn fold_region(&self, a: usize) -> Vec<usize> {
+        let mut region: Vec<usize> = self
+            .cell(a)
+            .iter()
+            .flat_map(|&v| self.vertex_neighbours[v as usize].into_iter().chain([v]))
+            .map(|v| v as usize)
+            .collect();
+        region.sort_unstable();
+        region.dedup();
+        region
+    }
+
+    /// The fold candidates ([`VertexMesh::fold_candidates`]) after a repair
+    /// of a fold whose [`VertexMesh::fold_region`] was `region`: again for
+    /// every cell at a vertex of it (the only cells whose polygons the
+    /// repair can change: a flip edits the lists of the four cells at its
+    /// edge's ends, and moves those ends), or from `from` on when the
+    /// number of cells changed.
+    fn refresh_fold_candidates(&self, region: &[usize], from: usize, candidates: &mut Vec<bool>) {
+        if candidates.len() != self.n_cells() {
+            return self.fold_candidates(candidates, from);
+        }
+        let mut poly = Vec::new();
+        for &v in region {
+            for c in self.vertex_cells[v] {
+                let c = c as usize;
+                candidates[c] = self.cell_len[c] >= 4 && {
+                    self.cell_polygon(c, &mut poly);
+                    !super::sanity::strictly_convex(&poly)
+                };
+            }
+        }
     }
 
     /// A fold whose two middle edges each need an exchange (a vertex went
