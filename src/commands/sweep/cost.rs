@@ -22,17 +22,22 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Single-threaded cost of one cell-step (microseconds) of the bare model
-/// `scene` runs, from `cargo bench --bench model_step` at N = 3000 (the
-/// figures of `benchmarks/results/speed.md`; the SPV with cycling by the
-/// ratio `benchmarks/results/extreme-cycling.md` measured at
-/// tau_delta = 3000). No observers, no cycling elsewhere: a lower bound.
+/// `scene` runs, from `cargo bench --bench model_step` at N = 3000: the
+/// figures of `benchmarks/results/speed.md` before the vector passes of
+/// 2026-12-22 times the new / old ratios measured there (old and new run
+/// alternately, medians of rounds; the ratios are what a shared machine
+/// measures reliably); the SPV with cycling by the ratio
+/// `benchmarks/results/extreme-cycling.md` measured at tau_delta = 3000.
+/// No observers, no cycling elsewhere: a lower bound.
 pub fn benchmark_cost(scene: &Scene) -> f64 {
     match (scene.model.kind, scene.model.motility) {
-        (ModelKind::Avm, MotilityRule::Centroid) => 0.122,
-        (ModelKind::Avm, MotilityRule::VertexMean) => 0.104,
-        (ModelKind::Tvm, _) => 0.105,
-        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * 4.7,
-        (ModelKind::Spv, _) => 0.29,
+        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.49,
+        (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.54,
+        (ModelKind::Tvm, _) => 0.105 * 0.65,
+        // The events' re-triangulations, 3.7 bare steps' worth, did not
+        // get faster; the step around them did.
+        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * (4.7 - 1.0) + 0.29 * 0.55,
+        (ModelKind::Spv, _) => 0.29 * 0.55,
     }
 }
 
