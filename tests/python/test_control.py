@@ -14,8 +14,10 @@ from test_identity import same
 
 
 def long_scene():
-    """A run of a few seconds (N = 400, 200 time units)."""
-    return small("avm", **{"model.n_cells": 400, "run.duration": 200.0})
+    """A run of a few seconds (N = 400, 800 time units: about 3 s of steps
+    at 0.08 us per cell-step, so that an interrupt sent after 1 s finds it
+    running on a faster machine too)."""
+    return small("avm", **{"model.n_cells": 400, "run.duration": 800.0})
 
 
 def test_ctrl_c_raises_within_half_a_second_and_the_run_continues_exactly():
