@@ -13,16 +13,28 @@ from conftest import small
 from test_identity import same
 
 
-def long_scene():
-    """A run of a few seconds (N = 400, 800 time units: about 3 s of steps
-    at 0.08 us per cell-step, so that an interrupt sent after 1 s finds it
-    running on a faster machine too)."""
-    return small("avm", **{"model.n_cells": 400, "run.duration": 800.0})
+def long_scene(duration=800.0):
+    """An AVM of 400 cells running `duration` time units."""
+    return small("avm", **{"model.n_cells": 400, "run.duration": duration})
+
+
+def time_units_lasting(seconds):
+    """How many time units of `long_scene` take about `seconds` of wall
+    time here: measured on 20 time units after relaxation, so that the
+    timing tests below neither finish before their interrupt on a fast
+    machine nor take minutes on a slow one (a fixed duration did the
+    first once the step got faster)."""
+    sim = tissue.Simulation(long_scene())
+    sim.relax()
+    start = time.perf_counter()
+    sim.run(20.0)
+    return float(round(20.0 * seconds / (time.perf_counter() - start)))
 
 
 def test_ctrl_c_raises_within_half_a_second_and_the_run_continues_exactly():
-    scene = long_scene()
-    sim = tissue.Simulation(scene)
+    # The interrupt comes after 0.5 s of a run sized to last about 2 s.
+    total = time_units_lasting(2.0)
+    sim = tissue.Simulation(long_scene(total))
     sim.relax()
     reference = sim.copy()
     sent = []
@@ -34,13 +46,13 @@ def test_ctrl_c_raises_within_half_a_second_and_the_run_continues_exactly():
     timer = threading.Timer(0.5, interrupt)
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        sim.run(200.0)
+        sim.run(total)
     latency = time.perf_counter() - sent[0]
     timer.join()
     assert latency < 0.5, f"KeyboardInterrupt {latency:.3f} s after SIGINT"
-    assert 0 < sim.time < 200.0
-    sim.run(200.0 - sim.time)
-    reference.run(200.0)
+    assert 0 < sim.time < total
+    sim.run(total - sim.time)
+    reference.run(total)
     assert sim.steps == reference.steps
     a, b = sim.snapshot().arrays(), reference.snapshot().arrays()
     for name in a:
@@ -51,7 +63,8 @@ def test_ctrl_c_raises_within_half_a_second_and_the_run_continues_exactly():
 def test_ctrl_c_stops_tissue_run_with_a_checkpoint(tmp_path, tissue_bin):
     from conftest import cli
 
-    scene = long_scene()
+    # The interrupt comes after 1 s of a run sized to last about 4 s.
+    scene = long_scene(time_units_lasting(4.0))
 
     def interrupt():
         os.kill(os.getpid(), signal.SIGINT)
@@ -68,6 +81,7 @@ def test_ctrl_c_stops_tissue_run_with_a_checkpoint(tmp_path, tissue_bin):
 
 
 def test_the_gil_is_released_while_the_simulation_computes():
+    duration = time_units_lasting(1.0)
     sim = tissue.Simulation(long_scene())
     sim.relax()
     count = [0]
@@ -80,7 +94,7 @@ def test_the_gil_is_released_while_the_simulation_computes():
     t = threading.Thread(target=counter)
     t.start()
     start = time.perf_counter()
-    sim.run(60.0)
+    sim.run(duration)
     seconds = time.perf_counter() - start
     stop.set()
     t.join()

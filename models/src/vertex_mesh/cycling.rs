@@ -147,6 +147,12 @@ impl VertexMesh {
             .collect();
         let refusal = match areas {
             Err(_) => Some(CyclingRefusal::WouldFold),
+            // Both daughters simple leaves one way for the new edge to meet another:
+            // a corner on it within rounding, which repeated divisions without
+            // relaxation make (each midpoint is collinear with its edge, so a
+            // chain of midpoints is straight and a chord between two of its
+            // edges runs along it; found by the proptest below).
+            Ok(_) if self.new_edges_meet_others(&[(p, q)], &c) => Some(CyclingRefusal::WouldFold),
             // The two daughters' areas sum to the parent's.
             Ok(v) if v[0].min(v[1]) < min_fraction * (v[0] + v[1]) => Some(CyclingRefusal::Sliver),
             Ok(_) => None,
@@ -212,11 +218,23 @@ impl VertexMesh {
             saved.positions[c[1] as usize],
             saved.positions[c[2] as usize],
         ];
+        // The three edges at the merged vertex are the only ones made or
+        // moved; what they can sweep over is the corners of the cells around
+        // (the neighbours stay simple one by one, yet one can overlap the
+        // next: found by the proptest below).
+        let spokes = self.vertex_neighbours[keep as usize].map(|w| (keep, w));
+        let mut corners: Vec<u32> = around
+            .iter()
+            .flat_map(|&x| self.cell(x as usize).to_vec())
+            .collect();
+        corners.sort_unstable();
+        corners.dedup();
         let Some(centre) = places.into_iter().find(|&r| {
             self.positions[keep as usize] = r;
             around
                 .iter()
                 .all(|&x| self.check_cell(x as usize, &mut poly).is_ok())
+                && !self.new_edges_meet_others(&spokes, &corners)
         }) else {
             *self = saved;
             return Err(CyclingRefusal::WouldFold);

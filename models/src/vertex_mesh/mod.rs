@@ -286,6 +286,44 @@ impl VertexMesh {
         (offsets, indices)
     }
 
+    /// [`VertexMesh::rebuild_vertex_slots`] for the vertices of the cells
+    /// around `vertices` only: a T1 flip edits the lists of the four cells
+    /// around its edge and nothing else, so the other vertices' slots stand.
+    /// Each vertex's slots are its places in its three cells, ascending, as
+    /// the full rebuild finds them; where a vertex is not in each of its
+    /// cells once (a broken mesh, which the sanity check reports), the full
+    /// rebuild runs instead, so the pattern is always the full rebuild's.
+    pub(crate) fn update_vertex_slots_around(&mut self, vertices: &[usize]) {
+        let mut cells: Vec<u32> = vertices
+            .iter()
+            .flat_map(|&v| self.vertex_cells[v])
+            .collect();
+        cells.sort_unstable();
+        cells.dedup();
+        for &c in &cells {
+            for k in 0..self.cell_len[c as usize] as usize {
+                let v = self.cell_vertices[c as usize * self.stride + k] as usize;
+                match self.slots_of(v) {
+                    Some(slots) => self.vertex_slots[v] = slots,
+                    None => return self.rebuild_vertex_slots(),
+                }
+            }
+        }
+    }
+
+    /// The flat indices of vertex `v` in its three cells, ascending, when it
+    /// appears in each (and they are three distinct places).
+    fn slots_of(&self, v: usize) -> Option<[u32; 3]> {
+        let mut slots = [0u32; 3];
+        for (s, &c) in slots.iter_mut().zip(&self.vertex_cells[v]) {
+            let c = c as usize;
+            let k = self.cell(c).iter().position(|&u| u as usize == v)?;
+            *s = (c * self.stride + k) as u32;
+        }
+        slots.sort_unstable();
+        (slots[0] < slots[1] && slots[1] < slots[2]).then_some(slots)
+    }
+
     pub(crate) fn rebuild_vertex_slots(&mut self) {
         let mut slots = vec![[u32::MAX; 3]; self.positions.len()];
         let mut filled = vec![0u8; self.positions.len()];

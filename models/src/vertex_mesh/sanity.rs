@@ -250,6 +250,56 @@ impl VertexMesh {
     }
 }
 
+/// Relative distance below which [`VertexMesh::new_edges_meet_others`]
+/// counts an end point as touching the other segment: far above the
+/// ~1e-16 relative rounding of positions (so a touch that rounding might
+/// turn into a crossing in another frame is caught), far below any
+/// distance of a relaxed mesh.
+const TOUCH: f64 = 1e-9;
+
+impl VertexMesh {
+    /// Whether one of the edges `new` (vertex pairs) crosses or touches,
+    /// within [`TOUCH`] of its length, an edge at one of the vertices
+    /// `near` (edges sharing a vertex with it excepted). Local check of a
+    /// topology edit: when the mesh was valid before and only the edges
+    /// `new` were made or moved, and every vertex they could sweep over is
+    /// in `near`, this finds every crossing the edit made; the full
+    /// [`check_no_crossing_edges`](Self::check_no_crossing_edges) tests
+    /// every pair in fixed frames, so a touch within rounding is refused
+    /// here rather than left for it to see or not.
+    pub(crate) fn new_edges_meet_others(&self, new: &[(u32, u32)], near: &[u32]) -> bool {
+        let bx = self.periodic_box;
+        let at = |v: u32| self.positions[v as usize];
+        new.iter().any(|&(u, w)| {
+            let d = bx.delta(at(u), at(w));
+            near.iter().any(|&v| {
+                let rv = bx.delta(at(u), at(v));
+                self.vertex_neighbours[v as usize].iter().any(|&z| {
+                    let rz = rv + bx.delta(at(v), at(z));
+                    ![u, w].contains(&v) && ![u, w].contains(&z) && segments_meet(d, rv, rz)
+                })
+            })
+        })
+    }
+}
+
+/// Whether segment `0-d` and segment `q1-q2` cross, or an end point of one
+/// lies within [`TOUCH`] of its length from the other.
+fn segments_meet(d: Vec2, q1: Vec2, q2: Vec2) -> bool {
+    let o = Vec2::zeros();
+    let near = |a: Vec2, b: Vec2, x: Vec2| {
+        let ab = b - a;
+        let length2 = ab.norm_squared();
+        let along = (x - a).dot(&ab) / length2;
+        (0.0..=1.0).contains(&along) && cross(ab, x - a).abs() <= TOUCH * length2
+    };
+    segments_cross(o, d, q1, q2)
+        || near(o, d, q1)
+        || near(o, d, q2)
+        || near(q1, q2, o)
+        || near(q1, q2, d)
+}
+
 /// Proper crossing of segments `p1-p2` and `q1-q2` (touching at an end point
 /// does not count).
 fn segments_cross(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool {

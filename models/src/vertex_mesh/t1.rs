@@ -175,11 +175,15 @@ impl VertexMesh {
         }
     }
 
-    /// Rebuilds the gather pattern if the pass changed the topology (or the
-    /// stride grew for a refused flip) and returns its counts.
+    /// Brings the gather pattern up to date after the pass and returns its
+    /// counts: for the cells around the flipped edges only (their lists
+    /// are all a flip edits), or whole when the stride grew (every flat
+    /// index moved).
     fn finish_pass(&mut self, pass: Pass) -> T1Stats {
-        if pass.stats.performed > 0 || self.stride != pass.stride {
+        if self.stride != pass.stride {
             self.rebuild_vertex_slots();
+        } else if pass.stats.performed > 0 {
+            self.update_vertex_slots_around(&pass.touched);
         }
         pass.stats
     }
@@ -731,6 +735,23 @@ mod tests {
     use crate::vertex_mesh::test_support::voronoi_mesh;
     use crate::Vec2;
     use proptest::prelude::*;
+
+    /// The gather pattern after a T1 pass, updated around the flipped edges
+    /// only, is the full rebuild's: passes with a threshold that flips many
+    /// edges, on meshes of several seeds.
+    #[test]
+    fn slots_updated_around_the_flips_are_the_full_rebuilds() {
+        for seed in 0..4 {
+            let mut mesh = crate::vertex_mesh::test_support::random_mesh(200, seed);
+            for threshold in [0.2, 0.3] {
+                let stats = mesh.t1_pass(threshold, 1.5);
+                assert!(stats.performed > 5, "seed {seed}: {stats:?}");
+                let mut rebuilt = mesh.clone();
+                rebuilt.rebuild_vertex_slots();
+                assert_eq!(mesh.vertex_slots, rebuilt.vertex_slots, "seed {seed}");
+            }
+        }
+    }
 
     /// The random-sequence property below is not vacuous: on a fixed mesh
     /// a good share of flips of arbitrary edges is performed (99 of 200 here;
