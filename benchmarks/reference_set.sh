@@ -8,7 +8,10 @@
 #
 # Prints one line per differing file and exits 1 if any differs. Files that
 # hold wall-clock times or the binary's identity (meta.json, the timings of
-# summary.json, progress logs) are compared with those fields removed.
+# summary.json, progress logs) are compared with those fields removed, and
+# with the JSON keys named in REFERENCE_NEW_KEYS (comma-separated) removed
+# too: what a change adds to the summaries without touching the rest, as
+# `REFERENCE_NEW_KEYS=stationarity` did.
 # Runs take about a minute per binary on this machine kind.
 set -euo pipefail
 old=$(realpath "$1")
@@ -47,8 +50,10 @@ run_case() { # binary out threads args...
 strip_json() {
   python3 -c '
 import json, sys
+import os
 drop = {"wall_seconds", "relax_seconds", "loop_seconds", "steps_per_second",
         "microseconds_per_cell_step", "date_utc", "command_line", "git_revision"}
+drop |= {k for k in os.environ.get("REFERENCE_NEW_KEYS", "").split(",") if k}
 def clean(x):
     if isinstance(x, dict):
         return {k: clean(v) for k, v in x.items() if k not in drop}

@@ -246,6 +246,7 @@ values = [100.0, 200.0, 1e12]
         1000.0,
     ];
     let events = [10.0, 5.0, 0.0];
+    let verdicts = ["aging", "stationary", "too short to tell"];
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     for (k, point) in manifest["points"].as_array().unwrap().iter().enumerate() {
@@ -255,7 +256,8 @@ values = [100.0, 200.0, 1e12]
             "status": "complete", "n_cells": 36, "tau_alpha": taus[k], "tau_alpha_raw": taus[k],
             "diffusion_fit": {"diffusion": 1e-3, "long_time_alpha": 0.95, "subdiffusive": false},
             "mean_shape_index": 3.9, "t1_rate": 0.01, "wall_seconds": 1.0,
-            "cycling": {"events": events[k]}
+            "cycling": {"events": events[k]},
+            "stationarity": {"verdict": verdicts[k], "reason": "hand-made"}
         });
         std::fs::write(p.join("summary.json"), s.to_string()).unwrap();
     }
@@ -276,8 +278,31 @@ values = [100.0, 200.0, 1e12]
         rows[0].starts_with("index,name,model.s0,cycling.tau_delta,replica,seed,status,tau_alpha,")
     );
     assert!(rows[3].contains(",complete,1000,1000,,"), "{}", rows[3]);
+    // Each run's verdict in its row, and the counts per point.
+    let header: Vec<&str> = rows[0].split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for (k, row) in rows[1..].iter().enumerate() {
+        assert_eq!(
+            row.split(',').nth(col("stationarity")),
+            Some(verdicts[k]),
+            "{row}"
+        );
+    }
+    let points = std::fs::read_to_string(out.join("points.csv")).unwrap();
+    let header: Vec<&str> = points.lines().next().unwrap().split(',').collect();
+    let at = |row: &str, name: &str| {
+        let k = header.iter().position(|h| *h == name).unwrap();
+        row.split(',').nth(k).unwrap().to_string()
+    };
+    let counts: Vec<(String, String)> = points
+        .lines()
+        .skip(1)
+        .map(|r| (at(r, "stationary"), at(r, "aging")))
+        .collect();
+    let expected =
+        [("0", "1"), ("1", "0"), ("0", "0")].map(|(a, b)| (a.to_string(), b.to_string()));
+    assert_eq!(counts, expected);
     assert!(out.join("plots/collapse.png").exists());
-    assert!(out.join("points.csv").exists());
 }
 
 /// A run whose Q(t) never fell below 1/e: no tau_alpha, its lower bound.

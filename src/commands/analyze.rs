@@ -10,7 +10,9 @@ use crate::io::frames::RunTrajectory;
 use crate::io::run_dir::{check_fresh_run_dir, create_run_dir, write_json};
 use crate::io::trajectory::{chunk_dirs, read_chunk};
 use crate::observe::write::write_observables;
-use crate::observe::{accumulator_for, summarise_dynamics, tracked_cells, Observables};
+use crate::observe::{
+    accumulator_for, stationarity_of, summarise_dynamics, tracked_cells, Observables,
+};
 use crate::scene::Scene;
 use crate::stats::plain;
 use anyhow::{bail, Context, Result};
@@ -84,6 +86,8 @@ pub fn analyze(run_dir: &Path, out: &Path) -> Result<Observables> {
     }
     let mut obs = Observables::default();
     summarise_dynamics(acc.curves(), &config, &mut obs);
+    // Frames hold positions only: the two-time test without the energy.
+    obs.summary.stationarity = stationarity_of(&acc, None, &obs.summary);
     create_run_dir(out)?;
     write_observables(out, &obs)?;
     write_json(

@@ -102,6 +102,9 @@ fn report(s: &Summary, out: &Path) -> ExitCode {
         "end: energy per cell {:.5}, mean shape index {:.4}",
         s.energy_per_cell, s.mean_shape_index
     );
+    if let Some(st) = &s.observables.stationarity {
+        println!("stationarity: {} ({})", st.verdict.name(), st.reason);
+    }
     println!("results in {}", out.display());
     match s.status {
         Status::Failed => {

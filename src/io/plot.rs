@@ -145,8 +145,8 @@ pub struct ArrowPlot {
 
 /// A map of values over a grid of two parameters: cell `(i, j)` is
 /// `values[j * xs.len() + i]` at `(xs[i], ys[j])`, drawn in a colour from
-/// blue (smallest) to yellow (largest), white when `None`, and crossed when
-/// `marks` says so.
+/// blue (smallest) to yellow (largest), white when `None`, crossed when
+/// `marks` says so and framed when `framed` does.
 pub struct HeatMap {
     /// Title (say what the colours and crosses mean).
     pub title: String,
@@ -162,6 +162,8 @@ pub struct HeatMap {
     pub values: Vec<Option<f64>>,
     /// Cells to cross.
     pub marks: Vec<bool>,
+    /// Cells to frame (a black square inside the cell).
+    pub framed: Vec<bool>,
 }
 
 /// What one figure file shows.
@@ -509,10 +511,17 @@ where
         chart
             .draw_series([Rectangle::new(rect, colour.filled())])
             .map_err(err)?;
+        let (cx, cy) = (0.5 * (ex[i] + ex[i + 1]), 0.5 * (ey[j] + ey[j + 1]));
+        let style = ShapeStyle::from(&BLACK).stroke_width(2);
+        if map.framed.get(k).copied().unwrap_or(false) {
+            let (hx, hy) = (0.35 * (ex[i + 1] - ex[i]), 0.35 * (ey[j + 1] - ey[j]));
+            let frame = [(cx - hx, cy - hy), (cx + hx, cy + hy)];
+            chart
+                .draw_series([Rectangle::new(frame, style)])
+                .map_err(err)?;
+        }
         if map.marks.get(k).copied().unwrap_or(false) {
-            let (cx, cy) = (0.5 * (ex[i] + ex[i + 1]), 0.5 * (ey[j] + ey[j + 1]));
             let (hx, hy) = (0.2 * (ex[i + 1] - ex[i]), 0.2 * (ey[j + 1] - ey[j]));
-            let style = ShapeStyle::from(&BLACK).stroke_width(2);
             chart
                 .draw_series([
                     PathElement::new(vec![(cx - hx, cy - hy), (cx + hx, cy + hy)], style),

@@ -10,6 +10,7 @@
 //! cell. Memory: (open origins) x N positions; work per sample: N per origin
 //! whose lag is due, so a few N per sample on average.
 
+use super::stationarity::TwoTimeSums;
 use tissue_models::Vec2;
 
 /// Sums for one lag.
@@ -44,6 +45,10 @@ pub struct DynamicsAccumulator {
     sums: Vec<LagSums>,
     origins: Vec<Origin>,
     samples: u64,
+    /// Per-origin values at the stationarity test's lags, when the run's
+    /// length is known (absent from checkpoints of older versions).
+    #[serde(default)]
+    two_time: Option<TwoTimeSums>,
 }
 
 /// Log-spaced distinct integer lags from 1 to `max` with about `per_decade`
@@ -95,7 +100,30 @@ impl DynamicsAccumulator {
             b,
             origins: Vec::new(),
             samples: 0,
+            two_time: None,
         }
+    }
+
+    /// Also keeps what the two-time stationarity test needs, for a run of
+    /// `total_samples` samples.
+    pub fn with_two_time(mut self, total_samples: u64) -> Self {
+        self.two_time = Some(TwoTimeSums::new(&self.lags, total_samples));
+        self
+    }
+
+    /// The two-time test's values, when kept.
+    pub fn two_time(&self) -> Option<&TwoTimeSums> {
+        self.two_time.as_ref()
+    }
+
+    /// Samples added so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Samples apart of the lags (time units).
+    pub fn interval(&self) -> f64 {
+        self.interval
     }
 
     /// Adds the sample of unwrapped positions (fixed slot order); the drift
@@ -125,6 +153,11 @@ impl DynamicsAccumulator {
                 }
                 sums.pairs += positions.len() as u64;
                 sums.origins += 1;
+                if let Some(t) = self.two_time.as_mut() {
+                    if let Some(k) = t.position(self.lags[o.next_lag]) {
+                        t.values[k].push(origin_means(positions, o, dcom, b2));
+                    }
+                }
                 o.next_lag += 1;
             }
         }
@@ -158,6 +191,20 @@ impl DynamicsAccumulator {
         }
         c
     }
+}
+
+/// `(origin sample, MSD, Q)` of origin `o` at the sample `positions`,
+/// drift `dcom` removed, cage `b2 = b^2`: its own means over cells, summed
+/// apart from the curves' sums so that those keep their order of addition.
+fn origin_means(positions: &[Vec2], o: &Origin, dcom: Vec2, b2: f64) -> (u64, f64, f64) {
+    let (mut msd, mut q) = (0.0, 0.0);
+    for (r, r0) in positions.iter().zip(&o.positions) {
+        let dc2 = (r - r0 - dcom).norm_squared();
+        msd += dc2;
+        q += f64::from(u8::from(dc2 < b2));
+    }
+    let n = positions.len().max(1) as f64;
+    (o.sample, msd / n, q / n)
 }
 
 fn mean(p: &[Vec2]) -> Vec2 {

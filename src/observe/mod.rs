@@ -9,6 +9,7 @@
 pub mod analysis;
 pub mod correlator;
 pub mod dynamics;
+pub mod stationarity;
 pub mod unwrap;
 pub mod write;
 
@@ -27,6 +28,10 @@ struct DynamicsObserver {
     config: DynamicsSection,
     tracked: TrackedCells,
     accumulator: DynamicsAccumulator,
+    /// Shape energy per cell at each sample, for the stationarity test
+    /// (absent from checkpoints of older versions).
+    #[serde(default)]
+    energy: Vec<f64>,
 }
 
 #[derive(Clone, serde::Serialize, serde::Deserialize)]
@@ -100,6 +105,9 @@ pub struct ObservablesSummary {
     /// Stress samples taken.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stress_samples: Option<usize>,
+    /// Whether the run was stationary (see [`stationarity`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stationarity: Option<stationarity::Stationarity>,
 }
 
 impl Observers {
@@ -115,6 +123,7 @@ impl Observers {
                 config: d.clone(),
                 tracked: tracked_cells(scene),
                 accumulator: accumulator_for(d, interval, total_samples),
+                energy: Vec::with_capacity(total_samples as usize + 1),
             }
         });
         let stress = scene.observe.stress.as_ref().map(|s: &StressSection| {
@@ -150,6 +159,8 @@ impl Observers {
                     &self.centres,
                     &mut d.accumulator,
                 )?;
+                d.energy
+                    .push(model.shape_energy() / model.n_cells().max(1) as f64);
             }
         }
         if let Some(s) = self.stress.as_mut() {
@@ -169,6 +180,10 @@ impl Observers {
         let mut out = Observables::default();
         if let Some(d) = &self.dynamics {
             summarise_dynamics(d.accumulator.curves(), &d.config, &mut out);
+            // A series resumed from an older checkpoint lacks its start.
+            let energy =
+                (d.energy.len() as u64 == d.accumulator.samples()).then_some(d.energy.as_slice());
+            out.summary.stationarity = stationarity_of(&d.accumulator, energy, &out.summary);
         }
         if let Some(st) = &self.stress {
             out.c_sigma = st.correlator.normalised();
@@ -238,6 +253,23 @@ pub fn summarise_dynamics(c: DynamicsCurves, config: &DynamicsSection, out: &mut
     out.dynamics = Some(c);
 }
 
+/// The stationarity block of a run whose dynamics `accumulator` and energy
+/// per cell at each sample (`energy`, when sampled) are given, its other
+/// scalars `summary` already filled (tau_alpha); None when the accumulator
+/// kept no two-time values (a checkpoint of an older version).
+pub fn stationarity_of(
+    accumulator: &DynamicsAccumulator,
+    energy: Option<&[f64]>,
+    summary: &ObservablesSummary,
+) -> Option<stationarity::Stationarity> {
+    let interval = accumulator.interval();
+    let two_time = stationarity::two_time(accumulator.two_time()?, interval);
+    let duration = accumulator.samples().saturating_sub(1) as f64 * interval;
+    let trend = energy.and_then(|e| stationarity::energy_trend(e, interval));
+    let tau = summary.tau_alpha.flatten();
+    Some(stationarity::assess(trend, two_time, tau, duration))
+}
+
 /// When tau_alpha (drift removed) is not reached because Q(t) stays above
 /// 1/e: the largest lag, below which tau_alpha cannot lie. None when it was
 /// reached, or when Q(t) is below 1/e from the first lag on (tau_alpha is
@@ -273,4 +305,5 @@ pub fn accumulator_for(
         origin_every,
         config.overlap_b,
     )
+    .with_two_time(total_samples)
 }

@@ -52,6 +52,16 @@ pub struct SummaryRecord {
     /// The cycling protocol's counts, when cycling.
     #[serde(default)]
     pub cycling: Option<CyclingRecord>,
+    /// The stationarity verdict, when the run had dynamics observers.
+    #[serde(default)]
+    pub stationarity: Option<StationarityRecord>,
+}
+
+/// `summary.json`'s `stationarity`, as read back.
+#[derive(Clone, Debug, Deserialize)]
+pub struct StationarityRecord {
+    /// `stationary`, `aging` or `too short to tell`.
+    pub verdict: String,
 }
 
 /// `summary.json`'s `diffusion_fit`, as read back.

@@ -68,6 +68,7 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
         let mut tau = Vec::new();
         let mut alpha = Vec::new();
         let mut marks = Vec::new();
+        let mut aging = Vec::new();
         for &y in &ys {
             for &x in &xs {
                 let p = cell(x, y);
@@ -80,6 +81,7 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
                 });
                 tau.push(t.filter(|t| *t > 0.0).map(f64::log10));
                 marks.push(unresolved);
+                aging.push(p.is_some_and(|p| p.aging > 0));
                 alpha.push(
                     p.filter(|p| p.resolved > 0)
                         .and_then(|p| p.long_time_alpha.as_ref().map(|m| m.mean)),
@@ -99,22 +101,28 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
         };
         let (xl, yl) = (logged(&mut xs, &keys[ix]), logged(&mut ys, &keys[iy]));
         let tau_map = HeatMap {
-            title: format!("log10 tau_alpha{label} (x: not resolved, colour: lower bound)"),
+            title: format!(
+                "log10 tau_alpha{label} (x: not resolved, colour: lower bound; square: ageing)"
+            ),
             x_label: xl.clone(),
             y_label: yl.clone(),
             xs: xs.clone(),
             ys: ys.clone(),
             values: tau,
             marks: marks.clone(),
+            framed: aging.clone(),
         };
         let alpha_map = HeatMap {
-            title: format!("long-time MSD exponent{label} (blank: tau_alpha not resolved)"),
+            title: format!(
+                "long-time MSD exponent{label} (blank: tau_alpha not resolved; square: ageing)"
+            ),
             x_label: xl,
             y_label: yl,
             xs,
             ys,
             values: alpha,
             marks: vec![false; marks.len()],
+            framed: aging,
         };
         write_heatmap(&plots.join(format!("tau_alpha_map{label}")), &tau_map)?;
         write_heatmap(&plots.join(format!("alpha_map{label}")), &alpha_map)?;

@@ -50,6 +50,9 @@ pub struct RunRow {
     pub events_per_cell: Option<f64>,
     /// Cycling events (0: a bare run even with a `[cycling]` table).
     pub events: Option<f64>,
+    /// The stationarity verdict (`stationary`, `aging`, `too short to
+    /// tell`), when the run gave one.
+    pub stationarity: Option<String>,
     /// Wall seconds of the run.
     pub wall_seconds: Option<f64>,
     /// Why it failed.
@@ -101,6 +104,7 @@ pub(super) fn read_run(dir: &Path, m: &Manifest, k: usize) -> Result<RunRow> {
     r.mean_shape_index = s.mean_shape_index;
     r.t1_rate = s.t1_rate;
     r.wall_seconds = s.wall_seconds;
+    r.stationarity = s.stationarity.map(|st| st.verdict);
     if let Some(events) = s.cycling.as_ref().and_then(|c| c.events) {
         r.events = Some(events);
         r.events_per_cell = s.n_cells.map(|n| events / n);
@@ -171,6 +175,10 @@ pub struct PointRow {
     pub mean_shape_index: Option<MeanSe>,
     /// Over complete replicas.
     pub t1_rate: Option<MeanSe>,
+    /// Complete replicas whose verdict is `stationary`.
+    pub stationary: usize,
+    /// Complete replicas whose verdict is `aging`.
+    pub aging: usize,
     /// Cycling events of the first complete replica (0: bare).
     pub events: Option<f64>,
     /// Replica-mean Q(t) and MSD (lag, Q, MSD) over complete replicas with
@@ -198,6 +206,11 @@ pub(super) fn point_rows(runs: &[RunRow]) -> Vec<PointRow> {
             let done: Vec<&&RunRow> = g.iter().filter(|r| r.status == "complete").collect();
             let stat = |f: &dyn Fn(&RunRow) -> Option<f64>| {
                 mean_se(&done.iter().filter_map(|r| f(r)).collect::<Vec<_>>())
+            };
+            let verdicts = |v: &str| {
+                done.iter()
+                    .filter(|r| r.stationarity.as_deref() == Some(v))
+                    .count()
             };
             let curves: Vec<&[Vec<f64>; 3]> =
                 done.iter().filter_map(|r| r.curves.as_ref()).collect();
@@ -228,6 +241,8 @@ pub(super) fn point_rows(runs: &[RunRow]) -> Vec<PointRow> {
                 long_time_alpha: stat(&|r| r.long_time_alpha),
                 mean_shape_index: stat(&|r| r.mean_shape_index),
                 t1_rate: stat(&|r| r.t1_rate),
+                stationary: verdicts("stationary"),
+                aging: verdicts("aging"),
                 events: done.first().and_then(|r| r.events),
                 curves: mean_curves,
             }

@@ -96,6 +96,10 @@ pub(super) const RUN_COLUMNS: &[Column<RunRow>] = &[
         cell: |r| opt(r.events_per_cell),
     },
     Column {
+        header: "stationarity",
+        cell: |r| r.stationarity.clone().unwrap_or_default(),
+    },
+    Column {
         header: "wall_seconds",
         cell: |r| opt(r.wall_seconds),
     },
@@ -152,6 +156,14 @@ pub(super) const POINT_COLUMNS: &[Column<PointRow>] = &[
     Column {
         header: "t1_rate_mean,t1_rate_se",
         cell: |q| mean_se_cells(&q.t1_rate),
+    },
+    Column {
+        header: "stationary",
+        cell: |q| q.stationary.to_string(),
+    },
+    Column {
+        header: "aging",
+        cell: |q| q.aging.to_string(),
     },
 ];
 
