@@ -305,6 +305,77 @@ values = [100.0, 200.0, 1e12]
     assert!(out.join("plots/collapse.png").exists());
 }
 
+/// The iso-tau table on hand-made summaries. AVM tau_alpha 1000, 100, 10
+/// and SPV 300, 30, 3 at s0 = 3.8, 3.9, 4.0 (log10 tau falls by one per
+/// 0.1 of s0): tau_alpha0 = 10^1.5 lies between the AVM's 3.9 and 4.0 at
+/// s0 = 3.9 + (1.5 - 2) / (1 - 2) * 0.1 = 3.95, and 10^2 between the SPV's
+/// 3.8 and 3.9 at 3.8 + (2 - log10 300) / (-1) * 0.1 = 3.8477...; the
+/// half decades run from 10^0.5 (the SPV's smallest, 3) to 10^3 (the
+/// AVM's largest), five for the AVM (10^1 to 10^3) and four for the SPV
+/// (10^0.5 to 10^2). An unresolved point takes no part.
+#[test]
+fn collect_places_the_models_at_equal_tau_alpha() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(
+        dir.path(),
+        "set = [\"model.n_cells=36\", \"run.duration=6\"]\n[[axis]]\nkey = \"model.kind\"\nvalues = [\"avm\", \"spv\"]\n[[axis]]\nkey = \"model.s0\"\nvalues = [3.8, 3.9, 4.0, 4.1]\n",
+    );
+    let out = dir.path().join("sw");
+    ok(sweep_cmd("slurm", &sweep, &out, &[]));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    for point in manifest["points"].as_array().unwrap() {
+        let name = point["name"].as_str().unwrap();
+        let values = point["values"].to_string();
+        let spv = values.contains("spv");
+        let s0 = [3.8, 3.9, 4.0, 4.1]
+            .into_iter()
+            .find(|s| values.contains(&format!("{s}")))
+            .unwrap();
+        let k = ((s0 - 3.8) / 0.1_f64).round() as i32;
+        let tau = if spv { 300.0 } else { 1000.0 } * 10f64.powi(-k);
+        // s0 = 4.1 unresolved: its made-up 10^-1 must not count.
+        let tau = (k < 3).then_some(tau);
+        let p = out.join("points").join(name);
+        std::fs::create_dir_all(&p).unwrap();
+        let s = serde_json::json!({"status": "complete", "n_cells": 36, "tau_alpha": tau});
+        std::fs::write(p.join("summary.json"), s.to_string()).unwrap();
+    }
+    let text = ok(tissue(&["sweep", "collect", out.to_str().unwrap()]));
+    assert!(
+        text.contains("iso_tau.csv: the s0 of 9 (group, tau_alpha0) pairs"),
+        "{text}"
+    );
+    let table = std::fs::read_to_string(out.join("iso_tau.csv")).unwrap();
+    let mut lines = table.lines();
+    assert_eq!(
+        lines.next(),
+        Some("group,tau_alpha0,s0,s0_below,tau_below,s0_above,tau_above")
+    );
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let find = |group: &str, tau: f64| {
+        rows.iter()
+            .find(|r| r[0] == group && (r[1].parse::<f64>().unwrap() / tau - 1.0).abs() < 1e-12)
+            .unwrap_or_else(|| panic!("{group} at {tau}: {table}"))
+    };
+    let avm = find("kind=avm", 10f64.powf(1.5));
+    assert!(
+        (avm[2].parse::<f64>().unwrap() - 3.95).abs() < 1e-12,
+        "{avm:?}"
+    );
+    assert_eq!((avm[3].as_str(), avm[5].as_str()), ("3.9", "4.0"));
+    let spv = find("kind=spv", 100.0);
+    let expected = 3.8 + (2.0 - 300f64.log10()) / -1.0 * 0.1;
+    assert!(
+        (spv[2].parse::<f64>().unwrap() - expected).abs() < 1e-12,
+        "{spv:?}"
+    );
+    let count = |g: &str| rows.iter().filter(|r| r[0] == g).count();
+    assert_eq!((count("kind=avm"), count("kind=spv")), (5, 4));
+}
+
 /// A run whose Q(t) never fell below 1/e: no tau_alpha, its lower bound.
 #[test]
 fn collect_never_makes_up_a_tau_alpha() {

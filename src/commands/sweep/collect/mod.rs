@@ -4,7 +4,9 @@
 //! Q(t) and MSD families along the first axis, and, for a sweep with a
 //! `cycling.tau_delta` axis, the collapse tau_alpha / tau_alpha0 against
 //! tau_delta / tau_alpha0 with the ansatz 1/tau_alpha = 1/tau_alpha0 +
-//! C2/tau_delta fitted (`collapse.csv`, `collapse.json`).
+//! C2/tau_delta fitted (`collapse.csv`, `collapse.json`); for a sweep with a
+//! `model.s0` axis and a text axis (`model.kind`), the s0 at which each
+//! model reaches given tau_alpha0 (`iso_tau.csv`).
 //!
 //! tau_alpha is never made up: a run whose Q(t) stayed above 1/e has an
 //! empty `tau_alpha` and, in `tau_alpha_lower_bound`, the largest lag up to
@@ -12,6 +14,7 @@
 
 mod collapse;
 mod figures;
+mod iso_tau;
 mod rows;
 mod tables;
 
@@ -20,6 +23,7 @@ use crate::io::run_dir::{write_atomic, write_json};
 use anyhow::{bail, Result};
 use collapse::collapse;
 use figures::{write_collapse, write_families, write_maps};
+use iso_tau::{iso_tau, iso_tau_csv};
 use rows::{point_rows, read_run, RunRow};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -59,6 +63,14 @@ pub fn collect(dir: &Path) -> Result<String> {
         points.len(),
         runs.iter().filter(|r| r.tau_alpha.is_some()).count()
     );
+    if let Some(rows) = iso_tau(&m.keys, &points) {
+        write_atomic(&dir.join("iso_tau.csv"), &iso_tau_csv(&rows)?)?;
+        writeln!(
+            report,
+            "iso_tau.csv: the s0 of {} (group, tau_alpha0) pairs",
+            rows.len()
+        )?;
+    }
     if let Some((fits, rows)) = collapse(&m.keys, &points) {
         let mut c = String::from(
             "group,tau_delta,tau_alpha,tau_alpha0,x,y,c2_of_point,ansatz_pooled,residual\n",
