@@ -338,7 +338,11 @@ fn collect_places_the_models_at_equal_tau_alpha() {
         let tau = (k < 3).then_some(tau);
         let p = out.join("points").join(name);
         std::fs::create_dir_all(&p).unwrap();
-        let s = serde_json::json!({"status": "complete", "n_cells": 36, "tau_alpha": tau});
+        let alpha = if spv { 0.95 } else { 0.8 + 0.05 * k as f64 };
+        let s = serde_json::json!({
+            "status": "complete", "n_cells": 36, "tau_alpha": tau,
+            "diffusion_fit": {"diffusion": 1e-3, "long_time_alpha": alpha, "subdiffusive": alpha < 0.9}
+        });
         std::fs::write(p.join("summary.json"), s.to_string()).unwrap();
     }
     let text = ok(tissue(&["sweep", "collect", out.to_str().unwrap()]));
@@ -374,6 +378,8 @@ fn collect_places_the_models_at_equal_tau_alpha() {
     );
     let count = |g: &str| rows.iter().filter(|r| r[0] == g).count();
     assert_eq!((count("kind=avm"), count("kind=spv")), (5, 4));
+    assert!(out.join("plots/alpha_against_tau_alpha.png").exists());
+    assert!(out.join("plots/alpha_against_tau_alpha.svg").exists());
 }
 
 /// A run whose Q(t) never fell below 1/e: no tau_alpha, its lower bound.

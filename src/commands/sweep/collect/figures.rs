@@ -172,6 +172,67 @@ pub(super) fn write_families(plots: &Path, keys: &[String], points: &[PointRow])
     Ok(())
 }
 
+/// Long-time alpha against log10 tau_alpha0 for every point whose
+/// replicas all resolved tau_alpha and were fitted, one line per group of
+/// the axes other than s0 (a model at one v0 or T, along s0), with guides
+/// at alpha = 1 and the subdiffusive 0.9: a band of alpha < 1 at finite
+/// tau_alpha0 in one model and not the other shows here. For sweeps that
+/// `iso_tau.csv` is written for.
+pub(super) fn write_alpha_against_tau(
+    plots: &Path,
+    keys: &[String],
+    points: &[PointRow],
+) -> Result<()> {
+    let Some(s0) = keys.iter().position(|k| k == "model.s0") else {
+        return Ok(());
+    };
+    let mut series: Vec<Series> = Vec::new();
+    for (label, group) in slices(keys, points, &[s0]) {
+        let mut line: Vec<(f64, f64, f64)> = group
+            .iter()
+            .filter(|p| p.complete > 0 && p.resolved == p.complete)
+            .filter_map(|p| {
+                let tau = p.tau_alpha.as_ref()?.mean;
+                let alpha = p.long_time_alpha.as_ref()?.mean;
+                Some((p.numbers[s0], tau.log10(), alpha))
+            })
+            .collect();
+        line.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if !line.is_empty() {
+            series.push(Series {
+                label: label.trim_start_matches('-').to_string(),
+                points: line.iter().map(|p| (p.1, p.2)).collect(),
+                guide: false,
+            });
+        }
+    }
+    let (lo, hi) = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    if !lo.is_finite() {
+        return Ok(());
+    }
+    for (alpha, label) in [(1.0, "alpha = 1"), (0.9, "alpha = 0.9")] {
+        series.push(Series {
+            label: label.into(),
+            points: vec![(lo, alpha), (hi, alpha)],
+            guide: true,
+        });
+    }
+    write_plot(
+        &plots.join("alpha_against_tau_alpha"),
+        &Plot {
+            title: "long-time MSD exponent against tau_alpha0 (along s0)".into(),
+            x_label: "log10 tau_alpha0".into(),
+            y_label: "long-time alpha".into(),
+            series,
+        },
+    )
+}
+
 pub(super) fn write_collapse(plots: &Path, fits: &[C2Fit], rows: &[CollapsePoint]) -> Result<()> {
     let pooled = fits.last().map_or(f64::NAN, |f| f.c2);
     let mut series: Vec<Series> = Vec::new();

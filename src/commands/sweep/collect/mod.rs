@@ -22,7 +22,7 @@ use super::execute::Manifest;
 use crate::io::run_dir::{write_atomic, write_json};
 use anyhow::{bail, Result};
 use collapse::collapse;
-use figures::{write_collapse, write_families, write_maps};
+use figures::{write_alpha_against_tau, write_collapse, write_families, write_maps};
 use iso_tau::{iso_tau, iso_tau_csv};
 use rows::{point_rows, read_run, RunRow};
 use std::fmt::Write as _;
@@ -65,6 +65,7 @@ pub fn collect(dir: &Path) -> Result<String> {
     );
     if let Some(rows) = iso_tau(&m.keys, &points) {
         write_atomic(&dir.join("iso_tau.csv"), &iso_tau_csv(&rows)?)?;
+        write_alpha_against_tau(&plots, &m.keys, &points)?;
         writeln!(
             report,
             "iso_tau.csv: the s0 of {} (group, tau_alpha0) pairs",
