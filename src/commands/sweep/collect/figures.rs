@@ -138,17 +138,42 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
     Ok(())
 }
 
+/// The axes that vary together with the first (zipped with it, as the
+/// points of a line in the plane are): those whose value changes exactly
+/// when the first axis's does, over every pair of points. The first axis
+/// is among them.
+pub(super) fn zipped_with_first(points: &[PointRow]) -> Vec<usize> {
+    let n = points.first().map_or(0, |p| p.values.len());
+    (0..n)
+        .filter(|&j| {
+            j == 0
+                || points.iter().all(|a| {
+                    points
+                        .iter()
+                        .all(|b| (a.values[0] == b.values[0]) == (a.values[j] == b.values[j]))
+                })
+        })
+        .collect()
+}
+
+/// Q(t) and MSD families along the first axis (with the axes zipped with
+/// it: a family along a line of the plane), one per value of the others.
 pub(super) fn write_families(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<()> {
     if keys.is_empty() {
         return Ok(());
     }
-    for (label, group) in slices(keys, points, &[0]) {
+    let along = zipped_with_first(points);
+    for (label, group) in slices(keys, points, &along) {
         let curves: Vec<DynamicsCurve> = group
             .iter()
             .filter_map(|p| {
                 let [lag, q, msd] = p.curves.as_ref()?;
+                let at: Vec<String> = along
+                    .iter()
+                    .map(|&j| format!("{} = {}", keys[j], p.values[j]))
+                    .collect();
                 Some(DynamicsCurve {
-                    label: format!("{} = {}", keys[0], p.values[0]),
+                    label: at.join(", "),
                     lag,
                     msd,
                     overlap: q,
@@ -278,4 +303,37 @@ pub(super) fn write_collapse(plots: &Path, fits: &[C2Fit], rows: &[CollapsePoint
             series,
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(values: &[&str]) -> PointRow {
+        PointRow {
+            values: values.iter().map(|v| v.to_string()).collect(),
+            ..Default::default()
+        }
+    }
+
+    /// A zipped (s0, v0) line crossed with a model axis: s0 and v0 vary
+    /// together, the model does not go with them; a product of axes zips
+    /// nothing.
+    #[test]
+    fn axes_zipped_with_the_first_are_found() {
+        let mut line = Vec::new();
+        for model in ["avm", "spv"] {
+            for (s0, v0) in [("3.8", "0.1"), ("3.9", "0.05"), ("4.0", "0.02")] {
+                line.push(point(&[s0, model, v0]));
+            }
+        }
+        assert_eq!(zipped_with_first(&line), vec![0, 2]);
+        let mut grid = Vec::new();
+        for s0 in ["3.8", "3.9"] {
+            for v0 in ["0.1", "0.2"] {
+                grid.push(point(&[s0, v0]));
+            }
+        }
+        assert_eq!(zipped_with_first(&grid), vec![0]);
+    }
 }

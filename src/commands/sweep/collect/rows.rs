@@ -149,7 +149,7 @@ pub(super) fn opt<T: std::fmt::Display>(x: Option<T>) -> String {
 }
 
 /// The per-point statistics over replicas.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct PointRow {
     /// Axis values.
     pub values: Vec<String>,
