@@ -74,18 +74,14 @@ pub(super) fn collapse(
     };
     let mut groups: BTreeMap<String, Group> = BTreeMap::new();
     for p in points {
-        let Some(tau) = p
-            .tau_alpha
-            .as_ref()
-            .filter(|_| p.resolved == p.complete && p.complete > 0)
-        else {
+        let Some(tau) = p.resolved_tau_alpha() else {
             continue;
         };
         let g = groups.entry(group_of(p)).or_default();
         if p.events == Some(0.0) {
-            g.0 = Some(tau.mean);
+            g.0 = Some(tau);
         } else {
-            g.1.push((p.numbers[td], tau.mean));
+            g.1.push((p.numbers[td], tau));
         }
     }
     let mut fits = Vec::new();

@@ -2,6 +2,7 @@
 //! families along the first axis, and the collapse.
 
 use super::collapse::{C2Fit, CollapsePoint};
+use super::iso_tau::along_s0;
 use super::rows::PointRow;
 use crate::io::plot::{
     write_dynamics_plots, write_heatmap, write_heatmaps, write_plot, DynamicsCurve, HeatMap, Plot,
@@ -212,21 +213,18 @@ pub(super) fn write_alpha_against_tau(
         return Ok(());
     };
     let mut series: Vec<Series> = Vec::new();
-    for (label, group) in slices(keys, points, &[s0]) {
-        let mut line: Vec<(f64, f64, f64)> = group
+    for (label, group) in along_s0(keys, points, s0) {
+        let line: Vec<(f64, f64)> = group
             .iter()
-            .filter(|p| p.complete > 0 && p.resolved == p.complete)
             .filter_map(|p| {
-                let tau = p.tau_alpha.as_ref()?.mean;
                 let alpha = p.long_time_alpha.as_ref()?.mean;
-                Some((p.numbers[s0], tau.log10(), alpha))
+                Some((p.resolved_tau_alpha()?.log10(), alpha))
             })
             .collect();
-        line.sort_by(|a, b| a.0.total_cmp(&b.0));
         if !line.is_empty() {
             series.push(Series {
-                label: label.trim_start_matches('-').to_string(),
-                points: line.iter().map(|p| (p.1, p.2)).collect(),
+                label,
+                points: line,
                 guide: false,
             });
         }

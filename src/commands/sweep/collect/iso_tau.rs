@@ -39,16 +39,14 @@ pub fn iso_tau(keys: &[String], points: &[PointRow]) -> Option<Vec<IsoTau>> {
     let s0 = keys.iter().position(|k| k == "model.s0")?;
     let first = points.first()?;
     (0..keys.len()).find(|&i| first.numbers[i].is_nan())?;
-    let groups: Vec<(String, Vec<(f64, f64)>)> = slices(keys, points, &[s0])
+    let groups: Vec<(String, Vec<(f64, f64)>)> = along_s0(keys, points, s0)
         .into_iter()
-        .map(|(label, group)| {
-            let mut line: Vec<(f64, f64)> = group
+        .map(|(label, line)| {
+            let line = line
                 .iter()
-                .filter(|p| p.complete > 0 && p.resolved == p.complete)
-                .filter_map(|p| Some((p.numbers[s0], p.tau_alpha.as_ref()?.mean.log10())))
+                .filter_map(|p| Some((p.numbers[s0], p.resolved_tau_alpha()?.log10())))
                 .collect();
-            line.sort_by(|a, b| a.0.total_cmp(&b.0));
-            (label.trim_start_matches('-').to_string(), line)
+            (label, line)
         })
         .collect();
     let (lo, hi) = groups
@@ -85,6 +83,24 @@ pub fn iso_tau(keys: &[String], points: &[PointRow]) -> Option<Vec<IsoTau>> {
         }
     }
     Some(rows)
+}
+
+/// The points of each group of the axes other than s0 (axis `s0`), with
+/// the group's label, in increasing s0, those whose replicas all resolved
+/// tau_alpha only.
+pub(super) fn along_s0<'a>(
+    keys: &[String],
+    points: &'a [PointRow],
+    s0: usize,
+) -> Vec<(String, Vec<&'a PointRow>)> {
+    slices(keys, points, &[s0])
+        .into_iter()
+        .map(|(label, mut group)| {
+            group.retain(|p| p.resolved_tau_alpha().is_some());
+            group.sort_by(|a, b| a.numbers[s0].total_cmp(&b.numbers[s0]));
+            (label.trim_start_matches('-').to_string(), group)
+        })
+        .collect()
 }
 
 /// `iso_tau.csv`'s text.

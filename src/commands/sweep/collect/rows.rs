@@ -187,6 +187,17 @@ pub struct PointRow {
     pub curves: Option<[Vec<f64>; 3]>,
 }
 
+impl PointRow {
+    /// The replica-mean tau_alpha when every complete replica (at least
+    /// one) reached it: a point with a lower bound among its replicas has
+    /// no mean to place.
+    pub fn resolved_tau_alpha(&self) -> Option<f64> {
+        (self.complete > 0 && self.resolved == self.complete)
+            .then(|| self.tau_alpha.as_ref().map(|m| m.mean))
+            .flatten()
+    }
+}
+
 pub(super) fn point_rows(runs: &[RunRow]) -> Vec<PointRow> {
     let mut groups: BTreeMap<usize, Vec<&RunRow>> = BTreeMap::new();
     let mut order: Vec<Vec<String>> = Vec::new();
