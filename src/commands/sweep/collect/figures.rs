@@ -2,7 +2,6 @@
 //! families along the first axis, and the collapse.
 
 use super::collapse::{C2Fit, CollapsePoint};
-use super::iso_tau::along_s0;
 use super::rows::PointRow;
 use crate::io::plot::{
     write_dynamics_plots, write_heatmap, write_heatmaps, write_plot, DynamicsCurve, HeatMap, Plot,
@@ -46,6 +45,24 @@ pub(super) fn slices<'a>(
         }
     }
     out
+}
+
+/// The points of each group of the axes other than s0 (axis `s0`), with
+/// the group's label, in increasing s0, those whose replicas all resolved
+/// tau_alpha only.
+pub(super) fn along_s0<'a>(
+    keys: &[String],
+    points: &'a [PointRow],
+    s0: usize,
+) -> Vec<(String, Vec<&'a PointRow>)> {
+    slices(keys, points, &[s0])
+        .into_iter()
+        .map(|(label, mut group)| {
+            group.retain(|p| p.resolved_tau_alpha().is_some());
+            group.sort_by(|a, b| a.numbers[s0].total_cmp(&b.numbers[s0]));
+            (label.trim_start_matches('-').to_string(), group)
+        })
+        .collect()
 }
 
 pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<()> {

@@ -7,7 +7,7 @@
 //! several times faster than the AVM at the same s0 and v0); equal
 //! tau_alpha0 is the footing on which their MSD exponents can be compared.
 
-use super::figures::slices;
+use super::figures::along_s0;
 use super::rows::PointRow;
 use serde::Serialize;
 
@@ -83,24 +83,6 @@ pub fn iso_tau(keys: &[String], points: &[PointRow]) -> Option<Vec<IsoTau>> {
         }
     }
     Some(rows)
-}
-
-/// The points of each group of the axes other than s0 (axis `s0`), with
-/// the group's label, in increasing s0, those whose replicas all resolved
-/// tau_alpha only.
-pub(super) fn along_s0<'a>(
-    keys: &[String],
-    points: &'a [PointRow],
-    s0: usize,
-) -> Vec<(String, Vec<&'a PointRow>)> {
-    slices(keys, points, &[s0])
-        .into_iter()
-        .map(|(label, mut group)| {
-            group.retain(|p| p.resolved_tau_alpha().is_some());
-            group.sort_by(|a, b| a.numbers[s0].total_cmp(&b.numbers[s0]));
-            (label.trim_start_matches('-').to_string(), group)
-        })
-        .collect()
 }
 
 /// `iso_tau.csv`'s text.
