@@ -1,5 +1,5 @@
 //! What several commands share: mean and standard error, the least-squares
-//! line, and the seeds of replicas.
+//! line, the local exponent of a curve, and the seeds of replicas.
 
 use crate::noise::{Purpose, Stream};
 use rand::RngCore;
@@ -13,6 +13,21 @@ pub fn replica_seed(seed: u64, r: u32) -> u64 {
     } else {
         Stream::new(seed, 0, u64::from(r), Purpose::ReplicaSeed).next_u64() >> 1
     }
+}
+
+/// Local exponent `d ln MSD / d ln t` between consecutive lags, at their
+/// geometric mean time: `(times, alpha)`.
+pub fn local_exponent(lag: &[f64], msd: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    lag.windows(2)
+        .zip(msd.windows(2))
+        .filter(|(_, m)| m[0] > 0.0 && m[1] > 0.0)
+        .map(|(t, m)| {
+            (
+                (t[0] * t[1]).sqrt(),
+                (m[1] / m[0]).ln() / (t[1] / t[0]).ln(),
+            )
+        })
+        .unzip()
 }
 
 /// Mean and standard error of the mean (0 for a single value).
@@ -71,6 +86,21 @@ pub fn plain(x: f64) -> String {
         format!("{x:.decimals$}")
     } else {
         format!("{x:.3e}")
+    }
+}
+
+/// `v` with at most `decimals` decimals and no trailing zeros.
+pub fn trimmed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        &s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
     }
 }
 

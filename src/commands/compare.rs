@@ -6,7 +6,7 @@
 //! table is about those observables.
 
 use super::{failure, fresh_out, input_error};
-use crate::io::plot::{write_dynamics_plots, write_pictures, DynamicsCurve};
+use crate::io::plot::{write_dynamics_plots, write_pictures, DynamicsCurve, DynamicsFigures};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::io::snapshot::{run_last_frame, snapshot_picture};
 use crate::runner::{run_scene_with, RunOptions, Status};
@@ -54,7 +54,7 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
     create_run_dir(out)?;
     let mut rows = Vec::new();
     let mut finals = Vec::new();
-    // (label, curves) of every run with dynamics observers.
+    // (label, curves, tau_alpha) of every run with dynamics observers.
     let mut dynamics = Vec::new();
     for (i, (name, scene, sim)) in scenes.into_iter().enumerate() {
         let dir = format!("{i:02}-{name}");
@@ -73,7 +73,8 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
         }
         let fit = s.observables.diffusion_fit.as_ref();
         if let Some(c) = obs.dynamics {
-            dynamics.push((format!("{} ({})", name, s.model), c));
+            let tau = s.observables.tau_alpha.flatten();
+            dynamics.push((format!("{} ({})", name, s.model), c, tau));
         }
         rows.push(Row {
             name,
@@ -93,19 +94,31 @@ pub fn compare(scenes: Vec<(String, Scene, Simulation)>, out: &Path) -> Result<V
     std::fs::create_dir_all(&plots)?;
     let curves: Vec<DynamicsCurve> = dynamics
         .iter()
-        .map(|(label, c)| DynamicsCurve {
-            label: label.clone(),
-            lag: &c.lag,
-            msd: &c.msd_com_removed,
-            overlap: &c.overlap_com_removed,
+        .map(|(label, c, tau)| {
+            let mut curve = DynamicsCurve::new(
+                label.clone(),
+                &c.lag,
+                &c.msd_com_removed,
+                &c.overlap_com_removed,
+            );
+            curve.tau_alpha = *tau;
+            curve
         })
         .collect();
     write_dynamics_plots(
-        &plots.join("msd"),
-        &plots.join("overlap"),
-        ["MSD (drift removed)", "Q(t) (drift removed)"],
+        &DynamicsFigures {
+            msd: plots.join("msd"),
+            overlap: plots.join("overlap"),
+            exponent: None,
+            titles: [
+                "MSD (drift removed)".into(),
+                "Q(t) (drift removed)".into(),
+                String::new(),
+            ],
+            time: "time t".into(),
+            slope_one: false,
+        },
         &curves,
-        false,
     )?;
     // The runs' last states side by side, each coloured by shape index on
     // the same fixed bar.

@@ -96,7 +96,7 @@ pub fn shape_fills(frame: &TissueFrame, s0: f64) -> (Vec<RGBColor>, Legend) {
         SHAPE_RANGE.0,
         SHAPE_RANGE.1,
         "shape index P/\u{221a}A",
-        Some((s0, format!("s0 {s0}"))),
+        Some((s0, format!("s\u{2080} = {s0}"))),
     )
 }
 

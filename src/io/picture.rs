@@ -13,6 +13,7 @@
 use crate::io::clip::{box_images, clip_segment, clipped_edges, hatch};
 use crate::io::colours::{viridis, Legend};
 use crate::io::frames::{MarkedEvent, TissueFrame};
+use crate::stats::trimmed;
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -23,8 +24,8 @@ use tissue_models::Vec2;
 pub const BOX_PIXELS: u32 = 600;
 const TITLE: u32 = 40;
 const MARGIN: u32 = 12;
-const X_LABELS: u32 = 32;
-const Y_LABELS: u32 = 44;
+const X_LABELS: u32 = 52;
+const Y_LABELS: u32 = 64;
 const LEGEND: u32 = 150;
 /// Colour of the box where no cell is (a torn or partial tissue).
 pub const BACKGROUND: RGBColor = WHITE;
@@ -210,7 +211,8 @@ where
         let d = Vec2::new(a[2], a[3]);
         let tail = tip - d;
         let barb = |sign: f64| tip - 0.3 * d + 0.15 * sign * Vec2::new(-d.y, d.x);
-        let style = RGBColor(200, 20, 20).stroke_width(2);
+        // Black: red is the apoptosis markers' colour.
+        let style = BLACK.stroke_width(2);
         for seg in [[tail, tip], [barb(1.0), tip], [barb(-1.0), tip]] {
             if let Some([u, v]) = clip_segment(seg, [0.0, 0.0, lx, ly]) {
                 let s = vec![layout.point(u), layout.point(v)];
@@ -260,6 +262,20 @@ fn draw_axes<DB: DrawingBackend>(
         )?;
         y += step;
     }
+    // Axis titles: box coordinates, in units of the mean cell's side.
+    let title = ("sans-serif", 16).into_font().color(&BLACK);
+    let t = layout.box_px[1];
+    let (cx, cy) = ((l + layout.box_px[2]) / 2, (t + b) / 2);
+    area.draw_text(
+        "x",
+        &title.pos(Pos::new(HPos::Center, VPos::Top)),
+        (cx, b + 28),
+    )?;
+    area.draw_text(
+        "y",
+        &title.pos(Pos::new(HPos::Right, VPos::Center)),
+        (l - 40, cy),
+    )?;
     Ok(())
 }
 
@@ -306,13 +322,22 @@ fn draw_legend<DB: DrawingBackend>(
                 BLACK.stroke_width(1),
             ))?;
             let at = |v: f64| bot - ((v - lo) / (hi - lo) * rows as f64).round() as i32;
+            // The ends are always labelled; interior ticks too close to an
+            // end (under 0.4 of a step) give way to it.
             let step = nice_step((hi - lo) / 5.0);
+            let mut ticks = vec![*lo];
             let mut v = (lo / step).ceil() * step;
             while v <= hi + 1e-9 * step {
+                if v - lo > 0.4 * step && hi - v > 0.4 * step {
+                    ticks.push(v);
+                }
+                v += step;
+            }
+            ticks.push(*hi);
+            for v in ticks {
                 let y = at(v);
                 area.draw(&PathElement::new(vec![(x0 + 22, y), (x0 + 27, y)], BLACK))?;
                 area.draw_text(&tick(v), &left, (x0 + 30, y))?;
-                v += step;
             }
             if let Some((m, name)) = mark.as_ref().filter(|(m, _)| *m >= *lo && *m <= *hi) {
                 let y = at(*m);
@@ -389,15 +414,9 @@ fn nice_step(raw: f64) -> f64 {
         .unwrap_or(10.0 * p)
 }
 
-/// A tick label: as few digits as the value needs.
+/// A tick label: as few digits as the value needs (up to three decimals).
 fn tick(v: f64) -> String {
-    let s = format!("{:.3}", v);
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.into()
-    }
+    trimmed(v, 3)
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use std::path::Path;
 pub fn title(scene: &Scene, frame: &TissueFrame) -> String {
     let m = &scene.model;
     let drive = if m.kind.is_active() {
-        format!("v0 = {}", m.v0)
+        format!("v\u{2080} = {}", m.v0)
     } else {
         format!("T = {}", m.temperature)
     };
@@ -24,7 +24,7 @@ pub fn title(scene: &Scene, frame: &TissueFrame) -> String {
         format!("  \u{3c4}\u{3b4} = {}", c.tau_delta)
     });
     format!(
-        "{}  N = {}  s0 = {}  {drive}{cycling}  t = {}",
+        "{}  N = {}  s\u{2080} = {}  {drive}{cycling}  t = {}",
         m.kind.name().to_uppercase(),
         frame.cells.len(),
         m.s0,

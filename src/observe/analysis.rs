@@ -25,21 +25,6 @@ pub fn tau_alpha(lag: &[f64], q: &[f64]) -> Option<f64> {
     Some((t1 + (t2 - t1) * (q1 - level) / (q1 - q2)).exp())
 }
 
-/// Local exponent `d ln MSD / d ln t` between consecutive lags, at their
-/// geometric mean time: `(times, alpha)`.
-pub fn local_exponent(lag: &[f64], msd: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    lag.windows(2)
-        .zip(msd.windows(2))
-        .filter(|(_, m)| m[0] > 0.0 && m[1] > 0.0)
-        .map(|(t, m)| {
-            (
-                (t[0] * t[1]).sqrt(),
-                (m[1] / m[0]).ln() / (t[1] / t[0]).ln(),
-            )
-        })
-        .unzip()
-}
-
 /// The long-time behaviour of the MSD, fitted on its last decade of lags.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Diffusion {

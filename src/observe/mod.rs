@@ -14,8 +14,9 @@ pub mod unwrap;
 pub mod write;
 
 use crate::scene::{DynamicsSection, Scene, StressSection};
+use crate::stats::local_exponent;
 use crate::trigger::Trigger;
-use analysis::{brownian_tau_d, diffusion, local_exponent, tau_alpha, Diffusion};
+use analysis::{brownian_tau_d, diffusion, tau_alpha, Diffusion};
 use correlator::Correlator;
 use dynamics::{DynamicsAccumulator, DynamicsCurves};
 use serde::Serialize;

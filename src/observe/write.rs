@@ -8,7 +8,7 @@
 
 use super::Observables;
 use crate::io::plot::{
-    log10_points, write_dynamics_plots, write_plot, DynamicsCurve, Plot, Series,
+    write_dynamics_plots, write_plot, Axis, DynamicsCurve, DynamicsFigures, Plot, Series,
 };
 use crate::io::run_dir::{NamedArray, Values};
 use anyhow::Result;
@@ -59,40 +59,41 @@ pub fn write_observables(dir: &Path, obs: &Observables) -> Result<()> {
         a.write(&arrays)?;
     }
     if let Some(c) = &obs.dynamics {
+        // The raw curve faint beneath the drift-removed headline.
+        let mut raw = DynamicsCurve::new("raw", &c.lag, &c.msd, &c.overlap);
+        raw.faint = true;
+        let mut headline = DynamicsCurve::new(
+            "drift removed",
+            &c.lag,
+            &c.msd_com_removed,
+            &c.overlap_com_removed,
+        );
+        headline.tau_alpha = obs.summary.tau_alpha.flatten();
         write_dynamics_plots(
-            &plots.join("msd"),
-            &plots.join("overlap"),
-            ["mean square displacement", "self-overlap Q(t)"],
-            &[
-                DynamicsCurve {
-                    label: "drift removed".into(),
-                    lag: &c.lag,
-                    msd: &c.msd_com_removed,
-                    overlap: &c.overlap_com_removed,
-                },
-                DynamicsCurve {
-                    label: "raw".into(),
-                    lag: &c.lag,
-                    msd: &c.msd,
-                    overlap: &c.overlap,
-                },
-            ],
-            true,
+            &DynamicsFigures {
+                msd: plots.join("msd"),
+                overlap: plots.join("overlap"),
+                exponent: None,
+                titles: [
+                    "mean square displacement".into(),
+                    "self-overlap Q(t)".into(),
+                    String::new(),
+                ],
+                time: "time t".into(),
+                slope_one: true,
+            },
+            &[raw, headline],
         )?;
     }
     if !obs.stress.is_empty() {
-        let (lag, c): (Vec<f64>, Vec<f64>) = obs.c_sigma.iter().copied().unzip();
+        let points: Vec<(f64, f64)> = obs.c_sigma.iter().copied().filter(|p| p.0 > 0.0).collect();
         write_plot(
             &plots.join("c_sigma"),
             &Plot {
                 title: "shear-stress autocorrelation".into(),
-                x_label: "log10 t".into(),
-                y_label: "C_sigma".into(),
-                series: vec![Series {
-                    label: "C_sigma(t)".into(),
-                    points: log10_points(&lag, &c, false),
-                    guide: false,
-                }],
+                x: Axis::log("time t"),
+                y: Axis::linear("C_σ(t) = ⟨σ_xy(t₀ + t) σ_xy(t₀)⟩ / ⟨σ_xy²⟩"),
+                series: vec![Series::line("C_σ(t)", points)],
             },
         )?;
     }

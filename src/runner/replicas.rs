@@ -10,7 +10,7 @@
 //! point.
 
 use crate::io::meta::write_meta;
-use crate::io::plot::{write_dynamics_plots, DynamicsCurve};
+use crate::io::plot::{write_dynamics_plots, DynamicsCurve, DynamicsFigures};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json, write_npy};
 use crate::observe::analysis::{diffusion, tau_alpha, Diffusion};
 use crate::observe::dynamics::DynamicsCurves;
@@ -242,19 +242,26 @@ fn write_averaged(out: &Path, mean: &DynamicsCurves, se: &DynamicsCurves) -> Res
     v("overlap_com_removed_se", &se.overlap_com_removed)?;
     let plots = out.join("plots");
     std::fs::create_dir_all(&plots)?;
+    let mut curve = DynamicsCurve::new(
+        "mean over replicas (band: ±1 standard error)",
+        &mean.lag,
+        &mean.msd_com_removed,
+        &mean.overlap_com_removed,
+    );
+    curve.se = Some([&se.msd_com_removed, &se.overlap_com_removed]);
     write_dynamics_plots(
-        &plots.join("msd_mean"),
-        &plots.join("overlap_mean"),
-        [
-            "replica-averaged MSD (drift removed)",
-            "replica-averaged Q(t) (drift removed)",
-        ],
-        &[DynamicsCurve {
-            label: "mean".into(),
-            lag: &mean.lag,
-            msd: &mean.msd_com_removed,
-            overlap: &mean.overlap_com_removed,
-        }],
-        false,
+        &DynamicsFigures {
+            msd: plots.join("msd_mean"),
+            overlap: plots.join("overlap_mean"),
+            exponent: None,
+            titles: [
+                "replica-averaged MSD (drift removed)".into(),
+                "replica-averaged Q(t) (drift removed)".into(),
+                String::new(),
+            ],
+            time: "time t".into(),
+            slope_one: true,
+        },
+        &[curve],
     )
 }

@@ -19,8 +19,7 @@
 //! replica's own path, with their standard errors.
 
 use super::forks::{fork_scene, relative_difference};
-use crate::io::plot::log10_points;
-use crate::io::plot::{write_plot, Plot, Series};
+use crate::io::plot::{write_plot, Axis, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_atomic, write_json};
 use crate::scene::Integrator;
 use crate::scene::Scene;
@@ -261,25 +260,21 @@ pub fn report(scene: &Scene, horizon: f64, replicas: usize, out: &Path) -> Resul
     let series = Integrator::ALL
         .iter()
         .map(|&i| {
-            let (t, e): (Vec<f64>, Vec<f64>) = report
+            let points = report
                 .points
                 .iter()
                 .filter(|p| p.integrator == i)
                 .map(|p| (p.seconds, p.strong_error))
-                .unzip();
-            Series {
-                label: i.name().into(),
-                points: log10_points(&t, &e, true),
-                guide: false,
-            }
+                .collect();
+            Series::markers(i.name(), points)
         })
         .collect();
     write_plot(
         &out.join("accuracy"),
         &Plot {
             title: "strong error against wall time".into(),
-            x_label: "log10 wall seconds".into(),
-            y_label: "log10 strong error".into(),
+            x: Axis::log("wall time (s)"),
+            y: Axis::log("strong error (relative)"),
             series,
         },
     )?;

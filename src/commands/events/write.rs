@@ -2,7 +2,7 @@
 
 use super::field::FieldReport;
 use crate::cycling::SingleKind;
-use crate::io::plot::{write_arrows, write_plot, ArrowPlot, Plot, Series};
+use crate::io::plot::{write_arrows, write_plot, ArrowPlot, Axis, Plot, Series};
 use crate::io::run_dir::{create_run_dir, write_npy};
 use anyhow::{Context, Result};
 use std::path::Path;
@@ -51,9 +51,12 @@ fn write_map(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
     } else {
         0.0
     };
-    let arrows = (0..side * side)
+    let shown: Vec<usize> = (0..side * side)
         .filter(|&m| f.map_mean[m][0].is_finite())
-        .map(|m| {
+        .collect();
+    let arrows = shown
+        .iter()
+        .map(|&m| {
             let u = f.map_mean[m];
             [
                 f.map_x[m % side],
@@ -63,6 +66,10 @@ fn write_map(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
             ]
         })
         .collect();
+    let lengths = shown
+        .iter()
+        .map(|&m| f.map_mean[m][0].hypot(f.map_mean[m][1]))
+        .collect();
     let frame = match kind {
         SingleKind::Mitosis => "division line along x",
         SingleKind::Apoptosis => "lab frame",
@@ -70,13 +77,12 @@ fn write_map(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
     write_arrows(
         &dir.join("map_u"),
         &ArrowPlot {
-            title: format!(
-                "{}: mean displacement ({frame}); longest arrow {longest:.3}",
-                kind.name()
-            ),
-            x_label: "x".into(),
-            y_label: "y".into(),
+            title: format!("{}: mean displacement u ({frame})", kind.name()),
+            x_label: "x (from the event)".into(),
+            y_label: "y (from the event)".into(),
             arrows,
+            bar_label: "mean displacement |u|".into(),
+            lengths,
             half: 0.5 * side as f64 * spacing,
         },
     )
@@ -86,54 +92,40 @@ fn write_map(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
 /// The radial profiles: `|u|(r)` on log axes with a 1/r guide (`u_abs`),
 /// and `du^2(r)` (`du2`).
 fn write_profiles(dir: &Path, kind: SingleKind, f: &FieldReport) -> Result<()> {
-    let log_points = |ys: &[f64]| -> Vec<(f64, f64)> {
+    let points: Vec<(f64, f64)> =
         f.r.iter()
-            .zip(ys)
-            .filter(|(_, y)| y.is_finite() && **y > 0.0)
-            .map(|(r, y)| (r.log10(), y.log10()))
-            .collect()
-    };
-    let points = log_points(&f.u_abs);
-    let mut series = vec![Series {
-        label: "|u|(r)".into(),
-        points: points.clone(),
-        guide: false,
-    }];
-    if let Some(&(x0, y0)) = points.first() {
-        let x1 = f.r.last().map_or(x0, |r| r.log10());
-        series.push(Series {
-            label: "1/r".into(),
-            points: vec![(x0, y0), (x1, y0 - (x1 - x0))],
-            guide: true,
-        });
+            .zip(&f.u_abs)
+            .filter(|(r, u)| **r > 0.0 && u.is_finite() && **u > 0.0)
+            .map(|(&r, &u)| (r, u))
+            .collect();
+    let mut series = Vec::new();
+    if let (Some(&(r0, u0)), Some(&r1)) = (points.first(), f.r.last()) {
+        series.push(Series::guide("∝ 1/r", vec![(r0, u0), (r1, u0 * r0 / r1)]));
     }
+    series.push(Series::markers("|u|(r)", points));
     write_plot(
         &dir.join("u_abs"),
         &Plot {
             title: format!("{}: mean displacement", kind.name()),
-            x_label: "log10 r".into(),
-            y_label: "log10 |u|".into(),
+            x: Axis::log("distance from the event r"),
+            y: Axis::log("mean displacement |u|(r)"),
             series,
         },
     )
     .context("plot u_abs")?;
+    let du2 =
+        f.r.iter()
+            .zip(&f.du2)
+            .filter(|(_, y)| y.is_finite())
+            .map(|(&r, &y)| (r, y))
+            .collect();
     write_plot(
         &dir.join("du2"),
         &Plot {
             title: format!("{}: fluctuating displacement", kind.name()),
-            x_label: "r".into(),
-            y_label: "du^2 = w^2 - w^2(far)".into(),
-            series: vec![Series {
-                label: "du^2(r)".into(),
-                points: f
-                    .r
-                    .iter()
-                    .zip(&f.du2)
-                    .filter(|(_, y)| y.is_finite())
-                    .map(|(&r, &y)| (r, y))
-                    .collect(),
-                guide: false,
-            }],
+            x: Axis::linear("distance from the event r"),
+            y: Axis::linear("δu²(r) = w²(r) − w²(far)"),
+            series: vec![Series::markers("δu²(r)", du2)],
         },
     )
     .context("plot du2")?;

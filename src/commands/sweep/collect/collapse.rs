@@ -47,14 +47,17 @@ pub(super) struct CollapsePoint {
     pub(super) tau_alpha0: f64,
     pub(super) x: f64,
     pub(super) y: f64,
+    /// Standard error of `y` from those of tau_alpha and tau_alpha0 over
+    /// replicas (relative errors added in quadrature).
+    pub(super) y_se: f64,
     pub(super) c2_of_point: f64,
     pub(super) ansatz_pooled: f64,
     pub(super) residual: f64,
 }
 
-/// A group of the collapse: its bare tau_alpha0, and `(tau_delta,
-/// tau_alpha)` of its points with cycling.
-type Group = (Option<f64>, Vec<(f64, f64)>);
+/// A group of the collapse: its bare tau_alpha0 and standard error, and
+/// `(tau_delta, tau_alpha, standard error)` of its points with cycling.
+type Group = (Option<(f64, f64)>, Vec<(f64, f64, f64)>);
 
 /// The collapse of the points with cycling against their group's bare
 /// tau_alpha0 (points of the group without cycling events).
@@ -77,20 +80,21 @@ pub(super) fn collapse(
         let Some(tau) = p.resolved_tau_alpha() else {
             continue;
         };
+        let se = p.tau_alpha.as_ref().map_or(0.0, |m| m.se);
         let g = groups.entry(group_of(p)).or_default();
         if p.events == Some(0.0) {
-            g.0 = Some(tau);
+            g.0 = Some((tau, se));
         } else {
-            g.1.push((p.numbers[td], tau));
+            g.1.push((p.numbers[td], tau, se));
         }
     }
     let mut fits = Vec::new();
     let mut rows = Vec::new();
     let (mut pu, mut pv) = (Vec::new(), Vec::new());
     for (name, (tau0, pts)) in &groups {
-        let Some(tau0) = *tau0 else { continue };
-        let u: Vec<f64> = pts.iter().map(|(d, _)| 1.0 / d).collect();
-        let v: Vec<f64> = pts.iter().map(|(_, t)| 1.0 / t - 1.0 / tau0).collect();
+        let Some((tau0, se0)) = *tau0 else { continue };
+        let u: Vec<f64> = pts.iter().map(|(d, _, _)| 1.0 / d).collect();
+        let v: Vec<f64> = pts.iter().map(|(_, t, _)| 1.0 / t - 1.0 / tau0).collect();
         if let Some((c2, se)) = fit_through_origin(&u, &v) {
             fits.push(C2Fit {
                 group: name.clone(),
@@ -99,7 +103,7 @@ pub(super) fn collapse(
                 points: u.len(),
             });
         }
-        for &(d, t) in pts {
+        for &(d, t, se) in pts {
             rows.push(CollapsePoint {
                 group: name.clone(),
                 tau_delta: d,
@@ -107,6 +111,7 @@ pub(super) fn collapse(
                 tau_alpha0: tau0,
                 x: d / tau0,
                 y: t / tau0,
+                y_se: t / tau0 * ((se / t).powi(2) + (se0 / tau0).powi(2)).sqrt(),
                 c2_of_point: d * (1.0 / t - 1.0 / tau0),
                 ansatz_pooled: f64::NAN,
                 residual: f64::NAN,

@@ -4,8 +4,8 @@
 use super::collapse::{C2Fit, CollapsePoint};
 use super::rows::PointRow;
 use crate::io::plot::{
-    write_dynamics_plots, write_heatmap, write_heatmaps, write_plot, DynamicsCurve, HeatMap, Plot,
-    Series,
+    axis_name, symbol, write_dynamics_plots, write_heatmap, write_heatmaps, write_plot, Axis,
+    DynamicsCurve, DynamicsFigures, HeatMap, Marker, Plot, Series, PALETTE,
 };
 use anyhow::Result;
 use std::path::Path;
@@ -65,6 +65,32 @@ pub(super) fn along_s0<'a>(
         .collect()
 }
 
+/// A slice's caption from its label (`-kind=avm-v0=0.1`, the axes' last
+/// key parts): the axes' symbols and values (`avm, v₀ = 0.1`); a model's
+/// name stands alone.
+pub(super) fn caption(keys: &[String], label: &str) -> String {
+    label
+        .trim_start_matches('-')
+        .split('-')
+        .filter(|part| !part.is_empty())
+        .map(|part| match part.split_once('=') {
+            Some((short, value)) => {
+                let key = keys
+                    .iter()
+                    .find(|k| k.rsplit('.').next() == Some(short))
+                    .map_or(short, |k| k.as_str());
+                if key == "model.kind" {
+                    value.to_string()
+                } else {
+                    format!("{} = {value}", symbol(key))
+                }
+            }
+            None => part.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<()> {
     let Some((ix, iy)) = map_axes(points) else {
         return Ok(());
@@ -85,7 +111,7 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
         };
         let mut tau = Vec::new();
         let mut alpha = Vec::new();
-        let mut marks = Vec::new();
+        let mut starred = Vec::new();
         let mut aging = Vec::new();
         for &y in &ys {
             for &x in &xs {
@@ -97,49 +123,54 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
                         .map(|m| m.mean)
                         .or(p.tau_alpha_lower_bound)
                 });
-                tau.push(t.filter(|t| *t > 0.0).map(f64::log10));
-                marks.push(unresolved);
+                tau.push(t.filter(|t| *t > 0.0));
+                starred.push(unresolved);
                 aging.push(p.is_some_and(|p| p.aging > 0));
+                // As the paper leaves them: no exponent where tau_alpha was
+                // not resolved.
                 alpha.push(
-                    p.filter(|p| p.resolved > 0)
+                    p.filter(|p| p.resolved > 0 && !unresolved)
                         .and_then(|p| p.long_time_alpha.as_ref().map(|m| m.mean)),
                 );
             }
         }
-        // An axis spanning more than a decade of positive values is drawn in
-        // log10 (a logspace axis).
-        let logged = |v: &mut Vec<f64>, key: &String| {
-            let (lo, hi) = (v[0], v[v.len() - 1]);
-            if lo > 0.0 && hi / lo > 10.0 {
-                v.iter_mut().for_each(|x| *x = x.log10());
-                format!("log10 {key}")
-            } else {
-                key.clone()
-            }
+        // An axis spanning more than a decade of positive values is a log
+        // axis (a logspace axis).
+        let logged = |v: &[f64]| v[0] > 0.0 && v[v.len() - 1] / v[0] > 10.0;
+        let log_axes = [logged(&xs), logged(&ys)];
+        let (xl, yl) = (axis_name(&keys[ix]), axis_name(&keys[iy]));
+        let at = caption(keys, label);
+        let of = if at.is_empty() {
+            String::new()
+        } else {
+            format!(", {at}")
         };
-        let (xl, yl) = (logged(&mut xs, &keys[ix]), logged(&mut ys, &keys[iy]));
         let tau_map = HeatMap {
             title: format!(
-                "log10 tau_alpha{label} (x: not resolved, colour: lower bound; square: ageing)"
+                "relaxation time τ_α{of} (★ beyond the run: colour its lower bound; □ ageing)"
             ),
             x_label: xl.clone(),
             y_label: yl.clone(),
             xs: xs.clone(),
             ys: ys.clone(),
+            log_axes,
             values: tau,
-            marks: marks.clone(),
+            log_values: true,
+            bar_label: "τ_α".into(),
+            starred,
             framed: aging.clone(),
         };
         let alpha_map = HeatMap {
-            title: format!(
-                "long-time MSD exponent{label} (blank: tau_alpha not resolved; square: ageing)"
-            ),
+            title: format!("long-time MSD exponent α{of} (blank: τ_α beyond the run; □ ageing)"),
             x_label: xl,
             y_label: yl,
             xs,
             ys,
+            log_axes,
             values: alpha,
-            marks: vec![false; marks.len()],
+            log_values: false,
+            bar_label: "α".into(),
+            starred: Vec::new(),
             framed: aging,
         };
         write_heatmap(&plots.join(format!("tau_alpha_map{label}")), &tau_map)?;
@@ -174,51 +205,80 @@ pub(super) fn zipped_with_first(points: &[PointRow]) -> Vec<usize> {
         .collect()
 }
 
-/// Q(t) and MSD families along the first axis (with the axes zipped with
-/// it: a family along a line of the plane), one per value of the others.
+/// Q(t), MSD and local-exponent families along the first axis (with the
+/// axes zipped with it: a family along a line of the plane), one per value
+/// of the others, coloured along the axis (viridis, dark to light), with
+/// the replicas' standard errors as bands and tau_alpha marked.
 pub(super) fn write_families(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<()> {
     if keys.is_empty() {
         return Ok(());
     }
     let along = zipped_with_first(points);
     for (label, group) in slices(keys, points, &along) {
-        let curves: Vec<DynamicsCurve> = group
+        let members: Vec<&PointRow> = group
             .iter()
-            .filter_map(|p| {
+            .copied()
+            .filter(|p| p.curves.is_some())
+            .collect();
+        let curves: Vec<DynamicsCurve> = members
+            .iter()
+            .enumerate()
+            .filter_map(|(k, p)| {
                 let [lag, q, msd] = p.curves.as_ref()?;
                 let at: Vec<String> = along
                     .iter()
-                    .map(|&j| format!("{} = {}", keys[j], p.values[j]))
+                    .map(|&j| format!("{} = {}", symbol(&keys[j]), p.values[j]))
                     .collect();
-                Some(DynamicsCurve {
-                    label: at.join(", "),
-                    lag,
-                    msd,
-                    overlap: q,
-                })
+                let mut c = DynamicsCurve::new(at.join(", "), lag, msd, q);
+                c.se = p
+                    .curves_se
+                    .as_ref()
+                    .map(|[q, m]| [m.as_slice(), q.as_slice()]);
+                c.tau_alpha = p.resolved_tau_alpha();
+                c.colour = Some(along_colour(k, members.len()));
+                Some(c)
             })
             .collect();
         if curves.is_empty() {
             continue;
         }
+        let at = caption(keys, &label);
+        let of = if at.is_empty() {
+            String::new()
+        } else {
+            format!(", {at}")
+        };
         write_dynamics_plots(
-            &plots.join(format!("msd_family{label}")),
-            &plots.join(format!("overlap_family{label}")),
-            [
-                &format!("MSD, drift removed{label}"),
-                &format!("Q(t), drift removed{label}"),
-            ],
+            &DynamicsFigures {
+                msd: plots.join(format!("msd_family{label}")),
+                overlap: plots.join(format!("overlap_family{label}")),
+                exponent: Some(plots.join(format!("exponent_family{label}"))),
+                titles: [
+                    format!("MSD (drift removed){of}"),
+                    format!("self-overlap Q(t) (drift removed){of}"),
+                    format!("local MSD exponent{of}"),
+                ],
+                time: "time t".into(),
+                slope_one: false,
+            },
             &curves,
-            false,
         )?;
     }
     Ok(())
 }
 
-/// Long-time alpha against log10 tau_alpha0 for every point whose
-/// replicas all resolved tau_alpha and were fitted, one line per group of
-/// the axes other than s0 (a model at one v0 or T, along s0), with guides
-/// at alpha = 1 and the subdiffusive 0.9: a band of alpha < 1 at finite
+/// The value of the axis whose values are not numbers (the model), or "".
+pub(super) fn model_of(keys: &[String], p: &PointRow) -> String {
+    (0..keys.len())
+        .find(|&i| p.numbers.get(i).is_some_and(|n| n.is_nan()))
+        .map_or(String::new(), |i| p.values[i].clone())
+}
+
+/// Long-time alpha against tau_alpha0 for every point whose replicas all
+/// resolved tau_alpha and were fitted: markers with the replicas' standard
+/// errors, one colour per model and one marker shape per value of the
+/// other axes (v0 or T), joined along s0, on a log tau axis, with guides at
+/// alpha = 1 and the subdiffusive 0.9: a band of alpha < 1 at finite
 /// tau_alpha0 in one model and not the other shows here. For sweeps that
 /// `iso_tau.csv` is written for.
 pub(super) fn write_alpha_against_tau(
@@ -230,21 +290,40 @@ pub(super) fn write_alpha_against_tau(
         return Ok(());
     };
     let mut series: Vec<Series> = Vec::new();
+    let mut models: Vec<String> = Vec::new();
+    let mut shapes: Vec<String> = Vec::new();
     for (label, group) in along_s0(keys, points, s0) {
-        let line: Vec<(f64, f64)> = group
+        let (line, errors): (Vec<(f64, f64)>, Vec<f64>) = group
             .iter()
             .filter_map(|p| {
-                let alpha = p.long_time_alpha.as_ref()?.mean;
-                Some((p.resolved_tau_alpha()?.log10(), alpha))
+                let alpha = p.long_time_alpha.as_ref()?;
+                Some(((p.resolved_tau_alpha()?, alpha.mean), alpha.se))
             })
-            .collect();
-        if !line.is_empty() {
-            series.push(Series {
-                label,
-                points: line,
-                guide: false,
-            });
+            .unzip();
+        let Some(first) = group.first() else { continue };
+        if line.is_empty() {
+            continue;
         }
+        let model = model_of(keys, first);
+        let full = caption(keys, &format!("-{label}"));
+        let rest: String = full
+            .split(", ")
+            .filter(|part| *part != model)
+            .collect::<Vec<_>>()
+            .join(", ");
+        let index = |list: &mut Vec<String>, v: &String| match list.iter().position(|m| m == v) {
+            Some(k) => k,
+            None => {
+                list.push(v.clone());
+                list.len() - 1
+            }
+        };
+        let (m, k) = (index(&mut models, &model), index(&mut shapes, &rest));
+        let mut s = Series::markers(caption(keys, &format!("-{label}")), line)
+            .with_errors(errors)
+            .coloured(PALETTE[m % PALETTE.len()]);
+        s.marker = Marker::ALL[k % Marker::ALL.len()];
+        series.push(s);
     }
     let (lo, hi) = series
         .iter()
@@ -255,39 +334,57 @@ pub(super) fn write_alpha_against_tau(
     if !lo.is_finite() {
         return Ok(());
     }
-    for (alpha, label) in [(1.0, "alpha = 1"), (0.9, "alpha = 0.9")] {
-        series.push(Series {
-            label: label.into(),
-            points: vec![(lo, alpha), (hi, alpha)],
-            guide: true,
-        });
+    for (alpha, label) in [(1.0, "α = 1 (diffusive)"), (0.9, "α = 0.9")] {
+        series.insert(0, Series::guide(label, vec![(lo, alpha), (hi, alpha)]));
     }
+    // The y range holds the data with their errors and both guides.
+    let (y_lo, y_hi) = series
+        .iter()
+        .flat_map(|s| {
+            s.points.iter().enumerate().flat_map(|(i, p)| {
+                let e = s.errors.get(i).copied().unwrap_or(0.0);
+                [p.1 - e, p.1 + e]
+            })
+        })
+        .fold((0.85f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let pad = 0.05 * (y_hi - y_lo);
     write_plot(
         &plots.join("alpha_against_tau_alpha"),
         &Plot {
-            title: "long-time MSD exponent against tau_alpha0 (along s0)".into(),
-            x_label: "log10 tau_alpha0".into(),
-            y_label: "long-time alpha".into(),
+            title: "long-time MSD exponent against relaxation time (points along s₀)".into(),
+            x: Axis::log("relaxation time τ_α0"),
+            y: Axis::linear("long-time MSD exponent α").fixed(y_lo - pad, y_hi + pad),
             series,
         },
     )
 }
 
+/// The colour of member `k` of `n` along a family's axis.
+fn along_colour(k: usize, n: usize) -> plotters::style::RGBColor {
+    crate::io::plot::along(k, n)
+}
+
+/// The collapse: tau_alpha / tau_alpha0 against tau_delta / tau_alpha0 on
+/// log axes, one colour per group along its other axes (s0), markers with
+/// standard errors, and the pooled ansatz x / (x + C2) as a dashed line.
 pub(super) fn write_collapse(plots: &Path, fits: &[C2Fit], rows: &[CollapsePoint]) -> Result<()> {
     let pooled = fits.last().map_or(f64::NAN, |f| f.c2);
+    let groups: Vec<&C2Fit> = fits.iter().filter(|f| f.group != "pooled").collect();
     let mut series: Vec<Series> = Vec::new();
-    for f in fits.iter().filter(|f| f.group != "pooled") {
-        let mut pts: Vec<(f64, f64)> = rows
+    for (k, f) in groups.iter().enumerate() {
+        let mut pts: Vec<&CollapsePoint> = rows
             .iter()
             .filter(|r| r.group == f.group && r.x > 0.0 && r.y > 0.0)
-            .map(|r| (r.x.log10(), r.y.log10()))
             .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        series.push(Series {
-            label: format!("{} (C2 = {:.2})", f.group, f.c2),
-            points: pts,
-            guide: false,
-        });
+        pts.sort_by(|a, b| a.x.total_cmp(&b.x));
+        series.push(
+            Series::markers(
+                format!("{} (C₂ = {:.2})", f.group, f.c2),
+                pts.iter().map(|r| (r.x, r.y)).collect(),
+            )
+            .with_errors(pts.iter().map(|r| r.y_se).collect())
+            .coloured(along_colour(k, groups.len())),
+        );
     }
     let (lo, hi) = rows
         .iter()
@@ -300,21 +397,20 @@ pub(super) fn write_collapse(plots: &Path, fits: &[C2Fit], rows: &[CollapsePoint
         let curve = (0..=n)
             .map(|i| {
                 let x = (lo.ln() + (hi / lo).ln() * f64::from(i) / f64::from(n)).exp();
-                (x.log10(), (x / (x + pooled)).log10())
+                (x, x / (x + pooled))
             })
             .collect();
-        series.push(Series {
-            label: format!("x / (x + C2), C2 = {pooled:.2}"),
-            points: curve,
-            guide: true,
-        });
+        series.insert(
+            0,
+            Series::guide(format!("x / (x + C₂), C₂ = {pooled:.2} (pooled)"), curve),
+        );
     }
     write_plot(
         &plots.join("collapse"),
         &Plot {
-            title: "tau_alpha / tau_alpha0 against tau_delta / tau_alpha0".into(),
-            x_label: "log10 tau_delta / tau_alpha0".into(),
-            y_label: "log10 tau_alpha / tau_alpha0".into(),
+            title: "relaxation time with cycling, rescaled by the bare one".into(),
+            x: Axis::log("τ_δ / τ_α0"),
+            y: Axis::log("τ_α / τ_α0"),
             series,
         },
     )

@@ -1,12 +1,14 @@
 //! `tissue sweep collect DIR`: one row per run (`table.csv`), the means
 //! and standard errors per parameter point over replicas (`points.csv`),
-//! maps of log10 tau_alpha and of the long-time MSD exponent over two axes,
-//! Q(t) and MSD families along the first axis, and, for a sweep with a
+//! maps of tau_alpha and of the long-time MSD exponent over two axes,
+//! Q(t), MSD and local-exponent families along the first axis, and, for a sweep with a
 //! `cycling.tau_delta` axis, the collapse tau_alpha / tau_alpha0 against
 //! tau_delta / tau_alpha0 with the ansatz 1/tau_alpha = 1/tau_alpha0 +
 //! C2/tau_delta fitted (`collapse.csv`, `collapse.json`); for a sweep with a
 //! `model.s0` axis and a text axis (`model.kind`), the s0 at which each
-//! model reaches given tau_alpha0 (`iso_tau.csv`).
+//! model reaches given tau_alpha0 (`iso_tau.csv`), the long-time exponent
+//! against tau_alpha0, and the models' dynamics at matched tau_alpha0
+//! against t / tau_alpha0 (`plots/matched_*`).
 //!
 //! tau_alpha is never made up: a run whose Q(t) stayed above 1/e has an
 //! empty `tau_alpha` and, in `tau_alpha_lower_bound`, the largest lag up to
@@ -15,6 +17,7 @@
 mod collapse;
 mod figures;
 mod iso_tau;
+mod matched;
 mod rows;
 mod tables;
 
@@ -24,6 +27,7 @@ use anyhow::{bail, Result};
 use collapse::collapse;
 use figures::{write_alpha_against_tau, write_collapse, write_families, write_maps};
 use iso_tau::{iso_tau, iso_tau_csv};
+use matched::write_matched;
 use rows::{point_rows, read_run, RunRow};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -66,6 +70,13 @@ pub fn collect(dir: &Path) -> Result<String> {
     if let Some(rows) = iso_tau(&m.keys, &points) {
         write_atomic(&dir.join("iso_tau.csv"), &iso_tau_csv(&rows)?)?;
         write_alpha_against_tau(&plots, &m.keys, &points)?;
+        let matched = write_matched(&plots, &m.keys, &points)?;
+        if matched > 0 {
+            writeln!(
+                report,
+                "plots/matched_*: the models' dynamics at {matched} matched tau_alpha0"
+            )?;
+        }
         writeln!(
             report,
             "iso_tau.csv: the s0 of {} (group, tau_alpha0) pairs",
@@ -73,25 +84,11 @@ pub fn collect(dir: &Path) -> Result<String> {
         )?;
     }
     if let Some((fits, rows)) = collapse(&m.keys, &points) {
-        let mut c = String::from(
-            "group,tau_delta,tau_alpha,tau_alpha0,x,y,c2_of_point,ansatz_pooled,residual\n",
-        );
+        let mut c = ::csv::Writer::from_writer(Vec::new());
         for r in &rows {
-            writeln!(
-                c,
-                "{},{},{},{},{},{},{},{},{}",
-                r.group,
-                r.tau_delta,
-                r.tau_alpha,
-                r.tau_alpha0,
-                r.x,
-                r.y,
-                r.c2_of_point,
-                r.ansatz_pooled,
-                r.residual
-            )?;
+            c.serialize(r)?;
         }
-        write_atomic(&dir.join("collapse.csv"), c.as_bytes())?;
+        write_atomic(&dir.join("collapse.csv"), &c.into_inner()?)?;
         write_json(&dir.join("collapse.json"), &fits)?;
         for f in &fits {
             writeln!(

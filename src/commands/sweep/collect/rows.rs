@@ -185,6 +185,10 @@ pub struct PointRow {
     /// the same lags.
     #[serde(skip)]
     pub curves: Option<[Vec<f64>; 3]>,
+    /// Standard errors of the replica-mean Q(t) and MSD, when two or more
+    /// replicas give them.
+    #[serde(skip)]
+    pub curves_se: Option<[Vec<f64>; 2]>,
 }
 
 impl PointRow {
@@ -225,18 +229,24 @@ pub(super) fn point_rows(runs: &[RunRow]) -> Vec<PointRow> {
             };
             let curves: Vec<&[Vec<f64>; 3]> =
                 done.iter().filter_map(|r| r.curves.as_ref()).collect();
-            let mean_curves = curves.first().and_then(|c0| {
-                let same = curves.iter().all(|c| c[0] == c0[0]);
-                same.then(|| {
-                    let n = curves.len() as f64;
-                    let avg = |j: usize| {
-                        (0..c0[0].len())
-                            .map(|i| curves.iter().map(|c| c[j][i]).sum::<f64>() / n)
-                            .collect()
-                    };
-                    [c0[0].clone(), avg(1), avg(2)]
-                })
-            });
+            let same_lags = curves
+                .first()
+                .filter(|c0| curves.iter().all(|c| c[0] == c0[0]));
+            // Mean and standard error at each lag over the replicas.
+            let at = |j: usize, i: usize| {
+                mean_se(&curves.iter().map(|c| c[j][i]).collect::<Vec<_>>())
+                    .map_or((f64::NAN, f64::NAN), |m| (m.mean, m.se))
+            };
+            let column = |j: usize, se: bool| -> Vec<f64> {
+                (0..curves[0][0].len())
+                    .map(|i| if se { at(j, i).1 } else { at(j, i).0 })
+                    .collect()
+            };
+            let mean_curves =
+                same_lags.map(|c0| [c0[0].clone(), column(1, false), column(2, false)]);
+            let curves_se = same_lags
+                .filter(|_| curves.len() >= 2)
+                .map(|_| [column(1, true), column(2, true)]);
             PointRow {
                 values: g[0].values.clone(),
                 numbers: g[0].numbers.clone(),
@@ -256,6 +266,7 @@ pub(super) fn point_rows(runs: &[RunRow]) -> Vec<PointRow> {
                 aging: verdicts("aging"),
                 events: done.first().and_then(|r| r.events),
                 curves: mean_curves,
+                curves_se,
             }
         })
         .collect()
