@@ -39,6 +39,10 @@ fn edges(c: &[f64], log: bool) -> Vec<f64> {
 /// says so and every value is positive).
 fn bar_scale(map: &HeatMap) -> Scale {
     let values = map.values.iter().flatten().copied();
+    if let Some([lo, hi]) = map.bar_range.filter(|[lo, hi]| hi > lo) {
+        let log = map.log_values && lo > 0.0;
+        return Scale { lo, hi, log };
+    }
     let log = map.log_values && map.values.iter().flatten().all(|&v| v > 0.0);
     let s = Scale::spanning(values.clone(), log, None);
     // No padding on a colour bar: its ends are the extreme values.
@@ -244,6 +248,7 @@ mod tests {
             values,
             log_values: true,
             bar_label: String::new(),
+            bar_range: None,
             starred: vec![],
             framed: vec![],
         };

@@ -305,6 +305,9 @@ pub struct HeatMap {
     pub log_values: bool,
     /// What the colours are (the colour bar's label).
     pub bar_label: String,
+    /// The colour bar's range, when it is not the values' own (maps side
+    /// by side share one).
+    pub bar_range: Option<[f64; 2]>,
     /// Cells to star.
     pub starred: Vec<bool>,
     /// Cells to frame (a black square inside the cell).

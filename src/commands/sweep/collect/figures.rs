@@ -116,7 +116,9 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
         for &y in &ys {
             for &x in &xs {
                 let p = cell(x, y);
-                let unresolved = p.is_some_and(|p| p.resolved < p.complete || p.complete == 0);
+                // Beyond the run: a complete replica that did not reach
+                // tau_alpha (a point not yet run is left blank).
+                let unresolved = p.is_some_and(|p| p.complete > 0 && p.resolved < p.complete);
                 let t = p.and_then(|p| {
                     p.tau_alpha
                         .as_ref()
@@ -157,6 +159,7 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
             values: tau,
             log_values: true,
             bar_label: "τ_α".into(),
+            bar_range: None,
             starred,
             framed: aging.clone(),
         };
@@ -170,6 +173,7 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
             values: alpha,
             log_values: false,
             bar_label: "α".into(),
+            bar_range: None,
             starred: Vec::new(),
             framed: aging,
         };
@@ -181,6 +185,18 @@ pub(super) fn write_maps(plots: &Path, keys: &[String], points: &[PointRow]) -> 
     // The slices side by side (for example the AVM beside the SPV on a
     // model.kind axis), when there are a few.
     if (2..=4).contains(&groups.len()) {
+        // On one colour scale, so that the panels compare.
+        for maps in [&mut tau_maps, &mut alpha_maps] {
+            let (lo, hi) = maps
+                .iter()
+                .flat_map(|m| m.values.iter().flatten().copied())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                });
+            if lo.is_finite() && hi > lo {
+                maps.iter_mut().for_each(|m| m.bar_range = Some([lo, hi]));
+            }
+        }
         write_heatmaps(&plots.join("tau_alpha_maps"), &tau_maps)?;
         write_heatmaps(&plots.join("alpha_maps"), &alpha_maps)?;
     }

@@ -10,6 +10,7 @@
 use super::figures::{caption, model_of, slices};
 use super::rows::PointRow;
 use crate::io::plot::{write_dynamics_plots, DynamicsCurve, DynamicsFigures, PALETTE};
+use crate::stats::trimmed;
 use anyhow::Result;
 use std::path::Path;
 
@@ -77,6 +78,16 @@ fn matches<'a>(keys: &[String], points: &'a [PointRow]) -> Vec<(f64, Vec<Chosen<
     out
 }
 
+/// A standard error to two significant figures (`0.36`, `12`, `1200`).
+fn two_figures(se: f64) -> String {
+    if !(se.is_finite() && se > 0.0) {
+        return "0".into();
+    }
+    let decimals = (1 - se.log10().floor() as i32).max(0) as usize;
+    let p = 10f64.powi(se.log10().floor() as i32 - 1);
+    trimmed((se / p).round() * p, decimals)
+}
+
 /// Writes the matched figures; returns how many targets were drawn.
 pub(super) fn write_matched(plots: &Path, keys: &[String], points: &[PointRow]) -> Result<usize> {
     if !keys.iter().any(|k| k == "model.s0") {
@@ -104,7 +115,7 @@ pub(super) fn write_matched(plots: &Path, keys: &[String], points: &[PointRow]) 
                     .map_or(String::new(), |(l, _)| caption(keys, l));
                 let se = c.point.tau_alpha.as_ref().map_or(0.0, |m| m.se);
                 let mut curve = DynamicsCurve::new(
-                    format!("{label} (τ_α0 = {:.0} ± {:.0})", c.tau, se),
+                    format!("{label} (τ_α0 = {:.0} ± {})", c.tau, two_figures(se)),
                     lag,
                     msd,
                     q,
@@ -161,6 +172,14 @@ mod tests {
             curves: Some([vec![1.0], vec![1.0], vec![1.0]]),
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn errors_read_to_two_figures() {
+        assert_eq!(two_figures(0.358), "0.36");
+        assert_eq!(two_figures(12.3), "12");
+        assert_eq!(two_figures(1234.0), "1200");
+        assert_eq!(two_figures(0.0), "0");
     }
 
     /// Targets every half decade; each model's nearest point within a
