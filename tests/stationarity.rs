@@ -1,7 +1,7 @@
 //! The stationarity verdict of `summary.json` on cases whose answer is known.
 //!
-//! The verdict's false-alarm rate on a stationary run is a few percent at
-//! worst (see `observe::stationarity::Z_LIMIT`), so each stationary case
+//! The verdict's false-alarm rate on a stationary run is small (see
+//! `observe::stationarity::Z_LIMIT`), so each stationary case
 //! runs three seeds and asserts that every one passes: those seeds were
 //! checked, and a change that made the test noisier or biased would show
 //! as one of them failing. The ageing case differs by hundreds of standard

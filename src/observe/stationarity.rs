@@ -16,21 +16,30 @@
 //!   difference is measured against the standard error it has if the run is
 //!   stationary, from the second half's scatter.
 //!
-//! A difference counts when it is [`Z_LIMIT`] standard errors from zero.
+//! A difference counts when it is as far from zero as [`Z_LIMIT`]
+//! standard errors are for a normal statistic: each z is a Student t whose
+//! degrees of freedom are those of the blocks its standard error comes
+//! from, so its limit ([`crate::stats::student_limit`]) is 4.6 with fifty
+//! blocks and 22 with five.
 //! The verdict is `aging` when one does, `too short to tell` when the tests
 //! cannot be made or tau_alpha is not resolved well inside the run (a state
 //! that has not relaxed ten times in each half can pass both tests and still
 //! be ageing), and `stationary` otherwise.
 
+use crate::stats::student_limit;
 use serde::{Deserialize, Serialize};
 
-/// Standard errors beyond which a difference counts. Up to nine differences
-/// are tested per run (energy, and MSD and Q at up to four lags), some with
-/// standard errors from as few as four blocks (Student t with three degrees
-/// of freedom), and neighbouring blocks' displacement windows overlap by a
-/// lag, which makes the standard errors some 20% small; at 4 a stationary
-/// run is flagged in a few percent of cases at worst, while the ageing runs
-/// of the tests differ by tens of standard errors.
+/// Standard errors of a normal statistic beyond which a difference counts
+/// (two-sided tail 6.3e-5), applied to each z through the Student t of its
+/// blocks' degrees of freedom. Up to nine differences are tested per run
+/// (energy, and MSD and Q at up to four lags), and neighbouring blocks'
+/// displacement windows overlap by a lag, which makes the standard errors
+/// some 20% small. Judged against 4 itself, z from four to six blocks
+/// flagged 4 of 46 fluid runs of the matched sweep (`sweeps.md`); with the
+/// t limit one (z = 4.8 against 4.4 at a lag of tau_alpha with 50 blocks,
+/// in the direction of ageing, next to the glass boundary), while the
+/// ageing runs of the tests differ by tens to hundreds of standard errors
+/// at lags with many blocks.
 pub const Z_LIMIT: f64 = 4.0;
 
 /// Blocks of the last half in the energy trend.
@@ -128,6 +137,9 @@ pub struct EnergyTrend {
     pub change_se: f64,
     /// `change / change_se`.
     pub z: f64,
+    /// The limit of `|z|`: [`Z_LIMIT`] through the Student t of the
+    /// slope's degrees of freedom (blocks less two).
+    pub limit: f64,
     /// Samples per block.
     pub block_samples: usize,
 }
@@ -163,6 +175,9 @@ pub struct TwoTimeLag {
     pub q_z: f64,
     /// Blocks of origins in the first and the second half.
     pub blocks: [usize; 2],
+    /// The limit of `|msd_z|` and `|q_z|`: [`Z_LIMIT`] through the Student
+    /// t of the fewer blocks' degrees of freedom.
+    pub limit: f64,
 }
 
 /// `summary.json`'s `stationarity` block.
@@ -218,6 +233,7 @@ pub fn energy_trend(energy: &[f64], interval: f64) -> Option<EnergyTrend> {
         change: slope * span,
         change_se: slope_se * span,
         z: ratio(slope, slope_se),
+        limit: student_limit(Z_LIMIT, nb - 2.0),
         block_samples: m,
     })
 }
@@ -315,6 +331,7 @@ pub fn two_time(sums: &TwoTimeSums, interval: f64) -> Vec<TwoTimeLag> {
             q_second_se: q2.1,
             q_z: ratio(q2.0 - q1.0, null_se(q2, q1)),
             blocks: [m1.2, m2.2],
+            limit: student_limit(Z_LIMIT, (m1.2.min(m2.2) - 1) as f64),
         });
     }
     out
@@ -331,7 +348,7 @@ pub fn assess(
 ) -> Stationarity {
     let g = crate::stats::plain;
     let mut failed = Vec::new();
-    if let Some(e) = energy.as_ref().filter(|e| e.z.abs() > Z_LIMIT) {
+    if let Some(e) = energy.as_ref().filter(|e| e.z.abs() > e.limit) {
         failed.push(format!(
             "the energy per cell changed by {} +- {} over the last half",
             g(e.change),
@@ -339,7 +356,7 @@ pub fn assess(
         ));
     }
     for p in &two_time {
-        if p.msd_z.abs() > Z_LIMIT {
+        if p.msd_z.abs() > p.limit {
             failed.push(format!(
                 "MSD({}) is {} from the second half's origins against {} from the first's (z = {:.1})",
                 g(p.lag),
@@ -348,7 +365,7 @@ pub fn assess(
                 p.msd_z
             ));
         }
-        if p.q_z.abs() > Z_LIMIT {
+        if p.q_z.abs() > p.limit {
             failed.push(format!(
                 "Q({}) is {:.3} from the second half's origins against {:.3} from the first's (z = {:.1})",
                 g(p.lag),
@@ -373,13 +390,21 @@ pub fn assess(
             ),
         )
     } else {
-        let largest = two_time
+        // The test closest to its limit.
+        let (z, limit) = two_time
             .iter()
-            .flat_map(|p| [p.msd_z.abs(), p.q_z.abs()])
-            .chain(energy.as_ref().map(|e| e.z.abs()))
-            .fold(0.0, f64::max);
+            .flat_map(|p| [(p.msd_z.abs(), p.limit), (p.q_z.abs(), p.limit)])
+            .chain(energy.as_ref().map(|e| (e.z.abs(), e.limit)))
+            .fold((0.0, Z_LIMIT), |best, t| {
+                if t.0 / t.1 > best.0 / best.1 {
+                    t
+                } else {
+                    best
+                }
+            });
         let passed = format!(
-            "no difference beyond {Z_LIMIT} standard errors (largest {largest:.1}){}",
+            "no difference beyond its limit ({Z_LIMIT} standard errors, Student t for few blocks; \
+             closest: {z:.1} against {limit:.1}){}",
             if energy.is_none() {
                 ", energy not sampled often enough to test"
             } else {

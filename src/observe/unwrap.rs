@@ -53,7 +53,10 @@ impl Unwrapper {
             let d = self.periodic_box.delta(self.last[i], c);
             if d.norm() > limit {
                 return Err(format!(
-                    "cell tag {tag} moved {:.3} between two samples (more than a quarter box, {limit:.3}): sample more often",
+                    "cell tag {tag} moved {:.3} between two samples (more than a quarter box, {limit:.3}): \
+                     sample more often (observe.dynamics.every) if cells are that fast; otherwise the \
+                     step blew up (in the SPV two centres close together feel forces growing as one \
+                     over their distance): cap it with run.max_move or lower run.dt",
                     d.norm()
                 ));
             }
