@@ -220,13 +220,31 @@ where
             .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
             .map_err(err)?
             .label(s.label.clone());
-        if s.style == Style::Markers {
-            let outline = s.marker.outline(4.5);
-            entry.legend(move |(px, py)| {
-                EmptyElement::at((px + 9, py)) + Polygon::new(outline.clone(), c.filled())
-            });
-        } else {
-            entry.legend(move |(px, py)| PathElement::new(vec![(px, py), (px + 18, py)], style));
+        match s.style {
+            Style::Markers => {
+                let outline = s.marker.outline(4.5);
+                entry.legend(move |(px, py)| {
+                    EmptyElement::at((px + 9, py)) + Polygon::new(outline.clone(), c.filled())
+                });
+            }
+            // Dashed and dotted entries for the dashed and dotted lines.
+            Style::Guide | Style::Vertical => {
+                let pieces: [(i32, i32); 3] = if s.style == Style::Guide {
+                    [(0, 5), (7, 12), (14, 18)]
+                } else {
+                    [(0, 2), (8, 10), (16, 18)]
+                };
+                entry.legend(move |(px, py)| {
+                    let piece = |k: usize| {
+                        PathElement::new(vec![(pieces[k].0, 0), (pieces[k].1, 0)], style)
+                    };
+                    EmptyElement::at((px, py)) + piece(0) + piece(1) + piece(2)
+                });
+            }
+            Style::Line | Style::Faint => {
+                entry
+                    .legend(move |(px, py)| PathElement::new(vec![(px, py), (px + 18, py)], style));
+            }
         }
     }
     if labels > 0 {
