@@ -36,8 +36,9 @@ use serde::{Deserialize, Serialize};
 /// displacement windows overlap by a lag, which makes the standard errors
 /// some 20% small. Judged against 4 itself, z from four to six blocks
 /// flagged 4 of 46 fluid runs of the matched sweep (`sweeps.md`); with the
-/// t limit one (z = 4.8 against 4.4 at a lag of tau_alpha with 50 blocks,
-/// in the direction of ageing, next to the glass boundary), while the
+/// t limit one (z = -4.8 against 4.4 at a lag of tau_alpha with 50 blocks:
+/// faster from the later origins, a slow start next to the glass
+/// boundary), while the
 /// ageing runs of the tests differ by tens to hundreds of standard errors
 /// at lags with many blocks.
 pub const Z_LIMIT: f64 = 4.0;
