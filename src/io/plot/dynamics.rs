@@ -67,26 +67,23 @@ pub struct DynamicsFigures {
     pub slope_one: bool,
 }
 
-fn series(c: &DynamicsCurve, points: Vec<(f64, f64)>, se: Option<&[f64]>) -> Series {
+/// One curve's series in `colour` (no band for a faint curve).
+fn series(
+    c: &DynamicsCurve,
+    points: Vec<(f64, f64)>,
+    se: Option<&[f64]>,
+    colour: RGBColor,
+) -> Series {
     let style = if c.faint { Style::Faint } else { Style::Line };
-    let mut s = Series::new(style, c.label.clone(), points);
+    let mut s = Series::new(style, c.label.clone(), points).coloured(colour);
     if let (Some(se), false) = (se, c.faint) {
         s.errors = se.to_vec();
     }
-    s.colour = c.colour;
     s
 }
 
 /// Writes the figures of `curves` (drawn in order: put a headline last).
 pub fn write_dynamics_plots(figures: &DynamicsFigures, curves: &[DynamicsCurve]) -> Result<()> {
-    // Curves without their own colour take the palette's in order, the same
-    // in every figure.
-    let pick = |k: usize, c: &DynamicsCurve| -> Option<RGBColor> {
-        c.colour.or_else(|| {
-            let before = curves[..k].iter().filter(|c| c.colour.is_none()).count();
-            Some(super::PALETTE[before % super::PALETTE.len()])
-        })
-    };
     let zip = |x: &[f64], y: &[f64]| -> Vec<(f64, f64)> {
         x.iter().copied().zip(y.iter().copied()).collect()
     };
@@ -94,21 +91,21 @@ pub fn write_dynamics_plots(figures: &DynamicsFigures, curves: &[DynamicsCurve])
     let mut overlap: Vec<Series> = Vec::new();
     let mut exponent: Vec<Series> = Vec::new();
     let mut taus: Vec<Series> = Vec::new();
-    for (k, c) in curves.iter().enumerate() {
-        let colour = pick(k, c);
-        let mut m = series(c, zip(c.lag, c.msd), c.se.map(|s| s[0]));
-        let mut q = series(c, zip(c.lag, c.overlap), c.se.map(|s| s[1]));
-        m.colour = colour;
-        q.colour = colour;
-        msd.push(m);
-        overlap.push(q);
+    // Curves without their own colour take the palette's in order, the same
+    // in every figure.
+    let mut next = 0;
+    for c in curves {
+        let colour = c.colour.unwrap_or_else(|| {
+            next += 1;
+            super::PALETTE[(next - 1) % super::PALETTE.len()]
+        });
+        msd.push(series(c, zip(c.lag, c.msd), c.se.map(|s| s[0]), colour));
+        overlap.push(series(c, zip(c.lag, c.overlap), c.se.map(|s| s[1]), colour));
         let (t, a) = local_exponent(c.lag, c.msd);
-        let mut e = series(c, zip(&t, &a), None);
-        e.colour = colour;
-        exponent.push(e);
+        exponent.push(series(c, zip(&t, &a), None, colour));
         if let (Some(tau), false) = (c.tau_alpha, c.faint) {
             let mut v = Series::new(Style::Vertical, "", vec![(tau, 0.0)]);
-            v.colour = colour;
+            v.colour = Some(colour);
             taus.push(v);
         }
     }

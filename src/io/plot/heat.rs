@@ -38,21 +38,23 @@ fn edges(c: &[f64], log: bool) -> Vec<f64> {
 /// The colour bar's scale: the values' range (a log scale when the map
 /// says so and every value is positive).
 fn bar_scale(map: &HeatMap) -> Scale {
-    let values = map.values.iter().flatten().copied();
     if let Some([lo, hi]) = map.bar_range.filter(|[lo, hi]| hi > lo) {
         let log = map.log_values && lo > 0.0;
         return Scale { lo, hi, log };
     }
-    let log = map.log_values && map.values.iter().flatten().all(|&v| v > 0.0);
-    let s = Scale::spanning(values.clone(), log, None);
-    // No padding on a colour bar: its ends are the extreme values.
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
+    let values = map.values.iter().flatten().copied();
+    let log = map.log_values && values.clone().all(|v| v > 0.0);
+    // No padding on a colour bar: its ends are the extreme values (a
+    // single value gets the padded span around it).
+    let (lo, hi) = values
+        .clone()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
     if lo.is_finite() && hi > lo {
         Scale { lo, hi, log }
     } else {
-        s
+        Scale::spanning(values, log, None)
     }
 }
 

@@ -4,8 +4,8 @@
 use super::collapse::{C2Fit, CollapsePoint};
 use super::rows::PointRow;
 use crate::io::plot::{
-    axis_name, symbol, write_dynamics_plots, write_heatmap, write_heatmaps, write_plot, Axis,
-    DynamicsCurve, DynamicsFigures, HeatMap, Marker, Plot, Series, PALETTE,
+    along, axis_name, symbol, write_dynamics_plots, write_heatmap, write_heatmaps, write_plot,
+    Axis, DynamicsCurve, DynamicsFigures, HeatMap, Marker, Plot, Series, PALETTE,
 };
 use anyhow::Result;
 use std::path::Path;
@@ -229,8 +229,8 @@ pub(super) fn write_families(plots: &Path, keys: &[String], points: &[PointRow])
     if keys.is_empty() {
         return Ok(());
     }
-    let along = zipped_with_first(points);
-    for (label, group) in slices(keys, points, &along) {
+    let zipped = zipped_with_first(points);
+    for (label, group) in slices(keys, points, &zipped) {
         let members: Vec<&PointRow> = group
             .iter()
             .copied()
@@ -241,7 +241,7 @@ pub(super) fn write_families(plots: &Path, keys: &[String], points: &[PointRow])
             .enumerate()
             .filter_map(|(k, p)| {
                 let [lag, q, msd] = p.curves.as_ref()?;
-                let at: Vec<String> = along
+                let at: Vec<String> = zipped
                     .iter()
                     .map(|&j| format!("{} = {}", symbol(&keys[j]), p.values[j]))
                     .collect();
@@ -251,7 +251,7 @@ pub(super) fn write_families(plots: &Path, keys: &[String], points: &[PointRow])
                     .as_ref()
                     .map(|[q, m]| [m.as_slice(), q.as_slice()]);
                 c.tau_alpha = p.resolved_tau_alpha();
-                c.colour = Some(along_colour(k, members.len()));
+                c.colour = Some(along(k, members.len()));
                 Some(c)
             })
             .collect();
@@ -335,7 +335,7 @@ pub(super) fn write_alpha_against_tau(
             }
         };
         let (m, k) = (index(&mut models, &model), index(&mut shapes, &rest));
-        let mut s = Series::markers(caption(keys, &format!("-{label}")), line)
+        let mut s = Series::markers(full, line)
             .with_errors(errors)
             .coloured(PALETTE[m % PALETTE.len()]);
         s.marker = Marker::ALL[k % Marker::ALL.len()];
@@ -375,11 +375,6 @@ pub(super) fn write_alpha_against_tau(
     )
 }
 
-/// The colour of member `k` of `n` along a family's axis.
-fn along_colour(k: usize, n: usize) -> plotters::style::RGBColor {
-    crate::io::plot::along(k, n)
-}
-
 /// The collapse: tau_alpha / tau_alpha0 against tau_delta / tau_alpha0 on
 /// log axes, one colour per group along its other axes (s0), markers with
 /// standard errors, and the pooled ansatz x / (x + C2) as a dashed line.
@@ -399,7 +394,7 @@ pub(super) fn write_collapse(plots: &Path, fits: &[C2Fit], rows: &[CollapsePoint
                 pts.iter().map(|r| (r.x, r.y)).collect(),
             )
             .with_errors(pts.iter().map(|r| r.y_se).collect())
-            .coloured(along_colour(k, groups.len())),
+            .coloured(along(k, groups.len())),
         );
     }
     let (lo, hi) = rows

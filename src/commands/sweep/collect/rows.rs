@@ -232,21 +232,23 @@ pub(super) fn point_rows(runs: &[RunRow]) -> Vec<PointRow> {
             let same_lags = curves
                 .first()
                 .filter(|c0| curves.iter().all(|c| c[0] == c0[0]));
-            // Mean and standard error at each lag over the replicas.
-            let at = |j: usize, i: usize| {
-                mean_se(&curves.iter().map(|c| c[j][i]).collect::<Vec<_>>())
-                    .map_or((f64::NAN, f64::NAN), |m| (m.mean, m.se))
-            };
-            let column = |j: usize, se: bool| -> Vec<f64> {
+            // Mean and standard error at each lag over the replicas, of
+            // Q (j = 1) and of the MSD (j = 2).
+            let column = |j: usize| -> (Vec<f64>, Vec<f64>) {
                 (0..curves[0][0].len())
-                    .map(|i| if se { at(j, i).1 } else { at(j, i).0 })
-                    .collect()
+                    .map(|i| {
+                        mean_se(&curves.iter().map(|c| c[j][i]).collect::<Vec<_>>())
+                            .map_or((f64::NAN, f64::NAN), |m| (m.mean, m.se))
+                    })
+                    .unzip()
             };
-            let mean_curves =
-                same_lags.map(|c0| [c0[0].clone(), column(1, false), column(2, false)]);
-            let curves_se = same_lags
+            let stats = same_lags.map(|c0| (c0[0].clone(), column(1), column(2)));
+            let mean_curves = stats
+                .as_ref()
+                .map(|(lag, q, m)| [lag.clone(), q.0.clone(), m.0.clone()]);
+            let curves_se = stats
                 .filter(|_| curves.len() >= 2)
-                .map(|_| [column(1, true), column(2, true)]);
+                .map(|(_, q, m)| [q.1, m.1]);
             PointRow {
                 values: g[0].values.clone(),
                 numbers: g[0].numbers.clone(),
