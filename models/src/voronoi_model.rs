@@ -12,7 +12,9 @@
 //! `delaunay_flips`) until every edge passes; if a triangle is inverted, a
 //! flip would make one, or the flips do not converge, the triangulation is
 //! rebuilt through spade with ghost images instead (`delaunay_rebuilds`, the
-//! rescue). Either way it is exactly Delaunay after every step.
+//! rescue). Either way it is exactly Delaunay after every step. Divisions
+//! and removals edit the triangulation around their cell (`events`), with
+//! the same rescue when an edit refuses.
 
 use crate::counter::Counter;
 use crate::delaunay::{PeriodicDelaunay, TRIANGLE_CHUNK};
@@ -24,6 +26,7 @@ use crate::{PeriodicBox, Vec2};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+mod events;
 mod force_lanes;
 mod local;
 
@@ -228,7 +231,8 @@ impl VoronoiModel {
     }
 
     /// Rebuilds the triangulation of the current centres (the rescue of
-    /// the flip repair, counted as `delaunay_rebuilds`).
+    /// the flip repair and of an event whose local edit refused, counted as
+    /// `delaunay_rebuilds`).
     fn rebuild(&mut self) -> Result<(), MeshError> {
         self.triangulate()?;
         self.rebuilds += 1;
@@ -266,20 +270,34 @@ impl VoronoiModel {
             return false;
         };
         self.flips += flips;
-        u.corners.clear();
-        for &t in &u.touched {
-            let corners = self.delaunay.triangles[t as usize].corners;
-            u.corners.extend((0..3).map(|k| (corners[k], t, k as u8)));
+        let touched = std::mem::take(&mut u.touched);
+        let repaired =
+            self.retrace_rings(&touched) && self.delaunay.locally_delaunay(&self.points, &touched);
+        self.upkeep.touched = touched;
+        repaired
+    }
+
+    /// Traces again the rings of the cells at the corners of `touched`
+    /// (triangles whose corners, neighbours or numbers changed: the only
+    /// rings that can have changed), each started at its first triangle
+    /// in triangle order as a full rebuild starts it. `false` when a ring
+    /// does not close.
+    fn retrace_rings(&mut self, touched: &[u32]) -> bool {
+        let corners = &mut self.upkeep.corners;
+        corners.clear();
+        for &t in touched {
+            let c = self.delaunay.triangles[t as usize].corners;
+            corners.extend((0..3).map(|k| (c[k], t, k as u8)));
         }
-        u.corners.sort_unstable_by_key(|c| c.0);
-        u.corners.dedup_by_key(|c| c.0);
-        for &(p, t, k) in &u.corners {
+        corners.sort_unstable_by_key(|c| c.0);
+        corners.dedup_by_key(|c| c.0);
+        for &(p, t, k) in corners.iter() {
             let ring = &mut self.rings[p as usize];
             if self.delaunay.trace_ring(p as usize, (t, k), ring).is_err() {
                 return false;
             }
         }
-        self.delaunay.locally_delaunay(&self.points, &u.touched)
+        true
     }
 
     /// Each cell's velocity from the force terms pass 2 left in its corner
@@ -593,15 +611,14 @@ impl Tissue for VoronoiModel {
         let (s, c) = (std::f64::consts::TAU * choice).sin_cos();
         let offset = Vec2::new(c, s) * (0.5 * self.division_distance);
         let centre = self.points[cell];
-        let saved = (
-            self.points.clone(),
-            self.rings.clone(),
-            self.delaunay.clone(),
+        let (mother, daughter) = (
+            self.periodic_box.wrap(centre + offset),
+            self.periodic_box.wrap(centre - offset),
         );
-        self.points[cell] = self.periodic_box.wrap(centre + offset);
-        self.points.push(self.periodic_box.wrap(centre - offset));
-        if self.triangulate().is_err() {
-            (self.points, self.rings, self.delaunay) = saved;
+        if !self.split_locally(cell, mother, daughter) && self.rebuild().is_err() {
+            self.points.truncate(self.tags.len());
+            self.points[cell] = centre;
+            let _ = self.triangulate();
             return Err(CyclingRefusal::Triangulation);
         }
         self.tags.push(new_tag);
@@ -620,14 +637,12 @@ impl Tissue for VoronoiModel {
     }
 
     fn remove(&mut self, cell: usize) -> Result<Vec2, CyclingRefusal> {
-        let saved = (
-            self.points.clone(),
-            self.rings.clone(),
-            self.delaunay.clone(),
-        );
-        let centre = self.points.swap_remove(cell);
-        if self.triangulate().is_err() {
-            (self.points, self.rings, self.delaunay) = saved;
+        let centre = self.points[cell];
+        if !self.remove_locally(cell) && self.rebuild().is_err() {
+            self.points.push(centre);
+            let last = self.points.len() - 1;
+            self.points.swap(cell, last);
+            let _ = self.triangulate();
             return Err(CyclingRefusal::Triangulation);
         }
         self.tags.swap_remove(cell);
@@ -869,6 +884,31 @@ mod tests {
         model.check_delaunay_brute_force().unwrap();
     }
 
+    /// Divisions and removals of a tissue of 300 cells are local edits:
+    /// none needs the fresh triangulation (`rebuilds` counts those), and
+    /// the model stays the triangulation of its centres.
+    #[test]
+    fn divisions_and_removals_edit_the_triangulation_locally() {
+        let (bx, pts) = random_points(300, 11);
+        let shape = ShapeParams { ka: 1.0, kp: 1.0 };
+        let mut model = VoronoiModel::new(bx, &pts, shape, [1.0, 3.8], 0.1).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(12);
+        for event in 0..200u64 {
+            let a = rng.random_range(0..model.n_cells());
+            if event % 2 == 0 {
+                model.divide(a, rng.random(), 1000 + event).unwrap();
+            } else {
+                model.remove(a).unwrap();
+            }
+            model.sanity_check().unwrap();
+        }
+        model.check_delaunay_brute_force().unwrap();
+        let fresh = PeriodicDelaunay::new(bx, &model.points).unwrap();
+        assert_eq!(triples(&model.delaunay), triples(&fresh));
+        assert_eq!(model.rebuilds, 0);
+        assert!(model.flips > 200, "{} flips", model.flips);
+    }
+
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(32))]
         /// Random sequences of divisions (random cell and axis) and removals
@@ -904,6 +944,11 @@ mod tests {
                 }
                 proptest::prop_assert!(model.sanity_check().is_ok(), "{:?}", model.sanity_check());
                 proptest::prop_assert!(model.check_delaunay_brute_force().is_ok());
+                // The local edit's triangles are a fresh triangulation's,
+                // and the rings traced again are those of a full trace.
+                let fresh = PeriodicDelaunay::new(bx, &model.points).unwrap();
+                proptest::prop_assert_eq!(triples(&model.delaunay), triples(&fresh));
+                proptest::prop_assert_eq!(&model.rings, &model.delaunay.corners_around_points().unwrap());
                 let a = pick % model.n_cells();
                 let area = model.cell_area(a);
                 proptest::prop_assert_eq!(model.removable(a, area * 1.01), true);

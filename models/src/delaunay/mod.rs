@@ -14,6 +14,7 @@
 
 use crate::{PeriodicBox, Vec2};
 
+mod edit;
 mod upkeep;
 mod upkeep_lanes;
 
@@ -394,7 +395,7 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    fn random_points(n: usize, l: f64, seed: u64) -> Vec<Vec2> {
+    pub(super) fn random_points(n: usize, l: f64, seed: u64) -> Vec<Vec2> {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         (0..n)
             .map(|_| Vec2::new(rng.random_range(0.0..l), rng.random_range(0.0..l)))
