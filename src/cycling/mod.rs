@@ -34,10 +34,13 @@
 //! every step (`refusals`). A dying cell never ready stays dying; the
 //! summary says how many are dying at the end and the oldest one's age.
 
+mod fast;
+
 use crate::dynamics::drive::ActiveDrive;
 use crate::noise::{Purpose, Stream};
 use crate::scene::CyclingSection;
 use crate::tracers::tracer_tags;
+use fast::FastCells;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -199,11 +202,10 @@ pub struct Cycling {
     /// rate is 0: one event, no other).
     #[serde(default)]
     only: Option<SingleKind>,
-    /// Scratch for the fast cells of a step (no allocation per step).
+    /// Where the fast cells are, kept between steps (not state: found
+    /// again after a resume).
     #[serde(skip)]
-    fast_tags: Vec<u64>,
-    #[serde(skip)]
-    fast_cells: Vec<usize>,
+    fast: FastCells,
 }
 
 /// The protocol's scalars in `summary.json`.
@@ -256,8 +258,7 @@ impl Cycling {
             log: Vec::new(),
             target_area_start: target_area(model),
             only: None,
-            fast_tags: Vec::new(),
-            fast_cells: Vec::new(),
+            fast: FastCells::default(),
         };
         cycling.next_time = waiting_time(seed, rate, 0);
         cycling
@@ -361,21 +362,19 @@ impl Cycling {
         let mut changed = false;
         self.young.retain(|&(_, born)| time - born < GROWTH_TIME);
         if !self.dying.is_empty() || !self.young.is_empty() {
-            let fast = &mut self.fast_tags;
-            fast.clear();
-            fast.extend(self.dying.iter().map(|d| d.tag));
-            fast.extend(self.young.iter().map(|y| y.0));
-            fast.sort_unstable();
-            self.fast_cells.clear();
-            self.fast_cells.extend(
-                (0..model.n_cells()).filter(|&a| fast.binary_search(&model.cell_tags()[a]).is_ok()),
+            let tags = self.dying.iter().map(|d| d.tag);
+            let cells = self.fast.update(
+                tags.chain(self.young.iter().map(|y| y.0)),
+                model.cell_tags(),
             );
-            model.maintain_cells(&self.fast_cells);
+            model.maintain_cells(cells);
         }
         let mut k = 0;
         while k < self.dying.len() {
             let tag = self.dying[k].tag;
-            let Some(index) = model.cell_tags().iter().position(|&t| t == tag) else {
+            let tags = model.cell_tags();
+            let found = self.fast.index_of(tag, tags);
+            let Some(index) = found.or_else(|| tags.iter().position(|&t| t == tag)) else {
                 k += 1;
                 continue;
             };
