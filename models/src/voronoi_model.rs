@@ -31,7 +31,7 @@ mod force_lanes;
 mod local;
 
 use crate::lanes::V4;
-use force_lanes::{CellGradients, Items, TriangleTerms};
+use force_lanes::{CellGradients, TriangleTerms};
 
 /// Cells per parallel task of the per-cell passes.
 const CELL_CHUNK: usize = 256;
@@ -442,10 +442,8 @@ impl Tissue for VoronoiModel {
                 let first = chunk * CELL_CHUNK;
                 crate::lanes::dispatch(CellGradients {
                     model,
-                    cells: Items::Range {
-                        first,
-                        count: CELL_CHUNK.min(n - first),
-                    },
+                    first,
+                    count: CELL_CHUNK.min(n - first),
                     groups,
                 })
             });
@@ -461,10 +459,8 @@ impl Tissue for VoronoiModel {
                     delaunay,
                     points,
                     gradients,
-                    triangles: Items::Range {
-                        first,
-                        count: TRIANGLE_CHUNK.min(nt - first),
-                    },
+                    first,
+                    count: TRIANGLE_CHUNK.min(nt - first),
                 })
             });
         self.forces_through_triangles(propulsion, out);

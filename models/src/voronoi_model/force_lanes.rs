@@ -15,40 +15,11 @@ use crate::delaunay::PeriodicDelaunay;
 use crate::lanes::{cross, each, Groups, Kernel, Lanes, Visit, F4, LANES, MAX_GROUPED, V4};
 use crate::Vec2;
 
-/// Which cells or triangles a pass visits: a range of numbers, or a list
-/// (the few around a block of cells that moves alone, `local`).
-#[derive(Clone, Copy)]
-pub(super) enum Items<'a> {
-    /// `first..first + count`.
-    Range { first: usize, count: usize },
-    /// These, in this order.
-    List(&'a [u32]),
-}
-
-impl Items<'_> {
-    /// How many.
-    #[inline(always)]
-    fn len(self) -> usize {
-        match self {
-            Items::Range { count, .. } => count,
-            Items::List(list) => list.len(),
-        }
-    }
-
-    /// The `i`-th.
-    #[inline(always)]
-    fn at(self, i: usize) -> usize {
-        match self {
-            Items::Range { first, .. } => first + i,
-            Items::List(list) => list[i] as usize,
-        }
-    }
-}
-
-/// Pass 1 over `cells` as a [`Kernel`].
+/// Pass 1 over the cells `first..first + count` as a [`Kernel`].
 pub(super) struct CellGradients<'a> {
     pub model: &'a VoronoiModel,
-    pub cells: Items<'a>,
+    pub first: usize,
+    pub count: usize,
     pub groups: &'a mut Groups,
 }
 
@@ -56,25 +27,27 @@ impl Kernel for CellGradients<'_> {
     type Output = ();
     #[inline(always)]
     fn run<L: Lanes>(self, lanes: L) {
-        let (model, cells) = (self.model, self.cells);
+        let model = self.model;
         // One polygon buffer per chunk of cells (the scalar pass's).
         let mut stack = [Vec2::zeros(); 32];
         let mut heap = Vec::new();
         self.groups.visit(
-            |i| model.rings[cells.at(i)].len(),
-            0,
-            cells.len(),
+            |a| model.rings[a].len(),
+            self.first,
+            self.count,
             #[inline(always)]
             |visit| match visit {
                 Visit::Four(n, locals) if n >= 3 => {
-                    model.four_cell_gradients(lanes, each(|l| cells.at(locals[l])), n)
+                    model.four_cell_gradients(lanes, each(|l| self.first + locals[l]), n)
                 }
                 Visit::Four(_, locals) => {
                     for l in locals {
-                        model.write_corner_gradients(cells.at(l), &mut stack, &mut heap);
+                        model.write_corner_gradients(self.first + l, &mut stack, &mut heap);
                     }
                 }
-                Visit::One(l) => model.write_corner_gradients(cells.at(l), &mut stack, &mut heap),
+                Visit::One(l) => {
+                    model.write_corner_gradients(self.first + l, &mut stack, &mut heap)
+                }
             },
         );
     }
@@ -130,37 +103,38 @@ impl VoronoiModel {
     }
 }
 
-/// Pass 2 over `triangles` as a [`Kernel`].
+/// Pass 2 over the triangles `first..first + count` as a [`Kernel`].
 pub(super) struct TriangleTerms<'a> {
     pub delaunay: &'a PeriodicDelaunay,
     pub points: &'a [Vec2],
     pub gradients: &'a [[SharedVec2; 3]],
-    pub triangles: Items<'a>,
+    pub first: usize,
+    pub count: usize,
 }
 
 impl Kernel for TriangleTerms<'_> {
     type Output = ();
     #[inline(always)]
     fn run<L: Lanes>(self, lanes: L) {
-        let (items, end) = (self.triangles, self.triangles.len());
-        let mut i = 0;
-        while i + LANES <= end {
-            self.four_terms(lanes, each(|l| items.at(i + l)));
-            i += LANES;
+        let end = self.first + self.count;
+        let mut t = self.first;
+        while t + LANES <= end {
+            self.four_terms(lanes, t);
+            t += LANES;
         }
-        for i in i..end {
-            triangle_terms(self.delaunay, self.points, self.gradients, items.at(i));
+        for t in t..end {
+            triangle_terms(self.delaunay, self.points, self.gradients, t);
         }
     }
 }
 
 impl TriangleTerms<'_> {
-    /// `triangle_terms` of the four triangles `ts`, in lanes.
+    /// `triangle_terms` of the triangles `t..t + 4`, in lanes.
     #[inline(always)]
-    fn four_terms<L: Lanes>(&self, lanes: L, ts: [usize; LANES]) {
+    fn four_terms<L: Lanes>(&self, lanes: L, t: usize) {
         let bx = self.delaunay.periodic_box;
-        let corners: [[u32; 3]; LANES] = each(|l| self.delaunay.triangles[ts[l]].corners);
-        let slots: [&[SharedVec2; 3]; LANES] = each(|l| &self.gradients[ts[l]]);
+        let corners: [[u32; 3]; LANES] = each(|l| self.delaunay.triangles[t + l].corners);
+        let slots: [&[SharedVec2; 3]; LANES] = each(|l| &self.gradients[t + l]);
         // dE/dh: the three slots in ascending cell order, summed from zero.
         let g = {
             let order: [[usize; 3]; LANES] = each(|l| {

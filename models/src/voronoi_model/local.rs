@@ -5,8 +5,7 @@
 //! drags in): the rest of the tissue makes one Euler move and the block its
 //! short ones, so a short move costs the block, not the tissue.
 
-use super::force_lanes::{CellGradients, Items, TriangleTerms};
-use super::VoronoiModel;
+use super::{triangle_terms, VoronoiModel};
 use crate::error::ModelError;
 use crate::tissue::LocalMoves;
 use crate::Vec2;
@@ -29,8 +28,6 @@ pub(super) struct Local {
     /// a flip changes the triangulation.
     listed: Vec<usize>,
     listed_at: u64,
-    /// The corner cells by number of sides (the lanes' groups).
-    groups: crate::lanes::Groups,
 }
 
 impl VoronoiModel {
@@ -141,19 +138,19 @@ impl LocalMoves for VoronoiModel {
         self.size_force_scratch();
         let mut local = std::mem::take(&mut self.local);
         self.list_around(cells, &mut local);
-        // In lanes, as the global passes: each cell's and each triangle's
-        // arithmetic is the scalar pass's, whichever lane it takes.
-        crate::lanes::dispatch(CellGradients {
-            model: self,
-            cells: Items::List(&local.corners),
-            groups: &mut local.groups,
-        });
-        crate::lanes::dispatch(TriangleTerms {
-            delaunay: &self.delaunay,
-            points: &self.points,
-            gradients: &self.corner_gradients.0,
-            triangles: Items::List(&local.triangles),
-        });
+        let mut stack = [Vec2::zeros(); 32];
+        let mut heap = Vec::new();
+        for &c in &local.corners {
+            self.write_corner_gradients(c as usize, &mut stack, &mut heap);
+        }
+        for &t in &local.triangles {
+            triangle_terms(
+                &self.delaunay,
+                &self.points,
+                &self.corner_gradients.0,
+                t as usize,
+            );
+        }
         for &a in cells {
             out[a] = self.velocity_of(a, propulsion);
         }

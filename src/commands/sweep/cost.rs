@@ -27,15 +27,15 @@ use std::time::Instant;
 /// 2026-12-22 times the new / old ratios measured there (old and new run
 /// alternately, medians of rounds; the ratios are what a shared machine
 /// measures reliably); the SPV with cycling by its ratio to the bare SPV,
-/// 1.3 at N = 30000 and tau_delta = 3000 since divisions and removals are
-/// local edits (median of three rounds, `benchmarks/results/speed.md`).
+/// 1.4 at N = 30000 and tau_delta = 3000 since divisions and removals are
+/// local edits (median of ten rounds, `benchmarks/results/speed.md`).
 /// No observers, no cycling elsewhere: a lower bound.
 pub fn benchmark_cost(scene: &Scene) -> f64 {
     match (scene.model.kind, scene.model.motility) {
         (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.49,
         (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.54,
         (ModelKind::Tvm, _) => 0.105 * 0.65,
-        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * 0.55 * 1.3,
+        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * 0.55 * 1.4,
         (ModelKind::Spv, _) => 0.29 * 0.55,
     }
 }
