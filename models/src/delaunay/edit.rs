@@ -110,7 +110,7 @@ impl PeriodicDelaunay {
         self.refresh_new(points, &new)?;
         touched.extend(new.map(|x| x as u32));
         let flips = self.flip_towards(points, new.map(|x| (x as u32, 0)).to_vec(), touched)?;
-        (self.compact(points, touched) && self.locally_delaunay(points, touched)).then_some(flips)
+        self.verified(points, touched).then_some(flips)
     }
 
     /// Lawson's flips after an insertion: `stack` holds edges `(t, k)` of
@@ -299,6 +299,12 @@ impl PeriodicDelaunay {
         Some(())
     }
 
+    /// The check every edit ends with: its triangles `touched` far smaller
+    /// than the box ([`PeriodicDelaunay::compact`]) and locally Delaunay.
+    fn verified(&self, points: &[Vec2], touched: &[u32]) -> bool {
+        self.compact(points, touched) && self.locally_delaunay(points, touched)
+    }
+
     /// Whether every triangle of `touched` is far smaller than the box:
     /// edges and circumradius below a quarter of its shorter side. The
     /// edits compute with minimum images, which are the true vectors only
@@ -316,8 +322,8 @@ impl PeriodicDelaunay {
     }
 
     /// Lawson's flips from every edge of `triangles`, tested from both
-    /// sides, then the check that every edge of every triangle flipped or
-    /// made is locally Delaunay. The flipped triangles join `touched`.
+    /// sides, then [`PeriodicDelaunay::verified`]. The flipped triangles
+    /// join `touched`.
     fn lawson(
         &mut self,
         points: &[Vec2],
@@ -332,7 +338,7 @@ impl PeriodicDelaunay {
             }
         }
         let flips = self.repair_by_flips(points, &mut queue, touched)?;
-        (self.compact(points, touched) && self.locally_delaunay(points, touched)).then_some(flips)
+        self.verified(points, touched).then_some(flips)
     }
 }
 
