@@ -9,7 +9,10 @@
 //! Work is split as in cellGPU: a per-cell pass writes each (cell, corner)
 //! contribution into its own slot, then a per-vertex pass adds its three slots
 //! in a fixed order. Both passes are race-free and their floating-point
-//! results do not depend on the number of threads.
+//! results do not depend on the number of threads. On one thread, large
+//! meshes add each chunk's slots to their vertices as soon as the chunk is
+//! done, in the same order (the same bits, without the whole slot array
+//! going through memory).
 
 use super::cell_lanes::ChunkForces;
 use super::VertexMesh;
@@ -23,6 +26,14 @@ use rayon::prelude::*;
 const CELL_CHUNK: usize = 512;
 /// Vertices per parallel task in the gather pass.
 const VERTEX_CHUNK: usize = 1024;
+/// Above this size of the slot array (all cells' corner forces) one
+/// thread adds each chunk's slots to its vertices at once
+/// ([`VertexMesh::velocities_scatter`]) instead of gathering them after
+/// the whole pass: on this project's machine 5% slower at N = 3000 and
+/// 10000 (0.6 and 2 MB of slots, in cache), even at N = 20000 (4 MB),
+/// faster above (`benchmarks/results/speed.md`). The forces are the same
+/// bit for bit either way.
+const SCATTER_ABOVE_BYTES: usize = 4 << 20;
 
 /// How a cell's self-propulsion `v0 n_a` reaches its vertices.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -95,34 +106,93 @@ impl VertexMesh {
         out: &mut [Vec2],
     ) {
         let stride = self.stride;
-        ws.slot_force.resize(self.n_cells() * stride, Vec2::zeros());
         ws.cell_geometry.resize(self.n_cells(), (0.0, 0.0));
         ws.scratch
             .resize_with(self.n_cells().div_ceil(CELL_CHUNK), CellScratch::default);
+        let slot_bytes = self.n_cells() * stride * std::mem::size_of::<Vec2>();
+        if slot_bytes > SCATTER_ABOVE_BYTES && rayon::current_num_threads() == 1 {
+            return self.velocities_scatter(shape, targets, propulsion, ws, out);
+        }
+        ws.slot_force.resize(self.n_cells() * stride, Vec2::zeros());
         ws.slot_force
             .par_chunks_mut(stride * CELL_CHUNK)
             .zip(ws.cell_geometry.par_chunks_mut(CELL_CHUNK))
             .zip(ws.scratch.par_iter_mut())
             .enumerate()
             .for_each(|(chunk, ((slots, geometry), scratch))| {
-                let mut groups = std::mem::take(&mut scratch.groups);
-                crate::lanes::dispatch(ChunkForces {
-                    mesh: self,
-                    first: chunk * CELL_CHUNK,
-                    shape,
-                    targets,
-                    propulsion,
-                    groups: &mut groups,
-                    scratch,
-                    slots,
-                    geometry,
-                });
-                scratch.groups = groups;
+                self.chunk_pass(chunk, shape, targets, propulsion, scratch, slots, geometry);
             });
         let slot_force = &ws.slot_force;
         crate::par::zip_apply(out, &self.vertex_slots, VERTEX_CHUNK, |v, s| {
             *v = slot_force[s[0] as usize] + slot_force[s[1] as usize] + slot_force[s[2] as usize];
         });
+    }
+
+    /// [`VertexMesh::velocities`] on one thread for large meshes: each
+    /// chunk's slots go into one small buffer and are added to their
+    /// vertices straight away, so the slots of all cells (about 20 MB at
+    /// N = 100000) are never written to memory and read back; the step at
+    /// N = 100000 took about 0.74 of its time with the two passes
+    /// (`benchmarks/results/speed.md`). Every vertex starts at `-0.0`, the
+    /// exact identity of IEEE addition (`-0.0 + x` is `x` for every `x`,
+    /// zeros of both signs included), and gets its three slots added in
+    /// ascending order of their flat indices (cells ascending), as the
+    /// gather adds them: `((-0.0 + f0) + f1) + f2` is `(f0 + f1) + f2` bit
+    /// for bit. (A broken mesh with a vertex in more than three cells,
+    /// which the sanity check reports, would sum them all where the gather
+    /// takes its first three.)
+    fn velocities_scatter(
+        &self,
+        shape: ShapeParams,
+        targets: &Targets,
+        propulsion: Option<(&[Vec2], Motility)>,
+        ws: &mut ForceWorkspace,
+        out: &mut [Vec2],
+    ) {
+        let stride = self.stride;
+        ws.slot_force
+            .resize(stride * CELL_CHUNK.min(self.n_cells()), Vec2::zeros());
+        out.fill(Vec2::new(-0.0, -0.0));
+        let geometry_chunks = ws.cell_geometry.chunks_mut(CELL_CHUNK);
+        for (chunk, (geometry, scratch)) in geometry_chunks.zip(&mut ws.scratch).enumerate() {
+            let slots = &mut ws.slot_force[..geometry.len() * stride];
+            self.chunk_pass(chunk, shape, targets, propulsion, scratch, slots, geometry);
+            let first = chunk * CELL_CHUNK;
+            for (local, cell_slots) in slots.chunks(stride).enumerate() {
+                for (&v, &f) in self.cell(first + local).iter().zip(cell_slots) {
+                    out[v as usize] += f;
+                }
+            }
+        }
+    }
+
+    /// The per-cell pass over chunk `chunk` of the cells (`slots` and
+    /// `geometry` its parts of the workspace, cell `chunk * CELL_CHUNK + i`
+    /// at `i * stride` and `i`), in lanes where the CPU has them.
+    #[allow(clippy::too_many_arguments)]
+    fn chunk_pass(
+        &self,
+        chunk: usize,
+        shape: ShapeParams,
+        targets: &Targets,
+        propulsion: Option<(&[Vec2], Motility)>,
+        scratch: &mut CellScratch,
+        slots: &mut [Vec2],
+        geometry: &mut [(f64, f64)],
+    ) {
+        let mut groups = std::mem::take(&mut scratch.groups);
+        crate::lanes::dispatch(ChunkForces {
+            mesh: self,
+            first: chunk * CELL_CHUNK,
+            shape,
+            targets,
+            propulsion,
+            groups: &mut groups,
+            scratch,
+            slots,
+            geometry,
+        });
+        scratch.groups = groups;
     }
 
     /// Writes the force of cell `a` on each of its vertices into `out[k]`
@@ -234,6 +304,55 @@ mod tests {
             a0: vec![1.0; n],
             p0: vec![p0; n],
         }
+    }
+
+    /// The one-thread scatter gives the gather's velocities bit for bit
+    /// (mesh larger than one chunk, so slots of later chunks are added to
+    /// vertices of earlier ones), for every motility rule, and with targets
+    /// at each cell's own area and perimeter, where every slot is a zero of
+    /// either sign and only the sum's sign bit can differ.
+    #[test]
+    fn scatter_is_the_gather_bit_for_bit() {
+        let mesh = random_mesh(1500, 7);
+        let (n, nv) = (mesh.n_cells(), mesh.n_vertices());
+        assert!(n > 2 * CELL_CHUNK);
+        let shape = ShapeParams { ka: 1.0, kp: 0.7 };
+        let p: Vec<Vec2> = (0..n)
+            .map(|a| Vec2::new((0.1 * a as f64).cos(), (0.1 * a as f64).sin()) * 0.05)
+            .collect();
+        let bits = |v: &[Vec2]| -> Vec<u64> {
+            v.iter()
+                .flat_map(|x| [x.x.to_bits(), x.y.to_bits()])
+                .collect()
+        };
+        let both = |targets: &Targets, propulsion| {
+            let (mut gathered, mut scattered) = (vec![Vec2::zeros(); nv], vec![Vec2::zeros(); nv]);
+            let mut ws = ForceWorkspace::default();
+            mesh.velocities(shape, targets, propulsion, &mut ws, &mut gathered);
+            mesh.velocities_scatter(shape, targets, propulsion, &mut ws, &mut scattered);
+            assert_eq!(bits(&gathered), bits(&scattered), "{propulsion:?}");
+            (ws.areas_perimeters().to_vec(), gathered)
+        };
+        let mut geometry = Vec::new();
+        for propulsion in [
+            None,
+            Some((&p[..], Motility::Centroid)),
+            Some((&p[..], Motility::VertexMean)),
+        ] {
+            geometry = both(&targets(n, 3.8), propulsion).0;
+        }
+        let at_rest = Targets {
+            a0: geometry.iter().map(|g| g.0).collect(),
+            p0: geometry.iter().map(|g| g.1).collect(),
+        };
+        let (_, rest) = both(&at_rest, None);
+        let negative_zeros = rest
+            .iter()
+            .flat_map(|v| [v.x, v.y])
+            .filter(|c| *c == 0.0 && c.is_sign_negative())
+            .count();
+        assert!(rest.iter().all(|v| v.x == 0.0 && v.y == 0.0));
+        assert!(negative_zeros > 0, "no -0.0 sum: the case is not exercised");
     }
 
     #[test]
