@@ -5,7 +5,9 @@
 //! counts in `benchmarks/results/scaling.md`). With one thread the
 //! searches are one serial scan.
 
+use crate::Vec2;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The first `i` in `from..to` with `found(scratch, i)`, searched in
 /// chunks of `chunk` in parallel; `init` makes one scratch per chunk.
@@ -63,6 +65,28 @@ pub fn zip_apply<A: Send, B: Sync>(
     out.par_chunks_mut(chunk)
         .zip(input.par_chunks(chunk))
         .for_each(|(o, i)| o.iter_mut().zip(i).for_each(|(a, b)| f(a, b)));
+}
+
+/// A 2-vector that parallel tasks write by index, each index by one task
+/// within a pass (the Voronoi model's cells at their triangles' corners,
+/// then the triangles; the vertex models' scatter, each vertex by the task
+/// of its lowest cell): relaxed atomics, plain loads and stores on x86,
+/// give safe writes by index into one shared array.
+#[derive(Debug, Default)]
+pub(crate) struct SharedVec2([AtomicU64; 2]);
+
+impl SharedVec2 {
+    pub(crate) fn store(&self, v: Vec2) {
+        self.0[0].store(v.x.to_bits(), Ordering::Relaxed);
+        self.0[1].store(v.y.to_bits(), Ordering::Relaxed);
+    }
+
+    pub(crate) fn load(&self) -> Vec2 {
+        Vec2::new(
+            f64::from_bits(self.0[0].load(Ordering::Relaxed)),
+            f64::from_bits(self.0[1].load(Ordering::Relaxed)),
+        )
+    }
 }
 
 #[cfg(test)]

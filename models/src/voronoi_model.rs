@@ -19,12 +19,12 @@
 use crate::counter::Counter;
 use crate::delaunay::{PeriodicDelaunay, TRIANGLE_CHUNK};
 use crate::error::{check_finite, CyclingRefusal, MeshError, ModelError};
+use crate::par::SharedVec2;
 use crate::polygon::{self, area_gradient, perimeter_gradient};
 use crate::shape::{ShapeParams, Targets};
 use crate::tissue::{Division, Snapshot, Tissue};
 use crate::{PeriodicBox, Vec2};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 mod events;
 mod force_lanes;
@@ -95,28 +95,6 @@ struct Upkeep {
     touched: Vec<u32>,
     /// The cells at their corners `(cell, triangle, corner)`, one each.
     corners: Vec<(u32, u32, u8)>,
-}
-
-/// A 2-vector that cells write and triangles read and write again in
-/// separate parallel passes: within a pass each slot is touched by one task
-/// only (the cell at that corner, then the triangle), so relaxed atomics
-/// (plain loads and stores on x86) give safe writes by index from a pass
-/// over cells into an array over triangles.
-#[derive(Debug, Default)]
-struct SharedVec2([AtomicU64; 2]);
-
-impl SharedVec2 {
-    fn store(&self, v: Vec2) {
-        self.0[0].store(v.x.to_bits(), Ordering::Relaxed);
-        self.0[1].store(v.y.to_bits(), Ordering::Relaxed);
-    }
-
-    fn load(&self) -> Vec2 {
-        Vec2::new(
-            f64::from_bits(self.0[0].load(Ordering::Relaxed)),
-            f64::from_bits(self.0[1].load(Ordering::Relaxed)),
-        )
-    }
 }
 
 /// Scratch of the force passes, one [`SharedVec2`] per triangle corner;

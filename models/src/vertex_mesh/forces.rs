@@ -9,14 +9,15 @@
 //! Work is split as in cellGPU: a per-cell pass writes each (cell, corner)
 //! contribution into its own slot, then a per-vertex pass adds its three slots
 //! in a fixed order. Both passes are race-free and their floating-point
-//! results do not depend on the number of threads. On one thread, large
-//! meshes add each chunk's slots to their vertices as soon as the chunk is
-//! done, in the same order (the same bits, without the whole slot array
-//! going through memory).
+//! results do not depend on the number of threads. Large meshes instead
+//! add each chunk's slots to their vertices as soon as the chunk is done,
+//! in the same order (the same bits, without the whole slot array going
+//! through memory).
 
 use super::cell_lanes::ChunkForces;
 use super::VertexMesh;
 use crate::lanes::Groups;
+use crate::par::SharedVec2;
 use crate::polygon::{area_gradient, centroid_pull, cross};
 use crate::shape::{ShapeParams, Targets};
 use crate::Vec2;
@@ -26,14 +27,20 @@ use rayon::prelude::*;
 const CELL_CHUNK: usize = 512;
 /// Vertices per parallel task in the gather pass.
 const VERTEX_CHUNK: usize = 1024;
-/// Above this size of the slot array (all cells' corner forces) one
-/// thread adds each chunk's slots to its vertices at once
-/// ([`VertexMesh::velocities_scatter`]) instead of gathering them after
-/// the whole pass: on this project's machine 5% slower at N = 3000 and
+/// Above this size of the slot array (all cells' corner forces) each
+/// chunk's slots are added to their vertices at once
+/// ([`VertexMesh::velocities_scatter`], in parts on several threads)
+/// instead of gathered after the whole pass: on one thread of this
+/// project's machine 5% slower at N = 3000 and
 /// 10000 (0.6 and 2 MB of slots, in cache), even at N = 20000 (4 MB),
 /// faster above (`benchmarks/results/speed.md`). The forces are the same
 /// bit for bit either way.
 const SCATTER_ABOVE_BYTES: usize = 4 << 20;
+
+/// What the per-cell pass needs besides the mesh: the moduli, the targets
+/// and the propulsion with its rule (the arguments of
+/// [`VertexMesh::velocities`]).
+type Forces<'a> = (ShapeParams, &'a Targets, Option<(&'a [Vec2], Motility)>);
 
 /// How a cell's self-propulsion `v0 n_a` reaches its vertices.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -55,6 +62,31 @@ pub struct ForceWorkspace {
     cell_geometry: Vec<(f64, f64)>,
     /// One corner scratch per parallel task of the per-cell pass.
     scratch: Vec<CellScratch>,
+    /// The parallel scatter's sums and parts.
+    scatter: ScatterScratch,
+}
+
+/// Scratch of [`VertexMesh::velocities_scatter_parallel`]: one sum per
+/// vertex and the parts' buffers; not state (rewritten every evaluation),
+/// so a clone starts empty.
+#[derive(Debug, Default)]
+struct ScatterScratch {
+    sums: Vec<SharedVec2>,
+    parts: Vec<ScatterPart>,
+}
+
+impl Clone for ScatterScratch {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+/// One part of the parallel scatter: its chunk's slots and the slots it
+/// holds for vertices of earlier parts.
+#[derive(Debug, Default)]
+struct ScatterPart {
+    slots: Vec<Vec2>,
+    late: Vec<(u32, Vec2)>,
 }
 
 /// One cell's corners in its own frame and its edges' unit vectors, laid
@@ -110,8 +142,13 @@ impl VertexMesh {
         ws.scratch
             .resize_with(self.n_cells().div_ceil(CELL_CHUNK), CellScratch::default);
         let slot_bytes = self.n_cells() * stride * std::mem::size_of::<Vec2>();
-        if slot_bytes > SCATTER_ABOVE_BYTES && rayon::current_num_threads() == 1 {
-            return self.velocities_scatter(shape, targets, propulsion, ws, out);
+        if slot_bytes > SCATTER_ABOVE_BYTES {
+            let forces = (shape, targets, propulsion);
+            return if rayon::current_num_threads() == 1 {
+                self.velocities_scatter(forces, ws, out)
+            } else {
+                self.velocities_scatter_parallel(forces, ws, out)
+            };
         }
         ws.slot_force.resize(self.n_cells() * stride, Vec2::zeros());
         ws.slot_force
@@ -141,26 +178,95 @@ impl VertexMesh {
     /// for bit. (A broken mesh with a vertex in more than three cells,
     /// which the sanity check reports, would sum them all where the gather
     /// takes its first three.)
-    fn velocities_scatter(
+    fn velocities_scatter(&self, forces: Forces, ws: &mut ForceWorkspace, out: &mut [Vec2]) {
+        out.fill(Vec2::new(-0.0, -0.0));
+        let (geometry, scratch) = (&mut ws.cell_geometry[..], &mut ws.scratch[..]);
+        self.scatter_chunks(0, forces, geometry, scratch, &mut ws.slot_force, |v, f| {
+            out[v as usize] += f;
+        });
+    }
+
+    /// [`VertexMesh::velocities_scatter`] on several threads: the chunks
+    /// in contiguous parts, two per thread. A vertex belongs to the part
+    /// of its lowest cell, which adds its cells' slots to the vertex's sum
+    /// (a shared array, each entry written by one part); a slot of a later
+    /// part's cell for it is kept in that part's list and added after all
+    /// parts, in the parts' order. So every vertex again gets its slots in
+    /// ascending order, and the forces are the same bit for bit for any
+    /// number of threads and parts. The lists hold the vertices along the
+    /// parts' borders only.
+    fn velocities_scatter_parallel(
         &self,
-        shape: ShapeParams,
-        targets: &Targets,
-        propulsion: Option<(&[Vec2], Motility)>,
+        forces: Forces,
         ws: &mut ForceWorkspace,
         out: &mut [Vec2],
     ) {
+        let (stride, n) = (self.stride, self.n_cells());
+        let chunks = ws.scratch.len();
+        let parts = (2 * rayon::current_num_threads()).clamp(1, chunks.max(1));
+        let scatter = &mut ws.scatter;
+        scatter.sums.resize_with(out.len(), SharedVec2::default);
+        scatter.parts.resize_with(parts, ScatterPart::default);
+        scatter
+            .sums
+            .par_chunks(VERTEX_CHUNK)
+            .for_each(|c| c.iter().for_each(|s| s.store(Vec2::new(-0.0, -0.0))));
+        let (mut geometry, mut scratch) = (&mut ws.cell_geometry[..], &mut ws.scratch[..]);
+        let mut pieces = Vec::with_capacity(parts);
+        for (p, part) in scatter.parts.iter_mut().enumerate() {
+            let (c0, c1) = (p * chunks / parts, (p + 1) * chunks / parts);
+            let cells = (c1 * CELL_CHUNK).min(n) - c0 * CELL_CHUNK;
+            let (g, g_rest) = std::mem::take(&mut geometry).split_at_mut(cells);
+            let (s, s_rest) = std::mem::take(&mut scratch).split_at_mut(c1 - c0);
+            (geometry, scratch) = (g_rest, s_rest);
+            pieces.push((c0, g, s, part));
+        }
+        let sums = &scatter.sums;
+        pieces
+            .into_par_iter()
+            .for_each(|(c0, geometry, scratch, part)| {
+                let owned_from = (c0 * CELL_CHUNK * stride) as u32;
+                let ScatterPart { slots, late } = part;
+                late.clear();
+                self.scatter_chunks(c0, forces, geometry, scratch, slots, |v, f| {
+                    if self.vertex_slots[v as usize][0] >= owned_from {
+                        let sum = &sums[v as usize];
+                        sum.store(sum.load() + f);
+                    } else {
+                        late.push((v, f));
+                    }
+                });
+            });
+        crate::par::zip_apply(out, sums, VERTEX_CHUNK, |o, s| *o = s.load());
+        for &(v, f) in scatter.parts.iter().flat_map(|p| &p.late) {
+            out[v as usize] += f;
+        }
+    }
+
+    /// The per-cell pass over the chunks from `first_chunk` on (`geometry`
+    /// and `scratch` their parts of the workspace), each chunk's slots in
+    /// `slots` (grown to one chunk), then `add(vertex, slot force)` for
+    /// every corner, cells in ascending order.
+    fn scatter_chunks(
+        &self,
+        first_chunk: usize,
+        (shape, targets, propulsion): Forces,
+        geometry: &mut [(f64, f64)],
+        scratch: &mut [CellScratch],
+        slots: &mut Vec<Vec2>,
+        mut add: impl FnMut(u32, Vec2),
+    ) {
         let stride = self.stride;
-        ws.slot_force
-            .resize(stride * CELL_CHUNK.min(self.n_cells()), Vec2::zeros());
-        out.fill(Vec2::new(-0.0, -0.0));
-        let geometry_chunks = ws.cell_geometry.chunks_mut(CELL_CHUNK);
-        for (chunk, (geometry, scratch)) in geometry_chunks.zip(&mut ws.scratch).enumerate() {
-            let slots = &mut ws.slot_force[..geometry.len() * stride];
+        slots.resize(stride * CELL_CHUNK, Vec2::zeros());
+        let pieces = geometry.chunks_mut(CELL_CHUNK).zip(scratch);
+        for (i, (geometry, scratch)) in pieces.enumerate() {
+            let chunk = first_chunk + i;
+            let slots = &mut slots[..geometry.len() * stride];
             self.chunk_pass(chunk, shape, targets, propulsion, scratch, slots, geometry);
             let first = chunk * CELL_CHUNK;
             for (local, cell_slots) in slots.chunks(stride).enumerate() {
-                for (&v, &f) in self.cell(first + local).iter().zip(cell_slots) {
-                    out[v as usize] += f;
+                for (&v, &f) in self.cell(first + local).iter().zip(cell_slots.iter()) {
+                    add(v, f);
                 }
             }
         }
@@ -306,9 +412,10 @@ mod tests {
         }
     }
 
-    /// The one-thread scatter gives the gather's velocities bit for bit
-    /// (mesh larger than one chunk, so slots of later chunks are added to
-    /// vertices of earlier ones), for every motility rule, and with targets
+    /// The scatter, on one thread and in parts on two and three, gives the
+    /// gather's velocities bit for bit (mesh of three chunks, so slots of
+    /// later chunks and parts go to vertices of earlier ones), for every
+    /// motility rule, and with targets
     /// at each cell's own area and perimeter, where every slot is a zero of
     /// either sign and only the sum's sign bit can differ.
     #[test]
@@ -329,8 +436,25 @@ mod tests {
             let (mut gathered, mut scattered) = (vec![Vec2::zeros(); nv], vec![Vec2::zeros(); nv]);
             let mut ws = ForceWorkspace::default();
             mesh.velocities(shape, targets, propulsion, &mut ws, &mut gathered);
-            mesh.velocities_scatter(shape, targets, propulsion, &mut ws, &mut scattered);
+            mesh.velocities_scatter((shape, targets, propulsion), &mut ws, &mut scattered);
             assert_eq!(bits(&gathered), bits(&scattered), "{propulsion:?}");
+            for threads in [2, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("pool");
+                let mut parallel = vec![Vec2::new(1.0, 1.0); nv];
+                pool.install(|| {
+                    let forces = (shape, targets, propulsion);
+                    mesh.velocities_scatter_parallel(forces, &mut ws, &mut parallel);
+                });
+                let late: usize = ws.scatter.parts.iter().map(|p| p.late.len()).sum();
+                assert!(
+                    late > 0,
+                    "no slot of a later part: the case is not exercised"
+                );
+                assert_eq!(bits(&gathered), bits(&parallel), "{threads} threads");
+            }
             (ws.areas_perimeters().to_vec(), gathered)
         };
         let mut geometry = Vec::new();
