@@ -33,13 +33,12 @@ impl FastCells {
         self.tags.extend(fast);
         self.tags.sort_unstable();
         self.tags.dedup();
-        let right = |&(t, i): &(u64, Option<usize>)| i.is_none_or(|i| cell_tags.get(i) == Some(&t));
         let kept = self.at.len() == self.tags.len()
             && self
                 .at
                 .iter()
                 .zip(&self.tags)
-                .all(|(e, &f)| e.0 == f && right(e));
+                .all(|(&e, &f)| e.0 == f && still_right(e, cell_tags));
         if !kept {
             self.find(cell_tags);
         }
@@ -66,7 +65,7 @@ impl FastCells {
                     .binary_search_by_key(&t, |&(u, _)| u)
                     .ok()
                     .map(|k| old[k])
-                    .filter(|e| e.1.is_none_or(|i| cell_tags.get(i) == Some(&t)));
+                    .filter(|&e| still_right(e, cell_tags));
                 missing |= kept.is_none();
                 kept.unwrap_or((t, None))
             })
@@ -82,6 +81,12 @@ impl FastCells {
         self.cells.extend(self.at.iter().filter_map(|e| e.1));
         self.cells.sort_unstable();
     }
+}
+
+/// Whether a kept entry `(tag, number)` still holds: the cell there has
+/// the tag, or the tag had no cell (and, never reused, still has none).
+fn still_right((tag, at): (u64, Option<usize>), cell_tags: &[u64]) -> bool {
+    at.is_none_or(|i| cell_tags.get(i) == Some(&tag))
 }
 
 #[cfg(test)]

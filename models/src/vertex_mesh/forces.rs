@@ -58,7 +58,10 @@ pub enum Motility {
 /// step loop does not allocate.
 #[derive(Clone, Debug, Default)]
 pub struct ForceWorkspace {
+    /// The slots: every cell's for the two passes, one chunk's for the
+    /// one-thread scatter.
     slot_force: Vec<Vec2>,
+    /// Each cell's (area, perimeter) of the last evaluation.
     cell_geometry: Vec<(f64, f64)>,
     /// One corner scratch per parallel task of the per-cell pass.
     scratch: Vec<CellScratch>,
@@ -187,7 +190,7 @@ impl VertexMesh {
     }
 
     /// [`VertexMesh::velocities_scatter`] on several threads: the chunks
-    /// in contiguous parts, two per thread. A vertex belongs to the part
+    /// in contiguous parts, about two per thread. A vertex belongs to the part
     /// of its lowest cell, which adds its cells' slots to the vertex's sum
     /// (a shared array, each entry written by one part); a slot of a later
     /// part's cell for it is kept in that part's list and added after all
@@ -201,30 +204,27 @@ impl VertexMesh {
         ws: &mut ForceWorkspace,
         out: &mut [Vec2],
     ) {
-        let (stride, n) = (self.stride, self.n_cells());
+        let stride = self.stride;
+        // Parts of `per_part` whole chunks each, about two per thread.
         let chunks = ws.scratch.len();
-        let parts = (2 * rayon::current_num_threads()).clamp(1, chunks.max(1));
+        let per_part = chunks.div_ceil(2 * rayon::current_num_threads()).max(1);
         let scatter = &mut ws.scatter;
         scatter.sums.resize_with(out.len(), SharedVec2::default);
-        scatter.parts.resize_with(parts, ScatterPart::default);
+        scatter
+            .parts
+            .resize_with(chunks.div_ceil(per_part), ScatterPart::default);
         scatter
             .sums
             .par_chunks(VERTEX_CHUNK)
             .for_each(|c| c.iter().for_each(|s| s.store(Vec2::new(-0.0, -0.0))));
-        let (mut geometry, mut scratch) = (&mut ws.cell_geometry[..], &mut ws.scratch[..]);
-        let mut pieces = Vec::with_capacity(parts);
-        for (p, part) in scatter.parts.iter_mut().enumerate() {
-            let (c0, c1) = (p * chunks / parts, (p + 1) * chunks / parts);
-            let cells = (c1 * CELL_CHUNK).min(n) - c0 * CELL_CHUNK;
-            let (g, g_rest) = std::mem::take(&mut geometry).split_at_mut(cells);
-            let (s, s_rest) = std::mem::take(&mut scratch).split_at_mut(c1 - c0);
-            (geometry, scratch) = (g_rest, s_rest);
-            pieces.push((c0, g, s, part));
-        }
         let sums = &scatter.sums;
-        pieces
-            .into_par_iter()
-            .for_each(|(c0, geometry, scratch, part)| {
+        ws.cell_geometry
+            .par_chunks_mut(per_part * CELL_CHUNK)
+            .zip(ws.scratch.par_chunks_mut(per_part))
+            .zip(scatter.parts.par_iter_mut())
+            .enumerate()
+            .for_each(|(p, ((geometry, scratch), part))| {
+                let c0 = p * per_part;
                 let owned_from = (c0 * CELL_CHUNK * stride) as u32;
                 let ScatterPart { slots, late } = part;
                 late.clear();

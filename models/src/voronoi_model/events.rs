@@ -2,9 +2,10 @@
 //! (`PeriodicDelaunay::take_point` and `insert_point`): a division takes
 //! the mother's centre out and inserts the two daughters', a removal
 //! takes the centre out; only the triangles around the cell change, and
-//! only the rings of the cells at their corners are traced again. When an edit refuses, the caller triangulates afresh, as
-//! every event did before (then the model's rings and triangles are those
-//! of a fresh triangulation, numbered as it numbers them).
+//! only the rings of the cells at their corners are traced again. When an
+//! edit refuses, the caller triangulates afresh, as every event did before
+//! (then the model's rings and triangles are those of a fresh
+//! triangulation, numbered as it numbers them).
 
 use super::VoronoiModel;
 use crate::Vec2;
