@@ -34,6 +34,30 @@ pub(crate) struct ChunkForces<'a> {
 /// Cells per parallel task of [`VertexMesh::fold_candidates`].
 const FOLD_CHUNK: usize = 512;
 
+/// The corner and edge lanes of one group of four cells, made once per
+/// chunk and reused by its groups: zeroing them for every group cost a
+/// `memset` of 1.5 KB per four cells, 3% of a step's instructions. Each
+/// group writes the entries it reads (`rel[0..n + 2]`, `unit[0..n + 1]`);
+/// the rest hold an earlier group's values and are not read.
+struct GroupLanes<L: Lanes> {
+    /// `rel[k + 1]`: corner `k` relative to corner 0 (see
+    /// [`VertexMesh::four_corners`]).
+    rel: [V4<L>; MAX_GROUPED + 2],
+    /// `unit[k + 1]`: the unit vector of the edge from corner `k` to
+    /// `k + 1`; `unit[0] = unit[n]`.
+    unit: [V4<L>; MAX_GROUPED + 1],
+}
+
+impl<L: Lanes> GroupLanes<L> {
+    #[inline(always)]
+    fn new(lanes: L) -> Self {
+        GroupLanes {
+            rel: [V4::zero(lanes); MAX_GROUPED + 2],
+            unit: [V4::zero(lanes); MAX_GROUPED + 1],
+        }
+    }
+}
+
 impl VertexMesh {
     /// `out[a]`: whether cell `a` may be folded (at least four corners and
     /// not strictly convex, the pre-test of [`super::sanity`]'s
@@ -114,6 +138,7 @@ impl VertexMesh {
         geometry: &mut [(f64, f64)],
     ) {
         let stride = self.stride;
+        let mut buffers = GroupLanes::new(lanes);
         groups.visit(
             |a| self.cell_len[a] as usize,
             first,
@@ -122,7 +147,15 @@ impl VertexMesh {
             |visit| match visit {
                 Visit::Four(n, locals) => {
                     let results = self.four_cell_forces(
-                        lanes, first, locals, n, shape, targets, propulsion, slots,
+                        lanes,
+                        first,
+                        locals,
+                        n,
+                        shape,
+                        targets,
+                        propulsion,
+                        &mut buffers,
+                        slots,
                     );
                     for (l, r) in results.into_iter().enumerate() {
                         geometry[locals[l]] = r;
@@ -156,6 +189,8 @@ impl VertexMesh {
         poly: &mut Vec<Vec2>,
         out: &mut [bool],
     ) {
+        let mut buffers = GroupLanes::new(lanes);
+        let (mut edge_y, mut turn) = ([[0.0; LANES]; MAX_GROUPED], [[0.0; LANES]; MAX_GROUPED]);
         groups.visit(
             |a| self.cell_len[a] as usize,
             first,
@@ -163,7 +198,10 @@ impl VertexMesh {
             #[inline(always)]
             |visit| match visit {
                 Visit::Four(n, locals) if n >= 4 => {
-                    let convex = self.four_strictly_convex(lanes, first, locals, n);
+                    let rel = &mut buffers.rel;
+                    let (edge_y, turn) = (&mut edge_y, &mut turn);
+                    let convex =
+                        self.four_strictly_convex(lanes, first, locals, n, rel, edge_y, turn);
                     for l in 0..LANES {
                         out[locals[l]] = !convex[l];
                     }
@@ -187,7 +225,9 @@ impl VertexMesh {
     /// [`strictly_convex`] of the polygons ([`VertexMesh::cell_polygon`])
     /// of the four cells `first + locals[l]` of `n` corners each: the edge
     /// vectors and their cross products in lanes, the tests on them as in
-    /// the scalar function.
+    /// the scalar function. `rel`, `edge_y` and `turn` are scratch (their
+    /// first `n + 2`, `n` and `n` entries written here).
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn four_strictly_convex<L: Lanes>(
         &self,
@@ -195,11 +235,12 @@ impl VertexMesh {
         first: usize,
         locals: [usize; LANES],
         n: usize,
+        rel: &mut [V4<L>; MAX_GROUPED + 2],
+        edge_y: &mut [[f64; LANES]; MAX_GROUPED],
+        turn: &mut [[f64; LANES]; MAX_GROUPED],
     ) -> [bool; LANES] {
-        let rel = self.four_corners(lanes, first, locals, n);
+        self.four_corners(lanes, first, locals, n, rel);
         // edge[k] = poly[k + 1] - poly[k] (cyclic), corner k at rel[k + 1].
-        let mut edge_y = [[0.0; LANES]; MAX_GROUPED];
-        let mut turn = [[0.0; LANES]; MAX_GROUPED];
         let edge = |k: usize| V4 {
             x: rel[k + 2].x - rel[k + 1].x,
             y: rel[k + 2].y - rel[k + 1].y,
@@ -225,8 +266,9 @@ impl VertexMesh {
 
     /// The corners of the four cells `first + locals[l]` (`n` each)
     /// relative to their first corner by minimum image, as
-    /// [`VertexMesh::cell_polygon`] computes them: corner `k` at `k + 1`;
-    /// entry 0 is corner `n - 1` and entry `n + 1` corner 0 again.
+    /// [`VertexMesh::cell_polygon`] computes them, into `rel[0..n + 2]`:
+    /// corner `k` at `k + 1`; entry 0 is corner `n - 1` and entry `n + 1`
+    /// corner 0 again.
     #[inline(always)]
     fn four_corners<L: Lanes>(
         &self,
@@ -234,22 +276,24 @@ impl VertexMesh {
         first: usize,
         locals: [usize; LANES],
         n: usize,
-    ) -> [V4<L>; MAX_GROUPED + 2] {
+        rel: &mut [V4<L>; MAX_GROUPED + 2],
+    ) {
         let corners: [&[u32]; LANES] = each(|l| self.cell(first + locals[l]));
         let pos = &self.positions;
         let origin = V4::from_fn(lanes, |l| pos[corners[l][0] as usize]);
-        let mut rel = [V4::zero(lanes); MAX_GROUPED + 2];
+        rel[1] = V4::zero(lanes);
+        rel[n + 1] = rel[1];
         for k in 1..n {
             rel[k + 1] = V4::from_fn(lanes, |l| pos[corners[l][k] as usize])
                 .minus(origin)
                 .min_image(self.periodic_box);
         }
         rel[0] = rel[n];
-        rel
     }
 
     /// [`VertexMesh::cell_forces`] of the four cells `first + locals[l]`,
-    /// each of `n` corners, in lanes; returns their (area, perimeter).
+    /// each of `n` corners, in lanes, with `buffers` as scratch; returns
+    /// their (area, perimeter).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn four_cell_forces<L: Lanes>(
@@ -261,6 +305,7 @@ impl VertexMesh {
         shape: ShapeParams,
         targets: &Targets,
         propulsion: Option<(&[Vec2], Motility)>,
+        buffers: &mut GroupLanes<L>,
         slots: &mut [Vec2],
     ) -> [(f64, f64); LANES] {
         let stride = self.stride;
@@ -268,10 +313,10 @@ impl VertexMesh {
         // rel[k + 1] = corner k relative to corner 0 (minimum image);
         // rel[0] = corner n - 1, rel[n + 1] = corner 0: windows of three
         // are (prev, cur, next), as in the scalar pass.
-        let rel = self.four_corners(lanes, first, locals, n);
+        let GroupLanes { rel, unit } = buffers;
+        self.four_corners(lanes, first, locals, n, rel);
 
         // unit[k + 1]: edge from corner k to k + 1; unit[0] = unit[n].
-        let mut unit = [V4::zero(lanes); MAX_GROUPED + 1];
         let centroid_rule = matches!(propulsion, Some((_, Motility::Centroid)));
         let zero = F4::splat(lanes, 0.0);
         let (mut twice_area, mut perimeter) = (zero, zero);

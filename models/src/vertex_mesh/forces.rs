@@ -36,6 +36,12 @@ const VERTEX_CHUNK: usize = 1024;
 /// faster above (`benchmarks/results/speed.md`). The forces are the same
 /// bit for bit either way.
 const SCATTER_ABOVE_BYTES: usize = 4 << 20;
+/// [`SCATTER_ABOVE_BYTES`] on several threads, where the gather's reads
+/// are shared between the cores and the parallel scatter pays an owner
+/// test per corner: on two threads the gather was 10-20% faster at
+/// N = 30000 (7 MB of slots), the two even at 50000, the scatter faster at
+/// 70000 and 100000 (`benchmarks/results/speed.md`).
+const SCATTER_ABOVE_BYTES_PARALLEL: usize = 8 << 20;
 
 /// What the per-cell pass needs besides the mesh: the moduli, the targets
 /// and the propulsion with its rule (the arguments of
@@ -145,13 +151,13 @@ impl VertexMesh {
         ws.scratch
             .resize_with(self.n_cells().div_ceil(CELL_CHUNK), CellScratch::default);
         let slot_bytes = self.n_cells() * stride * std::mem::size_of::<Vec2>();
-        if slot_bytes > SCATTER_ABOVE_BYTES {
-            let forces = (shape, targets, propulsion);
-            return if rayon::current_num_threads() == 1 {
-                self.velocities_scatter(forces, ws, out)
-            } else {
-                self.velocities_scatter_parallel(forces, ws, out)
-            };
+        let forces = (shape, targets, propulsion);
+        if rayon::current_num_threads() == 1 {
+            if slot_bytes > SCATTER_ABOVE_BYTES {
+                return self.velocities_scatter(forces, ws, out);
+            }
+        } else if slot_bytes > SCATTER_ABOVE_BYTES_PARALLEL {
+            return self.velocities_scatter_parallel(forces, ws, out);
         }
         ws.slot_force.resize(self.n_cells() * stride, Vec2::zeros());
         ws.slot_force

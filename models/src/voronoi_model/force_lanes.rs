@@ -31,6 +31,10 @@ impl Kernel for CellGradients<'_> {
         // One polygon buffer per chunk of cells (the scalar pass's).
         let mut stack = [Vec2::zeros(); 32];
         let mut heap = Vec::new();
+        // The groups' polygon lanes, made once per chunk (zeroed for every
+        // group they cost a `memset` per four cells); each group writes
+        // the `n` entries it reads.
+        let mut poly = [V4::zero(lanes); MAX_GROUPED];
         self.groups.visit(
             |a| model.rings[a].len(),
             self.first,
@@ -38,7 +42,8 @@ impl Kernel for CellGradients<'_> {
             #[inline(always)]
             |visit| match visit {
                 Visit::Four(n, locals) if n >= 3 => {
-                    model.four_cell_gradients(lanes, each(|l| self.first + locals[l]), n)
+                    let cells = each(|l| self.first + locals[l]);
+                    model.four_cell_gradients(lanes, cells, n, &mut poly)
                 }
                 Visit::Four(_, locals) => {
                     for l in locals {
@@ -55,13 +60,19 @@ impl Kernel for CellGradients<'_> {
 
 impl VoronoiModel {
     /// `write_corner_gradients` of the four cells `cells`, each of `n`
-    /// sides, in lanes.
+    /// sides, in lanes; `poly` is scratch (its first `n` entries written
+    /// here).
     #[inline(always)]
-    fn four_cell_gradients<L: Lanes>(&self, lanes: L, cells: [usize; LANES], n: usize) {
+    fn four_cell_gradients<L: Lanes>(
+        &self,
+        lanes: L,
+        cells: [usize; LANES],
+        n: usize,
+        poly: &mut [V4<L>; MAX_GROUPED],
+    ) {
         let rings: [&[(u32, u8)]; LANES] = each(|l| &self.rings[cells[l]][..]);
         let triangles = &self.delaunay.triangles;
         let centre = V4::from_fn(lanes, |l| self.points[cells[l]]);
-        let mut poly = [V4::zero(lanes); MAX_GROUPED];
         for (m, v) in poly[..n].iter_mut().enumerate() {
             *v = V4::from_fn(lanes, |l| triangles[rings[l][m].0 as usize].circumcentre)
                 .minus(centre)
