@@ -24,19 +24,20 @@ use std::time::Instant;
 /// Single-threaded cost of one cell-step (microseconds) of the bare model
 /// `scene` runs, from `cargo bench --bench model_step` at N = 3000: the
 /// figures of `benchmarks/results/speed.md` before the vector passes of
-/// 2026-12-22 times the new / old ratios measured there (old and new run
-/// alternately, medians of rounds; the ratios are what a shared machine
-/// measures reliably); the SPV with cycling by its ratio to the bare SPV,
+/// 2026-12-22 times the new / old ratios measured there for the current
+/// code (two runs of three rounds, old and new alternately, the mean of
+/// the two runs' medians; the ratios are what a shared machine measures
+/// reliably); the SPV with cycling by its ratio to the bare SPV,
 /// 1.4 at N = 30000 and tau_delta = 3000 since divisions and removals are
 /// local edits (median of ten rounds, `benchmarks/results/speed.md`).
 /// No observers, no cycling elsewhere: a lower bound.
 pub fn benchmark_cost(scene: &Scene) -> f64 {
     match (scene.model.kind, scene.model.motility) {
-        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.49,
+        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.51,
         (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.54,
-        (ModelKind::Tvm, _) => 0.105 * 0.65,
-        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * 0.55 * 1.4,
-        (ModelKind::Spv, _) => 0.29 * 0.55,
+        (ModelKind::Tvm, _) => 0.105 * 0.63,
+        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * 0.50 * 1.4,
+        (ModelKind::Spv, _) => 0.29 * 0.50,
     }
 }
 
