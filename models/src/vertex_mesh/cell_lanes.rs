@@ -278,7 +278,8 @@ impl VertexMesh {
         n: usize,
         rel: &mut [V4<L>; MAX_GROUPED + 2],
     ) {
-        let corners: [&[u32]; LANES] = each(|l| self.cell(first + locals[l]));
+        // Cut to `n` so that the loop's reads need no bounds checks.
+        let corners: [&[u32]; LANES] = each(|l| &self.cell(first + locals[l])[..n]);
         let pos = &self.positions;
         let origin = V4::from_fn(lanes, |l| pos[corners[l][0] as usize]);
         rel[1] = V4::zero(lanes);
@@ -359,6 +360,10 @@ impl VertexMesh {
             x: s.x / (3.0 * twice_area),
             y: s.y / (3.0 * twice_area),
         };
+        // The four cells' rows of slots (distinct cells: disjoint), cut to
+        // `n` so that the loop's writes need no bounds checks.
+        let rows = slots.get_disjoint_mut(each(|l| locals[l] * stride..locals[l] * stride + n));
+        let mut rows = rows.expect("the slots of four distinct cells of the chunk");
         for k in 0..n {
             let (prev, cur, next) = (rel[k], rel[k + 1], rel[k + 2]);
             let (u0, u1) = (unit[k], unit[k + 1]);
@@ -398,8 +403,8 @@ impl VertexMesh {
                 }
                 _ => {}
             }
-            for (l, f) in f.to_array().into_iter().enumerate() {
-                slots[locals[l] * stride + k] = f;
+            for (row, f) in rows.iter_mut().zip(f.to_array()) {
+                row[k] = f;
             }
         }
         let (area, perimeter) = (area.to_array(), perimeter.to_array());
