@@ -34,18 +34,22 @@ pub(crate) struct ChunkForces<'a> {
 /// Cells per parallel task of [`VertexMesh::fold_candidates`].
 const FOLD_CHUNK: usize = 512;
 
-/// The corner and edge lanes of one group of four cells, made once per
-/// chunk and reused by its groups: zeroing them for every group cost a
-/// `memset` of 1.5 KB per four cells, 3% of a step's instructions. Each
-/// group writes the entries it reads (`rel[0..n + 2]`, `unit[0..n + 1]`);
-/// the rest hold an earlier group's values and are not read.
+/// The scratch lanes of one group of four cells, made once per chunk and
+/// reused by its groups: zeroing them for every group cost a `memset` of
+/// 1.5 KB per four cells, 3% of a step's instructions. Each group writes
+/// the entries it reads (`rel[0..n + 2]`, `unit[0..n + 1]`, `edge_y[0..n]`,
+/// `turn[0..n]`); the rest hold an earlier group's values and are not read.
 struct GroupLanes<L: Lanes> {
     /// `rel[k + 1]`: corner `k` relative to corner 0 (see
     /// [`VertexMesh::four_corners`]).
     rel: [V4<L>; MAX_GROUPED + 2],
-    /// `unit[k + 1]`: the unit vector of the edge from corner `k` to
-    /// `k + 1`; `unit[0] = unit[n]`.
+    /// Force pass: `unit[k + 1]`, the unit vector of the edge from corner
+    /// `k` to `k + 1`; `unit[0] = unit[n]`.
     unit: [V4<L>; MAX_GROUPED + 1],
+    /// Convexity test: the y component of edge `k` per lane.
+    edge_y: [[f64; LANES]; MAX_GROUPED],
+    /// Convexity test: the cross product of edges `k` and `k + 1` per lane.
+    turn: [[f64; LANES]; MAX_GROUPED],
 }
 
 impl<L: Lanes> GroupLanes<L> {
@@ -54,6 +58,8 @@ impl<L: Lanes> GroupLanes<L> {
         GroupLanes {
             rel: [V4::zero(lanes); MAX_GROUPED + 2],
             unit: [V4::zero(lanes); MAX_GROUPED + 1],
+            edge_y: [[0.0; LANES]; MAX_GROUPED],
+            turn: [[0.0; LANES]; MAX_GROUPED],
         }
     }
 }
@@ -190,7 +196,6 @@ impl VertexMesh {
         out: &mut [bool],
     ) {
         let mut buffers = GroupLanes::new(lanes);
-        let (mut edge_y, mut turn) = ([[0.0; LANES]; MAX_GROUPED], [[0.0; LANES]; MAX_GROUPED]);
         groups.visit(
             |a| self.cell_len[a] as usize,
             first,
@@ -198,10 +203,7 @@ impl VertexMesh {
             #[inline(always)]
             |visit| match visit {
                 Visit::Four(n, locals) if n >= 4 => {
-                    let rel = &mut buffers.rel;
-                    let (edge_y, turn) = (&mut edge_y, &mut turn);
-                    let convex =
-                        self.four_strictly_convex(lanes, first, locals, n, rel, edge_y, turn);
+                    let convex = self.four_strictly_convex(lanes, first, locals, n, &mut buffers);
                     for l in 0..LANES {
                         out[locals[l]] = !convex[l];
                     }
@@ -225,9 +227,7 @@ impl VertexMesh {
     /// [`strictly_convex`] of the polygons ([`VertexMesh::cell_polygon`])
     /// of the four cells `first + locals[l]` of `n` corners each: the edge
     /// vectors and their cross products in lanes, the tests on them as in
-    /// the scalar function. `rel`, `edge_y` and `turn` are scratch (their
-    /// first `n + 2`, `n` and `n` entries written here).
-    #[allow(clippy::too_many_arguments)]
+    /// the scalar function, with `buffers` as scratch.
     #[inline(always)]
     fn four_strictly_convex<L: Lanes>(
         &self,
@@ -235,10 +235,11 @@ impl VertexMesh {
         first: usize,
         locals: [usize; LANES],
         n: usize,
-        rel: &mut [V4<L>; MAX_GROUPED + 2],
-        edge_y: &mut [[f64; LANES]; MAX_GROUPED],
-        turn: &mut [[f64; LANES]; MAX_GROUPED],
+        buffers: &mut GroupLanes<L>,
     ) -> [bool; LANES] {
+        let GroupLanes {
+            rel, edge_y, turn, ..
+        } = buffers;
         self.four_corners(lanes, first, locals, n, rel);
         // edge[k] = poly[k + 1] - poly[k] (cyclic), corner k at rel[k + 1].
         let edge = |k: usize| V4 {
@@ -314,7 +315,7 @@ impl VertexMesh {
         // rel[k + 1] = corner k relative to corner 0 (minimum image);
         // rel[0] = corner n - 1, rel[n + 1] = corner 0: windows of three
         // are (prev, cur, next), as in the scalar pass.
-        let GroupLanes { rel, unit } = buffers;
+        let GroupLanes { rel, unit, .. } = buffers;
         self.four_corners(lanes, first, locals, n, rel);
 
         // unit[k + 1]: edge from corner k to k + 1; unit[0] = unit[n].

@@ -32,12 +32,13 @@ use std::time::Instant;
 /// local edits (median of ten rounds, `benchmarks/results/speed.md`).
 /// No observers, no cycling elsewhere: a lower bound.
 pub fn benchmark_cost(scene: &Scene) -> f64 {
+    let spv = 0.29 * 0.50;
     match (scene.model.kind, scene.model.motility) {
         (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.51,
         (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.54,
         (ModelKind::Tvm, _) => 0.105 * 0.63,
-        (ModelKind::Spv, _) if scene.cycling.is_some() => 0.29 * 0.50 * 1.4,
-        (ModelKind::Spv, _) => 0.29 * 0.50,
+        (ModelKind::Spv, _) if scene.cycling.is_some() => spv * 1.4,
+        (ModelKind::Spv, _) => spv,
     }
 }
 
