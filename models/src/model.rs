@@ -114,6 +114,10 @@ impl Tissue for Model {
         each!(self, m => m.sanity_check())
     }
 
+    fn structure_check(&self) -> Result<(), ModelError> {
+        each!(self, m => m.structure_check())
+    }
+
     fn unresolved_folds(&self) -> u64 {
         each!(self, m => m.unresolved_folds())
     }

@@ -80,6 +80,14 @@ pub trait Tissue: Send {
     fn stress(&self) -> Option<[f64; 3]>;
     /// Validates every invariant of the state.
     fn sanity_check(&self) -> Result<(), ModelError>;
+    /// Validates the invariants that hold after every step, settled or not
+    /// (see [`Tissue::after_step`]): what a state read back from between
+    /// two topology passes, or with a fold open, is checked against. The
+    /// vertex models check their topology and that every vertex lies in
+    /// the box; a model that is always settled runs its full check.
+    fn structure_check(&self) -> Result<(), ModelError> {
+        self.sanity_check()
+    }
     /// Cells left self-intersecting by the last topology maintenance (the
     /// vertex models' fold repair could not undo them yet; most are undone
     /// by the motion within a few passes). 0 for models without folds.

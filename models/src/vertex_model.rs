@@ -238,6 +238,11 @@ impl Tissue for VertexModel {
         Ok(self.mesh.sanity_check()?)
     }
 
+    fn structure_check(&self) -> Result<(), ModelError> {
+        self.mesh.check_topology()?;
+        Ok(self.mesh.check_in_box()?)
+    }
+
     fn snapshot(&self) -> Snapshot {
         let (cell_offsets, cell_vertices) = self.mesh.compressed_cells();
         let mut centres = Vec::new();

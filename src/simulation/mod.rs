@@ -177,8 +177,10 @@ impl State {
     /// Whether this state (read back from a checkpoint) can be a state of a
     /// run of `scene`: the model's geometry, box and drive, the protocol,
     /// observers and trajectory the scene asks for, a step within the run,
-    /// and, where no fold is open (a check would wait for it), the model's
-    /// full sanity check. The message says what does not fit.
+    /// and the model's full sanity check where the topology is settled and
+    /// no fold is open (a run's check would wait for both), else the checks
+    /// that hold after every step ([`Tissue::structure_check`]). The
+    /// message says what does not fit.
     pub fn check_against(&self, scene: &Scene) -> Result<(), String> {
         let m = &scene.model;
         let vertex = matches!(self.model, Model::Vertex(_));
@@ -234,12 +236,16 @@ impl State {
                 scene.steps()
             ));
         }
-        if self.model.unresolved_folds() == 0 {
-            self.model
-                .sanity_check()
-                .map_err(|e| format!("its tissue is invalid: {e}"))?;
-        }
-        Ok(())
+        // The full check holds only on a settled topology with no fold
+        // open (where a run's own checks fall); between two topology
+        // passes a cell may be folded or an edge have passed through zero,
+        // so such a state gets the checks that hold after every step.
+        let checked = if self.settled && self.model.unresolved_folds() == 0 {
+            self.model.sanity_check()
+        } else {
+            self.model.structure_check()
+        };
+        checked.map_err(|e| format!("its tissue is invalid: {e}"))
     }
 
     /// Lists the cells along a Hilbert curve of their centres (the model's
@@ -853,6 +859,39 @@ mod tests {
             assert_eq!(folds.longest_steps, step - 5, "grace {grace}");
             assert!(folds.since.is_none(), "grace {grace}");
         }
+    }
+
+    /// A state stopped between two topology passes, a cell folded (as a
+    /// run may leave one until its next pass), fits its scene: the full
+    /// check is for settled states only. The same state marked settled does
+    /// not, and neither does an unsettled one with a vertex outside the box.
+    #[test]
+    fn a_state_between_topology_passes_gets_the_checks_of_every_step() {
+        let scene = frozen(1.0, false);
+        let mut sim = with_lasting_fold(&scene);
+        let one_step = |sim: &Simulation| match sim.steps_done() {
+            0 => Control::Continue,
+            _ => Control::Stop,
+        };
+        assert_eq!(sim.run(&mut { one_step }).unwrap(), Outcome::Stopped);
+        assert_eq!(sim.steps_done(), 1);
+        assert!(!sim.state.settled, "no pass at step 1");
+        assert!(sim.model().sanity_check().is_err(), "the fold is there");
+        sim.state.check_against(&scene).unwrap();
+
+        let mut settled = sim.state.clone();
+        settled.settled = true;
+        let why = settled.check_against(&scene).unwrap_err();
+        assert!(why.contains("not simple"), "{why}");
+
+        let mut outside = serde_json::to_value(&sim.state).unwrap();
+        let position = outside
+            .pointer_mut("/model/Vertex/mesh/positions/0/0")
+            .expect("the first vertex's x in the saved state");
+        *position = serde_json::json!(-1.0);
+        let outside: State = serde_json::from_value(outside).unwrap();
+        let why = outside.check_against(&scene).unwrap_err();
+        assert!(why.contains("not a finite position in the box"), "{why}");
     }
 
     /// `run.untangle = false`: the same fold fails the run, naming the

@@ -128,18 +128,27 @@ impl VertexMesh {
         Ok(())
     }
 
-    /// The geometric invariants (assumes [`VertexMesh::check_topology`] holds).
-    pub fn check_geometry(&self) -> Result<(), MeshError> {
+    /// Every vertex inside the box `[0, lx) x [0, ly)` (as every move leaves
+    /// it: the part of the geometry that holds between topology passes too).
+    pub fn check_in_box(&self) -> Result<(), MeshError> {
         let bx = self.periodic_box;
-        for (v, r) in self.positions.iter().enumerate() {
-            if !bx.contains(*r) {
-                return Err(MeshError::OutsideBox {
-                    vertex: v,
+        match self.positions.iter().position(|r| !bx.contains(*r)) {
+            Some(vertex) => {
+                let r = self.positions[vertex];
+                Err(MeshError::OutsideBox {
+                    vertex,
                     x: r.x,
                     y: r.y,
-                });
+                })
             }
+            None => Ok(()),
         }
+    }
+
+    /// The geometric invariants (assumes [`VertexMesh::check_topology`] holds).
+    pub fn check_geometry(&self) -> Result<(), MeshError> {
+        self.check_in_box()?;
+        let bx = self.periodic_box;
         let mut poly = Vec::new();
         let mut total = 0.0;
         for a in 0..self.n_cells() {
