@@ -117,8 +117,7 @@ pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<
     let first_bad = |chunk: usize| {
         let lo = chunk * FINITE_CHUNK;
         let part = &displacement[lo..(lo + FINITE_CHUNK).min(displacement.len())];
-        let bad: u32 = part.iter().map(|d| u32::from(!finite(d))).sum();
-        (bad > 0).then(|| lo + part.iter().position(|d| !finite(d)).unwrap_or(0))
+        (!all_finite(part)).then(|| lo + part.iter().position(|d| !finite(d)).unwrap_or(0))
     };
     let chunks = displacement.len().div_ceil(FINITE_CHUNK);
     match crate::par::first_map(0, chunks, 1, || (), |_, c| first_bad(c)) {
@@ -132,6 +131,28 @@ pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<
         }
         None => Ok(()),
     }
+}
+
+/// Whether every coordinate in `part` is finite: `x - x` is 0 for a
+/// finite `x` and NaN for an infinite or NaN one, and a sum stays NaN once
+/// it is. Four independent sums (two 2-vectors a round), which the compiler
+/// keeps in vector registers: about a third of the instructions of a count
+/// of `is_finite` tests.
+#[allow(clippy::eq_op)] // `x - x` is the test itself
+fn all_finite(part: &[Vec2]) -> bool {
+    let mut sums = [0.0f64; 4];
+    let pairs = part.chunks_exact(2);
+    for d in pairs.remainder() {
+        sums[0] += d.x - d.x;
+        sums[1] += d.y - d.y;
+    }
+    for p in pairs {
+        let v = [p[0].x, p[0].y, p[1].x, p[1].y];
+        for (s, x) in sums.iter_mut().zip(v) {
+            *s += x - x;
+        }
+    }
+    sums.iter().all(|&s| s == 0.0)
 }
 
 /// Why a cell-cycling operation was not performed; the state is unchanged.
@@ -173,6 +194,26 @@ pub enum CyclingRefusal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `all_finite` sees one infinite or NaN coordinate in any place of
+    /// slices of odd and even lengths (the pairs and the one left over),
+    /// and passes finite ones, zeros and the largest values included.
+    #[test]
+    fn all_finite_sees_every_non_finite_coordinate() {
+        for len in 1..8 {
+            let good = vec![Vec2::new(-f64::MAX, 0.0); len];
+            assert!(all_finite(&good), "{len}");
+            for at in 0..len {
+                for axis in 0..2 {
+                    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                        let mut part = good.clone();
+                        part[at][axis] = bad;
+                        assert!(!all_finite(&part), "{len} {at} {axis} {bad}");
+                    }
+                }
+            }
+        }
+    }
 
     /// The first non-finite move is found wherever it is (both ends of a
     /// chunk, the last partial chunk), with one or two threads; finite

@@ -60,6 +60,9 @@ pub trait Lanes: Copy {
     /// `side`: `d - side` where `d > side / 2`, `d + side` where
     /// `d < -side / 2`, else `d`.
     fn fold(self, d: Self::V, side: f64) -> Self::V;
+    /// Whether some lane `l` of `a` fails `0 <= a[l] < hi[l]` (a NaN
+    /// fails it): the test of moved points against their box.
+    fn any_outside(self, a: Self::V, hi: Self::V) -> bool;
 }
 
 /// The target's baseline instructions: plain arrays, one lane after the
@@ -129,6 +132,10 @@ impl Lanes for Portable {
             }
         })
     }
+    #[inline(always)]
+    fn any_outside(self, a: Self::V, hi: Self::V) -> bool {
+        (0..LANES).any(|l| !((0.0..hi[l]).contains(&a[l])))
+    }
 }
 
 /// Four lanes of `f64` on the instruction set `L`, with the arithmetic
@@ -176,6 +183,12 @@ impl<L: Lanes> F4<L> {
     #[inline(always)]
     pub fn fold(self, side: f64) -> Self {
         self.with(self.lanes.fold(self.v, side))
+    }
+
+    /// Whether some lane fails `0 <= self < hi` (see [`Lanes::any_outside`]).
+    #[inline(always)]
+    pub fn any_outside(self, hi: Self) -> bool {
+        self.lanes.any_outside(self.v, hi.v)
     }
 
     #[inline(always)]
@@ -614,6 +627,15 @@ mod avx2 {
                 _mm256_blendv_pd(folded, _mm256_sub_pd(d, l), above)
             }
         }
+        #[inline(always)]
+        fn any_outside(self, a: __m256d, hi: __m256d) -> bool {
+            unsafe {
+                // Unordered negations: true for NaN, as `!(0 <= a < hi)` is.
+                let below = _mm256_cmp_pd::<_CMP_NGE_UQ>(a, _mm256_setzero_pd());
+                let above = _mm256_cmp_pd::<_CMP_NLT_UQ>(a, hi);
+                _mm256_movemask_pd(_mm256_or_pd(below, above)) != 0
+            }
+        }
     }
 }
 
@@ -692,6 +714,46 @@ mod tests {
             for p in Path::available() {
                 force(p).unwrap();
                 assert_eq!(bits(&dispatch(Ops(a, b))), bits(&scalar), "{p:?}");
+            }
+        }
+    }
+
+    /// `any_outside` on every path against the scalar test, lane by lane
+    /// (each value alone in lane `l`, the other lanes inside), at the
+    /// bounds, for signed zeros, NaN and infinities.
+    #[test]
+    fn every_path_tests_the_box_as_the_scalar_code() {
+        struct Outside([f64; LANES], [f64; LANES]);
+        impl Kernel for Outside {
+            type Output = bool;
+            fn run<L: Lanes>(self, l: L) -> bool {
+                F4::from_fn(l, |i| self.0[i]).any_outside(F4::from_fn(l, |i| self.1[i]))
+            }
+        }
+        let hi = [3.0, 2.0, 3.0, 2.0];
+        let values = [
+            0.0,
+            -0.0,
+            -1e-300,
+            1e-300,
+            1.0,
+            2.0,
+            1.9999999999999998,
+            3.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for p in Path::available() {
+            force(p).unwrap();
+            assert!(!dispatch(Outside([0.5; LANES], hi)), "{p:?}");
+            for l in 0..LANES {
+                for &x in &values {
+                    let mut a = [0.5; LANES];
+                    a[l] = x;
+                    let scalar = !(0.0..hi[l]).contains(&x);
+                    assert_eq!(dispatch(Outside(a, hi)), scalar, "{p:?} lane {l}: {x}");
+                }
             }
         }
     }

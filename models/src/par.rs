@@ -61,10 +61,24 @@ pub fn zip_apply<A: Send, B: Sync>(
     chunk: usize,
     f: impl Fn(&mut A, &B) + Sync,
 ) {
+    zip_chunks(out, input, chunk, |o, i| {
+        o.iter_mut().zip(i).for_each(|(a, b)| f(a, b))
+    });
+}
+
+/// `f(&mut out[k..k + chunk], &input[k..k + chunk])` for the chunks of
+/// `chunk` elements (the last one shorter), in parallel: for a pass that
+/// looks at a whole chunk before or after it writes it.
+pub fn zip_chunks<A: Send, B: Sync>(
+    out: &mut [A],
+    input: &[B],
+    chunk: usize,
+    f: impl Fn(&mut [A], &[B]) + Sync,
+) {
     let chunk = chunk.max(1);
     out.par_chunks_mut(chunk)
         .zip(input.par_chunks(chunk))
-        .for_each(|(o, i)| o.iter_mut().zip(i).for_each(|(a, b)| f(a, b)));
+        .for_each(|(o, i)| f(o, i));
 }
 
 /// A 2-vector that parallel tasks write by index, each index by one task

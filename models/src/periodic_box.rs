@@ -1,5 +1,6 @@
 //! The periodic rectangular box `[0, lx) x [0, ly)`.
 
+use crate::lanes::{Kernel, Lanes, F4};
 use crate::Vec2;
 
 /// A periodic rectangular box with sides `lx` and `ly` (lengths in units of
@@ -87,14 +88,62 @@ impl PeriodicBox {
 
     /// Moves every point by its displacement and wraps it into the box (in
     /// parallel: each point alone, so the result is the serial one).
+    ///
+    /// Each chunk is moved in one sweep that also notes whether every moved
+    /// point is still in the box ([`MoveChunk`], two points per four
+    /// lanes); only a chunk where one left it is swept again to wrap
+    /// (`wrap` keeps a point in the box as it is), so every point ends as
+    /// `wrap(r + d)`.
     pub fn displace_wrapped(&self, points: &mut [Vec2], displacement: &[Vec2]) {
         let bx = *self;
-        crate::par::zip_apply(points, displacement, 2048, |r, d| *r = bx.wrap(*r + d));
+        crate::par::zip_chunks(points, displacement, 2048, |points, moves| {
+            let left = crate::lanes::dispatch(MoveChunk { points, moves, bx });
+            if left {
+                for r in points {
+                    *r = bx.wrap(*r);
+                }
+            }
+        });
     }
 
     /// True when `r` lies in `[0, lx) x [0, ly)`.
     pub fn contains(&self, r: Vec2) -> bool {
         (0.0..self.lx).contains(&r.x) && (0.0..self.ly).contains(&r.y)
+    }
+}
+
+/// `points[i] += moves[i]` for every point, as a [`Kernel`]: the x and y
+/// of two points in four lanes; returns whether some moved point is not in
+/// the box `[0, lx) x [0, ly)`.
+struct MoveChunk<'a> {
+    points: &'a mut [Vec2],
+    moves: &'a [Vec2],
+    bx: PeriodicBox,
+}
+
+impl Kernel for MoveChunk<'_> {
+    type Output = bool;
+    #[inline(always)]
+    fn run<L: Lanes>(self, lanes: L) -> bool {
+        let (lx, ly) = (self.bx.lx, self.bx.ly);
+        let sides = F4::from_fn(lanes, |l| if l % 2 == 0 { lx } else { ly });
+        let mut left = false;
+        let mut points = self.points.chunks_exact_mut(2);
+        let mut moves = self.moves.chunks_exact(2);
+        for (r, d) in (&mut points).zip(&mut moves) {
+            let flat = |p: &[Vec2]| [p[0].x, p[0].y, p[1].x, p[1].y];
+            let (rs, ds) = (flat(r), flat(d));
+            let moved = F4::from_fn(lanes, |l| rs[l]) + F4::from_fn(lanes, |l| ds[l]);
+            left |= moved.any_outside(sides);
+            let m = moved.to_array();
+            r[0] = Vec2::new(m[0], m[1]);
+            r[1] = Vec2::new(m[2], m[3]);
+        }
+        for (r, d) in points.into_remainder().iter_mut().zip(moves.remainder()) {
+            *r += d;
+            left |= !self.bx.contains(*r);
+        }
+        left
     }
 }
 
@@ -165,6 +214,46 @@ mod tests {
             Vec2::new(-7.25, 9.5),
         ] {
             assert!(b.contains(b.wrap(r)), "{r:?} -> {:?}", b.wrap(r));
+        }
+    }
+
+    /// The chunked move ends every point at `wrap(r + d)`, bit for bit, in
+    /// chunks where every point stays in the box, where one or several
+    /// leave it (across either side, by more than a box, by a tiny step
+    /// below zero), and where a move is not finite; one or two threads.
+    #[test]
+    fn displace_wrapped_is_the_wrap_of_every_move() {
+        let b = PeriodicBox::new(3.0, 2.0);
+        let n = 5000;
+        let points: Vec<Vec2> = (0..n)
+            .map(|i| Vec2::new((i as f64 * 0.618) % 3.0, (i as f64 * 0.377) % 2.0))
+            .collect();
+        let small: Vec<Vec2> = (0..n)
+            .map(|i| Vec2::new(1e-9 * (i % 7) as f64, -1e-9 * (i % 5) as f64))
+            .collect();
+        let mut leaving = small.clone();
+        for (i, d) in [
+            (3, Vec2::new(2.9, 0.0)),
+            (2050, Vec2::new(-7.5, 5.25)),
+            (4999, Vec2::new(0.0, f64::NAN)),
+        ] {
+            leaving[i] = d;
+        }
+        let mut at_zero = points.clone();
+        at_zero[10] = Vec2::new(0.0, 0.0);
+        let mut tiny = small.clone();
+        tiny[10] = Vec2::new(-1e-17, -1e-300);
+        for pool in [1, 2].map(|t| rayon::ThreadPoolBuilder::new().num_threads(t).build()) {
+            let pool = pool.unwrap();
+            for (start, moves) in [(&points, &small), (&points, &leaving), (&at_zero, &tiny)] {
+                let mut moved = start.clone();
+                pool.install(|| b.displace_wrapped(&mut moved, moves));
+                for ((m, r), d) in moved.iter().zip(start).zip(moves) {
+                    let want = b.wrap(r + d);
+                    assert_eq!(m.x.to_bits(), want.x.to_bits(), "{r:?} + {d:?}");
+                    assert_eq!(m.y.to_bits(), want.y.to_bits(), "{r:?} + {d:?}");
+                }
+            }
         }
     }
 }

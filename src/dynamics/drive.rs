@@ -13,7 +13,7 @@
 //! this is cheaper than evaluating `sin_cos(theta)` each step (the profile
 //! is in `benchmarks/results/speed.md`).
 
-use crate::noise::{common_normal, first_blocks, standard_normal, Purpose, Stream, LANES};
+use crate::noise::{first_normals, standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
 use tissue_models::lanes::{each, Kernel, Lanes, F4, V4};
@@ -286,16 +286,24 @@ fn unit_angle_sums(seed: u64, step: u64, k: u64, tags: &[u64]) -> [f64; LANES] {
     for j in 1..=k {
         let fine = (step - 1) * k + j;
         let purpose = Purpose::PolarityNoise;
-        let blocks = first_blocks(seed, fine, ids, purpose);
-        for ((sum, b), &id) in sums.iter_mut().zip(blocks).zip(&ids).take(tags.len()) {
-            // From the first block when the ziggurat's common case takes
-            // it, else from the stream itself (the same deviate).
-            let xi = common_normal(b[0], b[1]).unwrap_or_else(|| {
-                standard_normal(&mut Stream::after_first_block(seed, fine, id, purpose, b))
-            });
-            // Summed from the first normal on, as `Iterator::sum` (from
-            // -0.0) did: bit for bit the same angles.
-            *sum = if j == 1 { xi } else { *sum + xi };
+        let first = first_normals::<1>(seed, fine, ids, purpose);
+        // From the first block where the ziggurat's common case takes it,
+        // else from the stream itself (the same deviate).
+        let mut xi = first.normal[0];
+        for l in first.uncommon(tags.len()) {
+            let b = first.block(l);
+            xi[l] = standard_normal(&mut Stream::after_first_block(
+                seed, fine, ids[l], purpose, b,
+            ));
+        }
+        // Summed from the first normal on, as `Iterator::sum` (from -0.0)
+        // did: bit for bit the same angles.
+        if j == 1 {
+            sums = xi;
+        } else {
+            for (sum, xi) in sums.iter_mut().zip(xi) {
+                *sum += xi;
+            }
         }
     }
     sums
@@ -345,20 +353,18 @@ impl ThermalDrive {
                     for j in 1..=k {
                         let fine = (step - 1) * k + j;
                         let purpose = Purpose::ThermalNoise;
-                        let blocks = first_blocks(seed, fine, ids, purpose);
-                        for ((d, b), &id) in ds.iter_mut().zip(blocks).zip(&ids) {
-                            // Both normals from the first block when the
-                            // ziggurat's common case takes them, else the
-                            // stream itself (the same deviates).
-                            let (x, y) =
-                                match (common_normal(b[0], b[1]), common_normal(b[2], b[3])) {
-                                    (Some(x), Some(y)) => (x, y),
-                                    _ => {
-                                        let mut s =
-                                            Stream::after_first_block(seed, fine, id, purpose, b);
-                                        (standard_normal(&mut s), standard_normal(&mut s))
-                                    }
-                                };
+                        let normals = first_normals::<2>(seed, fine, ids, purpose);
+                        // Both normals from the first block where the
+                        // ziggurat's common case takes them, else from the
+                        // stream itself (the same deviates).
+                        let [mut x, mut y] = normals.normal;
+                        for l in normals.uncommon(ds.len()) {
+                            let b = normals.block(l);
+                            let mut s = Stream::after_first_block(seed, fine, ids[l], purpose, b);
+                            x[l] = standard_normal(&mut s);
+                            y[l] = standard_normal(&mut s);
+                        }
+                        for ((d, x), y) in ds.iter_mut().zip(x).zip(y) {
                             *d += amplitude * Vec2::new(x, y);
                         }
                     }

@@ -92,7 +92,7 @@ fn philox_rounds<V: Copy>(
     c
 }
 
-/// Streams whose first blocks [`first_blocks`] computes together.
+/// Streams whose first blocks [`first_normals`] computes together.
 pub const LANES: usize = 16;
 
 /// [`philox4x32_10`] of `LANES` counters under one key, stored word-major
@@ -141,39 +141,108 @@ fn philox4x32_10_lanes(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 
     }
 }
 
+/// The first blocks of `LANES` streams and the standard normals the
+/// ziggurat's common case reads from their first `P` word pairs
+/// ([`first_normals`]).
+pub struct FirstNormals<const P: usize> {
+    /// `normal[p][l]`: the deviate of words `2p` and `2p + 1` of lane `l`'s
+    /// first block, where bit `l` of `common[p]` is set (else not a
+    /// deviate: that lane's come from its stream, [`FirstNormals::block`]).
+    pub normal: [[f64; LANES]; P],
+    /// Bit `l` of `common[p]`: the common case takes deviate `p` of lane `l`.
+    pub common: [u32; P],
+    /// The blocks, word-major (`blocks[w][l]`).
+    blocks: [[u32; LANES]; 4],
+}
+
+impl<const P: usize> FirstNormals<P> {
+    /// The lanes below `n`, in order, where some of the `P` deviates is
+    /// not in `normal` (about one in 40 for `P = 2`): all of theirs are to
+    /// be drawn from their streams, which give the ones taken here again,
+    /// bit for bit.
+    #[inline(always)]
+    pub fn uncommon(&self, n: usize) -> impl Iterator<Item = usize> {
+        let all = self.common.iter().fold(u32::MAX, |m, c| m & c);
+        let below = if n >= 32 { u32::MAX } else { (1 << n) - 1 };
+        let mut left = !all & below;
+        std::iter::from_fn(move || {
+            (left != 0).then(|| {
+                let l = left.trailing_zeros() as usize;
+                left &= left - 1;
+                l
+            })
+        })
+    }
+
+    /// Lane `l`'s first block, for [`Stream::after_first_block`].
+    #[inline(always)]
+    pub fn block(&self, l: usize) -> [u32; 4] {
+        std::array::from_fn(|w| self.blocks[w][l])
+    }
+}
+
 /// The first blocks of the streams `(seed, step, ids[l], purpose)`,
-/// computed together: `blocks[l]` is the first block of [`Stream::new`]'s
-/// stream for `ids[l]`.
+/// computed together (lane `l` is the first block of [`Stream::new`]'s
+/// stream for `ids[l]`), and the common-case deviates of their first `P`
+/// word pairs (at most 2: a block has four words), four lanes at a time in
+/// AVX2 registers on that kernel path: bit for bit what
+/// [`standard_normal`] draws first from each stream where it takes the
+/// common case (`first_normals_are_the_streams`).
 #[inline(always)]
-pub fn first_blocks(
+pub fn first_normals<const P: usize>(
     seed: u64,
     step: u64,
     ids: [u64; LANES],
     purpose: Purpose,
-) -> [[u32; 4]; LANES] {
+) -> FirstNormals<P> {
+    const { assert!(P <= 2, "a block holds two word pairs") };
     let ctrs: [[u32; 4]; LANES] = std::array::from_fn(|l| Stream::counter(step, ids[l], purpose));
     let words = std::array::from_fn(|w| std::array::from_fn(|l| ctrs[l][w]));
     let blocks = philox4x32_10_lanes(words, Stream::key(seed));
-    std::array::from_fn(|l| std::array::from_fn(|w| blocks[w][l]))
+    let mut normal = [[0.0; LANES]; P];
+    let mut common = [0; P];
+    for p in 0..P {
+        (normal[p], common[p]) = common_normals(&blocks[2 * p], &blocks[2 * p + 1]);
+    }
+    FirstNormals {
+        normal,
+        common,
+        blocks,
+    }
 }
 
-/// The standard normal a stream whose next two words are `lo` and `hi`
-/// gives, when the ziggurat's common case takes it (98.8% of draws); see
-/// [`standard_normal`].
+/// [`ziggurat::fast_normal`] of the bits `lo[l] | hi[l] << 32` of every
+/// lane: the deviates and, in bit `l`, whether the fast test took lane
+/// `l`'s (entries it did not take are unspecified).
 #[inline(always)]
-pub fn common_normal(lo: u32, hi: u32) -> Option<f64> {
-    ziggurat::fast_normal(u64::from(lo) | (u64::from(hi) << 32))
+#[allow(unsafe_code)]
+fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
+    #[cfg(target_arch = "x86_64")]
+    if tissue_models::lanes::path() == tissue_models::lanes::Path::Avx2 {
+        // SAFETY: the one requirement of `avx2::common_normals` is a CPU
+        // with AVX2, which `path()` returns only where
+        // `is_x86_feature_detected!("avx2")` said so. The reason for it:
+        // the scalar test cost about 10 instructions per deviate, a tenth
+        // of a thermal vertex's step (`benchmarks/results/speed.md`).
+        return unsafe { avx2::common_normals(lo, hi) };
+    }
+    let mut x = [0.0; LANES];
+    let mut taken = 0;
+    for (l, x) in x.iter_mut().enumerate() {
+        if let Some(v) = ziggurat::fast_normal(u64::from(lo[l]) | (u64::from(hi[l]) << 32)) {
+            *x = v;
+            taken |= 1 << l;
+        }
+    }
+    (x, taken)
 }
 
 /// Philox4x32-10 on eight counters at once in AVX2 registers: one register
 /// per counter word, lane `l` = counter `l`.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{philox_rounds, LANES, M0, M1};
-    use std::arch::x86_64::{
-        __m256i, _mm256_blend_epi32, _mm256_extract_epi32, _mm256_mul_epu32, _mm256_set1_epi32,
-        _mm256_set_epi32, _mm256_slli_epi64, _mm256_srli_epi64, _mm256_xor_si256,
-    };
+    use super::{philox_rounds, ziggurat::ZIG_NORM_X, LANES, M0, M1};
+    use std::arch::x86_64::*;
 
     /// The Philox rounds; see [`super::philox4x32_10`] for one counter.
     /// Each word is two registers of eight lanes, two chains in flight.
@@ -218,6 +287,55 @@ mod avx2 {
             _mm256_extract_epi32::<6>(v) as u32,
             _mm256_extract_epi32::<7>(v) as u32,
         ]
+    }
+
+    /// [`super::ziggurat::fast_normal`] of `lo[l] | hi[l] << 32` in every
+    /// lane, four lanes in a register: the layer's two edges gathered from
+    /// the table, `u` from the top 52 bits as there, the product and the
+    /// test in `f64` lanes (correctly rounded, so bit for bit the scalar
+    /// ones); returns the deviates and the mask of lanes the test took.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
+    pub(super) fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
+        let table = ZIG_NORM_X.as_ptr();
+        let low_byte = _mm256_set1_epi64x(0xff);
+        let exponent = _mm256_set1_epi64x((1023 + 1) << 52);
+        let three = _mm256_set1_pd(3.0);
+        let sign = _mm256_set1_pd(-0.0);
+        let mut x = [0.0; LANES];
+        let mut taken = 0;
+        for q in 0..LANES / 4 {
+            let wide = |w: &[u32; LANES]| {
+                let w = &w[4 * q..4 * q + 4];
+                _mm256_set_epi64x(
+                    i64::from(w[3]),
+                    i64::from(w[2]),
+                    i64::from(w[1]),
+                    i64::from(w[0]),
+                )
+            };
+            let bits = _mm256_or_si256(wide(lo), _mm256_slli_epi64::<32>(wide(hi)));
+            let layer = _mm256_and_si256(bits, low_byte);
+            // SAFETY: the layers are 0..=255 and the table has 257 entries,
+            // so both gathers (at `layer` and `layer + 1`) read inside it.
+            let (edge, next) = unsafe {
+                (
+                    _mm256_i64gather_pd::<8>(table, layer),
+                    _mm256_i64gather_pd::<8>(table.add(1), layer),
+                )
+            };
+            let u = _mm256_sub_pd(
+                _mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64::<12>(bits), exponent)),
+                three,
+            );
+            let v = _mm256_mul_pd(u, edge);
+            let ok = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(sign, v), next);
+            // SAFETY: four f64 stores at 4q..4q + 4 < LANES of `x`.
+            unsafe { _mm256_storeu_pd(x.as_mut_ptr().add(4 * q), v) };
+            taken |= (_mm256_movemask_pd(ok) as u32) << (4 * q);
+        }
+        (x, taken)
     }
 
     /// Lane-wise 32 x 32 -> 64-bit products of `c` and `m`, as (low words,
@@ -306,7 +424,7 @@ impl Stream {
     }
 
     /// The stream `(seed, step, id, purpose)` as [`Stream::new`] makes it,
-    /// given its first block (from [`first_blocks`]) so as not to compute
+    /// given its first block (from [`first_normals`]) so as not to compute
     /// it again.
     #[inline]
     pub fn after_first_block(
@@ -441,7 +559,7 @@ mod tests {
         assert_eq!(base, first(1, 2, 3, Purpose::PolarityNoise));
     }
 
-    /// Every lane of `first_blocks` starts the stream `Stream::new` makes,
+    /// Every lane of `first_normals` starts the stream `Stream::new` makes,
     /// and `after_first_block` continues it, past
     /// its first block too, on every kernel path (AVX2's two registers of
     /// eight lanes, SSE2's four at a time, or one by one).
@@ -467,9 +585,11 @@ mod tests {
         ];
         for path in tissue_models::lanes::Path::available() {
             tissue_models::lanes::force(path).unwrap();
-            let blocks = first_blocks(11, 5, ids, Purpose::ThermalNoise);
+            let first = first_normals::<2>(11, 5, ids, Purpose::ThermalNoise);
             let mut lanes: Vec<Stream> = (0..LANES)
-                .map(|l| Stream::after_first_block(11, 5, ids[l], Purpose::ThermalNoise, blocks[l]))
+                .map(|l| {
+                    Stream::after_first_block(11, 5, ids[l], Purpose::ThermalNoise, first.block(l))
+                })
                 .collect();
             for (l, &id) in ids.iter().enumerate() {
                 let mut single = Stream::new(11, 5, id, Purpose::ThermalNoise);
@@ -477,6 +597,49 @@ mod tests {
                     assert_eq!(lanes[l].next_u32(), single.next_u32(), "lane {l}, {path:?}");
                 }
             }
+        }
+    }
+
+    /// On every kernel path, each lane's common-case deviates of
+    /// `first_normals` are the first draws of its stream, bit for bit, and
+    /// a lane is marked common exactly where the scalar fast test takes its
+    /// words: 40000 streams, both word pairs (about 960 rejected pairs, 1.2%
+    /// of 80000).
+    #[test]
+    fn first_normals_are_the_streams() {
+        let purpose = Purpose::ThermalNoise;
+        let bit = |mask: u32, l: usize| (mask >> l) & 1 == 1;
+        for path in tissue_models::lanes::Path::available() {
+            tissue_models::lanes::force(path).unwrap();
+            let mut rejected = 0;
+            for group in 0..2500u64 {
+                let ids = std::array::from_fn(|l| group * LANES as u64 + l as u64);
+                let first = first_normals::<2>(7, 3, ids, purpose);
+                for (l, &id) in ids.iter().enumerate() {
+                    let block = philox4x32_10(Stream::counter(3, id, purpose), Stream::key(7));
+                    assert_eq!(first.block(l), block, "{path:?} {id}");
+                    for p in 0..2 {
+                        let bits = u64::from(block[2 * p]) | (u64::from(block[2 * p + 1]) << 32);
+                        let fast = ziggurat::fast_normal(bits);
+                        assert_eq!(bit(first.common[p], l), fast.is_some(), "{path:?} {id}");
+                        match fast {
+                            Some(x) => assert_eq!(first.normal[p][l].to_bits(), x.to_bits()),
+                            None => rejected += 1,
+                        }
+                    }
+                    // The stream's own draws are these where they are common.
+                    let mut stream = Stream::new(7, 3, id, purpose);
+                    let x = standard_normal(&mut stream);
+                    if bit(first.common[0], l) {
+                        assert_eq!(x.to_bits(), first.normal[0][l].to_bits(), "{path:?} {id}");
+                        let y = standard_normal(&mut stream);
+                        if first.uncommon(LANES).all(|u| u != l) {
+                            assert_eq!(y.to_bits(), first.normal[1][l].to_bits(), "{path:?} {id}");
+                        }
+                    }
+                }
+            }
+            assert!(rejected > 500, "{path:?}: only {rejected} rejections");
         }
     }
 
