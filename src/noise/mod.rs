@@ -222,8 +222,9 @@ fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
         // SAFETY: the one requirement of `avx2::common_normals` is a CPU
         // with AVX2, which `path()` returns only where
         // `is_x86_feature_detected!("avx2")` said so. The reason for it:
-        // the scalar test cost about 10 instructions per deviate, a tenth
-        // of a thermal vertex's step (`benchmarks/results/speed.md`).
+        // the scalar test below takes 19 M more of a thermal step's 222 M
+        // instructions (N = 3000, 100 steps: `benchmarks/results/speed.md`,
+        // session 22, which also says the wall clock did not show it).
         return unsafe { avx2::common_normals(lo, hi) };
     }
     let mut x = [0.0; LANES];

@@ -32,11 +32,11 @@ use std::time::Instant;
 /// local edits (median of ten rounds, `benchmarks/results/speed.md`).
 /// No observers, no cycling elsewhere: a lower bound.
 pub fn benchmark_cost(scene: &Scene) -> f64 {
-    let spv = 0.29 * 0.50;
+    let spv = 0.29 * 0.54;
     match (scene.model.kind, scene.model.motility) {
-        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.51,
-        (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.54,
-        (ModelKind::Tvm, _) => 0.105 * 0.63,
+        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.47,
+        (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.49,
+        (ModelKind::Tvm, _) => 0.105 * 0.65,
         (ModelKind::Spv, _) if scene.cycling.is_some() => spv * 1.4,
         (ModelKind::Spv, _) => spv,
     }
