@@ -291,10 +291,7 @@ fn unit_angle_sums(seed: u64, step: u64, k: u64, tags: &[u64]) -> [f64; LANES] {
         // else from the stream itself (the same deviate).
         let mut xi = first.normal[0];
         for l in first.uncommon(tags.len()) {
-            let b = first.block(l);
-            xi[l] = standard_normal(&mut Stream::after_first_block(
-                seed, fine, ids[l], purpose, b,
-            ));
+            xi[l] = standard_normal(&mut first.stream(l));
         }
         // Summed from the first normal on, as `Iterator::sum` (from -0.0)
         // did: bit for bit the same angles.
@@ -359,8 +356,7 @@ impl ThermalDrive {
                         // stream itself (the same deviates).
                         let [mut x, mut y] = normals.normal;
                         for l in normals.uncommon(ds.len()) {
-                            let b = normals.block(l);
-                            let mut s = Stream::after_first_block(seed, fine, ids[l], purpose, b);
+                            let mut s = normals.stream(l);
                             x[l] = standard_normal(&mut s);
                             y[l] = standard_normal(&mut s);
                         }

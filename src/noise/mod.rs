@@ -150,9 +150,14 @@ pub struct FirstNormals<const P: usize> {
     /// deviate: that lane's come from its stream, [`FirstNormals::block`]).
     pub normal: [[f64; LANES]; P],
     /// Bit `l` of `common[p]`: the common case takes deviate `p` of lane `l`.
-    pub common: [u32; P],
+    common: [u32; P],
     /// The blocks, word-major (`blocks[w][l]`).
     blocks: [[u32; LANES]; 4],
+    /// The streams' seed, step, ids and purpose ([`FirstNormals::stream`]).
+    seed: u64,
+    step: u64,
+    ids: [u64; LANES],
+    purpose: Purpose,
 }
 
 impl<const P: usize> FirstNormals<P> {
@@ -174,9 +179,18 @@ impl<const P: usize> FirstNormals<P> {
         })
     }
 
-    /// Lane `l`'s first block, for [`Stream::after_first_block`].
+    /// Lane `l`'s stream past its first block (for the deviates of an
+    /// [`FirstNormals::uncommon`] lane): the stream [`Stream::new`] makes
+    /// for its id, without computing the first block again.
     #[inline(always)]
-    pub fn block(&self, l: usize) -> [u32; 4] {
+    pub fn stream(&self, l: usize) -> Stream {
+        let (seed, step, id, purpose) = (self.seed, self.step, self.ids[l], self.purpose);
+        Stream::after_first_block(seed, step, id, purpose, self.block(l))
+    }
+
+    /// Lane `l`'s first block.
+    #[inline(always)]
+    fn block(&self, l: usize) -> [u32; 4] {
         std::array::from_fn(|w| self.blocks[w][l])
     }
 }
@@ -208,6 +222,10 @@ pub fn first_normals<const P: usize>(
         normal,
         common,
         blocks,
+        seed,
+        step,
+        ids,
+        purpose,
     }
 }
 
@@ -428,13 +446,7 @@ impl Stream {
     /// given its first block (from [`first_normals`]) so as not to compute
     /// it again.
     #[inline]
-    pub fn after_first_block(
-        seed: u64,
-        step: u64,
-        id: u64,
-        purpose: Purpose,
-        block: [u32; 4],
-    ) -> Self {
+    fn after_first_block(seed: u64, step: u64, id: u64, purpose: Purpose, block: [u32; 4]) -> Self {
         let mut ctr = Self::counter(step, id, purpose);
         ctr[1] = ctr[1].wrapping_add(BLOCK_STEP);
         Self {
@@ -587,11 +599,7 @@ mod tests {
         for path in tissue_models::lanes::Path::available() {
             tissue_models::lanes::force(path).unwrap();
             let first = first_normals::<2>(11, 5, ids, Purpose::ThermalNoise);
-            let mut lanes: Vec<Stream> = (0..LANES)
-                .map(|l| {
-                    Stream::after_first_block(11, 5, ids[l], Purpose::ThermalNoise, first.block(l))
-                })
-                .collect();
+            let mut lanes: Vec<Stream> = (0..LANES).map(|l| first.stream(l)).collect();
             for (l, &id) in ids.iter().enumerate() {
                 let mut single = Stream::new(11, 5, id, Purpose::ThermalNoise);
                 for _ in 0..20 {
