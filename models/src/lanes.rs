@@ -63,6 +63,11 @@ pub trait Lanes: Copy {
     /// Whether some lane `l` of `a` fails `0 <= a[l] < hi[l]` (a NaN
     /// fails it): the test of moved points against their box.
     fn any_outside(self, a: Self::V, hi: Self::V) -> bool;
+    /// 1.0 in the lanes where `a < b`, else 0.0 (a NaN: 0.0): a test as
+    /// a number, which products (and) and sums (counts) combine exactly.
+    fn lt_flag(self, a: Self::V, b: Self::V) -> Self::V;
+    /// 1.0 in the lanes where `a <= b`, else 0.0 (a NaN: 0.0).
+    fn le_flag(self, a: Self::V, b: Self::V) -> Self::V;
 }
 
 /// The target's baseline instructions: plain arrays, one lane after the
@@ -136,6 +141,14 @@ impl Lanes for Portable {
     fn any_outside(self, a: Self::V, hi: Self::V) -> bool {
         (0..LANES).any(|l| !((0.0..hi[l]).contains(&a[l])))
     }
+    #[inline(always)]
+    fn lt_flag(self, a: Self::V, b: Self::V) -> Self::V {
+        each(|l| if a[l] < b[l] { 1.0 } else { 0.0 })
+    }
+    #[inline(always)]
+    fn le_flag(self, a: Self::V, b: Self::V) -> Self::V {
+        each(|l| if a[l] <= b[l] { 1.0 } else { 0.0 })
+    }
 }
 
 /// Four lanes of `f64` on the instruction set `L`, with the arithmetic
@@ -183,6 +196,18 @@ impl<L: Lanes> F4<L> {
     #[inline(always)]
     pub fn fold(self, side: f64) -> Self {
         self.with(self.lanes.fold(self.v, side))
+    }
+
+    /// 1.0 where `self < b`, else 0.0 (see [`Lanes::lt_flag`]).
+    #[inline(always)]
+    pub fn lt_flag(self, b: Self) -> Self {
+        self.with(self.lanes.lt_flag(self.v, b.v))
+    }
+
+    /// 1.0 where `self <= b`, else 0.0 (see [`Lanes::le_flag`]).
+    #[inline(always)]
+    pub fn le_flag(self, b: Self) -> Self {
+        self.with(self.lanes.le_flag(self.v, b.v))
     }
 
     /// Whether some lane fails `0 <= self < hi` (see [`Lanes::any_outside`]).
@@ -636,6 +661,15 @@ mod avx2 {
                 _mm256_movemask_pd(_mm256_or_pd(below, above)) != 0
             }
         }
+        #[inline(always)]
+        fn lt_flag(self, a: __m256d, b: __m256d) -> __m256d {
+            // Ordered: false for NaN, as `<` is; the mask keeps 1.0.
+            unsafe { _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(a, b), _mm256_set1_pd(1.0)) }
+        }
+        #[inline(always)]
+        fn le_flag(self, a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_and_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(a, b), _mm256_set1_pd(1.0)) }
+        }
     }
 }
 
@@ -661,6 +695,9 @@ mod tests {
                     -a,
                     a.fold(10.0),
                     2.0 * a - b * 0.5,
+                    a.lt_flag(b),
+                    a.le_flag(b),
+                    a.le_flag(a),
                 ]
                 .map(F4::to_array)
                 .to_vec()
@@ -707,6 +744,9 @@ mod tests {
                 a.map(|x| -x),
                 a.map(|x| bx.min_image(crate::Vec2::new(x, 0.0)).x),
                 std::array::from_fn(|i| 2.0 * a[i] - b[i] * 0.5),
+                std::array::from_fn(|i| f64::from(u8::from(a[i] < b[i]))),
+                std::array::from_fn(|i| f64::from(u8::from(a[i] <= b[i]))),
+                a.map(|x| f64::from(u8::from(x <= x))),
             ];
             let bits = |v: &[[f64; LANES]]| -> Vec<u64> {
                 v.iter().flatten().map(|x| x.to_bits()).collect()

@@ -37,8 +37,8 @@ const FOLD_CHUNK: usize = 512;
 /// The scratch lanes of one group of four cells, made once per chunk and
 /// reused by its groups: zeroing them for every group cost a `memset` of
 /// 1.5 KB per four cells, 3% of a step's instructions. Each group writes
-/// the entries it reads (`rel[0..n + 2]`, `unit[0..n + 1]`, `edge_y[0..n]`,
-/// `turn[0..n]`); the rest hold an earlier group's values and are not read.
+/// the entries it reads (`rel[0..n + 2]`, `unit[0..n + 1]`); the rest hold
+/// an earlier group's values and are not read.
 struct GroupLanes<L: Lanes> {
     /// `rel[k + 1]`: corner `k` relative to corner 0 (see
     /// [`VertexMesh::four_corners`]).
@@ -46,10 +46,6 @@ struct GroupLanes<L: Lanes> {
     /// Force pass: `unit[k + 1]`, the unit vector of the edge from corner
     /// `k` to `k + 1`; `unit[0] = unit[n]`.
     unit: [V4<L>; MAX_GROUPED + 1],
-    /// Convexity test: the y component of edge `k` per lane.
-    edge_y: [[f64; LANES]; MAX_GROUPED],
-    /// Convexity test: the cross product of edges `k` and `k + 1` per lane.
-    turn: [[f64; LANES]; MAX_GROUPED],
 }
 
 impl<L: Lanes> GroupLanes<L> {
@@ -58,8 +54,6 @@ impl<L: Lanes> GroupLanes<L> {
         GroupLanes {
             rel: [V4::zero(lanes); MAX_GROUPED + 2],
             unit: [V4::zero(lanes); MAX_GROUPED + 1],
-            edge_y: [[0.0; LANES]; MAX_GROUPED],
-            turn: [[0.0; LANES]; MAX_GROUPED],
         }
     }
 }
@@ -237,32 +231,29 @@ impl VertexMesh {
         n: usize,
         buffers: &mut GroupLanes<L>,
     ) -> [bool; LANES] {
-        let GroupLanes {
-            rel, edge_y, turn, ..
-        } = buffers;
+        let GroupLanes { rel, .. } = buffers;
         self.four_corners(lanes, first, locals, n, rel);
         // edge[k] = poly[k + 1] - poly[k] (cyclic), corner k at rel[k + 1].
         let edge = |k: usize| V4 {
             x: rel[k + 2].x - rel[k + 1].x,
             y: rel[k + 2].y - rel[k + 1].y,
         };
+        // The scalar tests as flags (1.0 or 0.0): `left` the product of
+        // "turn k > 0" (NaN: not), `winds` the count of edges `k` with
+        // `y < 0` followed by one with `y >= 0`; sums and products of
+        // these are exact.
+        let zero = F4::splat(lanes, 0.0);
+        let (mut left, mut winds) = (F4::splat(lanes, 1.0), zero);
         let first_edge = edge(0);
         let mut d0 = first_edge;
         for k in 0..n {
             let d1 = if k + 1 < n { edge(k + 1) } else { first_edge };
-            turn[k] = cross(d0, d1).to_array();
-            edge_y[k] = d0.y.to_array();
+            left = left * zero.lt_flag(cross(d0, d1));
+            winds = winds + d0.y.lt_flag(zero) * zero.le_flag(d1.y);
             d0 = d1;
         }
-        each(|l| {
-            let (mut left, mut turns) = (true, 0);
-            for k in 0..n {
-                let next_y = edge_y[if k + 1 < n { k + 1 } else { 0 }][l];
-                left &= turn[k][l] > 0.0;
-                turns += u32::from(edge_y[k][l] < 0.0 && next_y >= 0.0);
-            }
-            left && turns == 1
-        })
+        let (left, winds) = (left.to_array(), winds.to_array());
+        each(|l| left[l] == 1.0 && winds[l] == 1.0)
     }
 
     /// The corners of the four cells `first + locals[l]` (`n` each)

@@ -23,6 +23,7 @@ pub mod cycling;
 pub mod forces;
 mod reorder;
 pub mod sanity;
+mod scan_lanes;
 pub mod stress;
 pub mod t1;
 pub mod untangle;

@@ -35,8 +35,9 @@
 
 use super::cell_lists::replace;
 use super::sanity::self_intersection;
+use super::scan_lanes::ShortEdges;
 use super::VertexMesh;
-use crate::par::first_index;
+use crate::par::{first_index, first_map};
 use crate::polygon::{self, cross};
 use crate::Vec2;
 
@@ -117,14 +118,35 @@ impl VertexMesh {
     }
 
     /// The first vertex from `from` on with an edge to a higher neighbour
-    /// shorter than `sqrt(t2)` (the test of [`VertexMesh::pass_edge`]).
+    /// shorter than `sqrt(t2)` (the test of [`VertexMesh::pass_edge`]):
+    /// blocks of [`SCAN_CHUNK`] vertices searched in lanes
+    /// ([`super::scan_lanes`]), in parallel, the first hit in order.
     fn next_short_edge(&self, from: usize, t2: f64) -> Option<usize> {
-        let short = |_: &mut (), i: usize| {
-            self.vertex_neighbours[i]
-                .iter()
-                .any(|&j| j as usize > i && self.shorter(i, j as usize, t2))
-        };
-        first_index(from, self.n_vertices(), SCAN_CHUNK, || (), short)
+        let n = self.n_vertices();
+        let blocks = n.saturating_sub(from).div_ceil(SCAN_CHUNK);
+        first_map(
+            0,
+            blocks,
+            1,
+            || (),
+            |_, b| {
+                let lo = from + b * SCAN_CHUNK;
+                crate::lanes::dispatch(ShortEdges {
+                    mesh: self,
+                    lo,
+                    hi: (lo + SCAN_CHUNK).min(n),
+                    t2,
+                })
+            },
+        )
+    }
+
+    /// Whether vertex `i` has an edge to a higher neighbour shorter than
+    /// `sqrt(t2)` (the scalar test of [`VertexMesh::next_short_edge`]).
+    pub(super) fn has_short_edge(&self, i: usize, t2: f64) -> bool {
+        self.vertex_neighbours[i]
+            .iter()
+            .any(|&j| j as usize > i && self.shorter(i, j as usize, t2))
     }
 
     /// Whether edge `(i, j)` is shorter than `sqrt(t2)` (squared lengths
