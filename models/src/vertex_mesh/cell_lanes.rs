@@ -231,6 +231,9 @@ impl VertexMesh {
         n: usize,
         buffers: &mut GroupLanes<L>,
     ) -> [bool; LANES] {
+        // Groups hold at most MAX_GROUPED corners; saying so lets the
+        // compiler drop the loops' bounds checks on the scratch arrays.
+        assert!(n <= MAX_GROUPED);
         let GroupLanes { rel, .. } = buffers;
         self.four_corners(lanes, first, locals, n, rel);
         // edge[k] = poly[k + 1] - poly[k] (cyclic), corner k at rel[k + 1].
@@ -271,6 +274,7 @@ impl VertexMesh {
         rel: &mut [V4<L>; MAX_GROUPED + 2],
     ) {
         // Cut to `n` so that the loop's reads need no bounds checks.
+        assert!(n <= MAX_GROUPED);
         let corners: [&[u32]; LANES] = each(|l| &self.cell(first + locals[l])[..n]);
         let pos = &self.positions;
         let origin = V4::from_fn(lanes, |l| pos[corners[l][0] as usize]);
@@ -301,6 +305,7 @@ impl VertexMesh {
         buffers: &mut GroupLanes<L>,
         slots: &mut [Vec2],
     ) -> [(f64, f64); LANES] {
+        assert!(n <= MAX_GROUPED);
         let stride = self.stride;
         let cells: [usize; LANES] = each(|l| first + locals[l]);
         // rel[k + 1] = corner k relative to corner 0 (minimum image);
