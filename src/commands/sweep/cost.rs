@@ -34,9 +34,9 @@ use std::time::Instant;
 pub fn benchmark_cost(scene: &Scene) -> f64 {
     let spv = 0.29 * 0.54;
     match (scene.model.kind, scene.model.motility) {
-        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.47,
+        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.44,
         (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.49,
-        (ModelKind::Tvm, _) => 0.105 * 0.65,
+        (ModelKind::Tvm, _) => 0.105 * 0.58,
         (ModelKind::Spv, _) if scene.cycling.is_some() => spv * 1.4,
         (ModelKind::Spv, _) => spv,
     }
