@@ -479,18 +479,15 @@ mod tests {
     #[test]
     fn fold_candidates_are_the_scalar_pretest() {
         use crate::vertex_mesh::sanity::self_intersection;
-        use rand::{Rng, SeedableRng};
-        for (seed, kick) in [(1, 0.05), (2, 0.15), (3, 0.3)] {
+        use crate::vertex_mesh::test_support::kick;
+        use rand::SeedableRng;
+        for (seed, size) in [(1, 0.05), (2, 0.15), (3, 0.3)] {
             let mut mesh = random_mesh(300, seed);
-            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-            let moved: Vec<Vec2> = mesh
-                .positions()
-                .iter()
-                .map(|p| {
-                    p + Vec2::new(rng.random_range(-kick..kick), rng.random_range(-kick..kick))
-                })
-                .collect();
-            mesh.set_positions(&moved);
+            kick(
+                &mut mesh,
+                size,
+                &mut rand::rngs::StdRng::seed_from_u64(seed),
+            );
             let mut candidates = Vec::new();
             mesh.fold_candidates(&mut candidates, 0);
             let mut poly = Vec::new();
@@ -498,16 +495,16 @@ mod tests {
             for (a, &marked_a) in candidates.iter().enumerate() {
                 mesh.cell_polygon(a, &mut poly);
                 let scalar = poly.len() >= 4 && !strictly_convex(&poly);
-                assert_eq!(marked_a, scalar, "cell {a}, kick {kick}");
+                assert_eq!(marked_a, scalar, "cell {a}, kick {size}");
                 let crossing = self_intersection(&poly).is_some();
                 assert!(marked_a || !crossing, "cell {a} folds unmarked");
                 marked += usize::from(scalar);
                 folded += usize::from(crossing);
             }
             // The cases are not trivial: some cells are marked, some fold.
-            assert!(marked > 0, "kick {kick}: no candidate");
-            if kick > 0.2 {
-                assert!(folded > 0, "kick {kick}: no fold");
+            assert!(marked > 0, "kick {size}: no candidate");
+            if size > 0.2 {
+                assert!(folded > 0, "kick {size}: no fold");
             }
         }
     }

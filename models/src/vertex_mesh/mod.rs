@@ -368,12 +368,18 @@ pub(crate) mod test_support {
     pub(crate) fn random_mesh(n: usize, seed: u64) -> VertexMesh {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x5eed);
         let mut mesh = voronoi_mesh(n, seed);
+        kick(&mut mesh, 0.03, &mut rng);
+        mesh
+    }
+
+    /// Moves every vertex of `mesh` by a uniform random vector of
+    /// `[-size, size)^2`.
+    pub(crate) fn kick(mesh: &mut VertexMesh, size: f64, rng: &mut impl rand::Rng) {
         let moved: Vec<Vec2> = mesh
             .positions()
             .iter()
-            .map(|p| p + Vec2::new(rng.random_range(-0.03..0.03), rng.random_range(-0.03..0.03)))
+            .map(|p| p + Vec2::new(rng.random_range(-size..size), rng.random_range(-size..size)))
             .collect();
         mesh.set_positions(&moved);
-        mesh
     }
 }

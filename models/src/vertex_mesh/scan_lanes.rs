@@ -9,7 +9,7 @@
 //! (8.6 M of the AVM's 203 M in 100 steps at N = 3000).
 
 use super::VertexMesh;
-use crate::lanes::{Kernel, Lanes, F4, LANES, V4};
+use crate::lanes::{each, Kernel, Lanes, F4, LANES, V4};
 
 /// The first vertex of `lo..hi` with an edge to a higher neighbour shorter
 /// than `sqrt(t2)`, as a [`Kernel`].
@@ -32,13 +32,14 @@ impl Kernel for ShortEdges<'_> {
         while i0 + LANES <= hi {
             let at = V4::from_fn(lanes, |l| pos[i0 + l]);
             let mut hit = [false; LANES];
-            for k in 0..3 {
-                let d = V4::from_fn(lanes, |l| pos[nbr[i0 + l][k] as usize])
-                    .minus(at)
-                    .min_image(bx);
+            // The k-th neighbours of the four vertices, by k.
+            let neighbours: [[usize; LANES]; 3] =
+                std::array::from_fn(|k| each(|l| nbr[i0 + l][k] as usize));
+            for j in neighbours {
+                let d = V4::from_fn(lanes, |l| pos[j[l]]).minus(at).min_image(bx);
                 let short = d.norm_squared().lt_flag(limit).to_array();
                 for l in 0..LANES {
-                    hit[l] |= short[l] == 1.0 && nbr[i0 + l][k] as usize > i0 + l;
+                    hit[l] |= short[l] == 1.0 && j[l] > i0 + l;
                 }
             }
             if let Some(l) = hit.iter().position(|&h| h) {
@@ -53,9 +54,8 @@ impl Kernel for ShortEdges<'_> {
 #[cfg(test)]
 mod tests {
     use crate::lanes::{dispatch, force, Path};
-    use crate::vertex_mesh::test_support::random_mesh;
-    use crate::Vec2;
-    use rand::{Rng, SeedableRng};
+    use crate::vertex_mesh::test_support::{kick, random_mesh};
+    use rand::SeedableRng;
 
     /// On every path, from every start, the lanes find the vertex the
     /// scalar test finds first, on meshes with edges of every length
@@ -63,14 +63,8 @@ mod tests {
     /// sides too).
     #[test]
     fn lanes_find_the_scalar_short_edges() {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
         let mut mesh = random_mesh(300, 4);
-        let moved: Vec<Vec2> = mesh
-            .positions()
-            .iter()
-            .map(|p| p + Vec2::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2)))
-            .collect();
-        mesh.set_positions(&moved);
+        kick(&mut mesh, 0.2, &mut rand::rngs::StdRng::seed_from_u64(11));
         let n = mesh.n_vertices();
         for path in Path::available() {
             force(path).expect("available");
