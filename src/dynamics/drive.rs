@@ -13,7 +13,7 @@
 //! this is cheaper than evaluating `sin_cos(theta)` each step (the profile
 //! is in `benchmarks/results/speed.md`).
 
-use crate::noise::{first_normals, standard_normal, Purpose, Stream, LANES};
+use crate::noise::{add_normal_pairs, first_normals, standard_normal, Purpose, Stream, LANES};
 use rand::Rng;
 use rayon::prelude::*;
 use tissue_models::lanes::{each, Kernel, Lanes, F4, V4};
@@ -333,39 +333,30 @@ impl ThermalDrive {
     /// freedom (id = its index).
     /// `substeps` as in [`ActiveDrive::advance`].
     pub fn add_noise(&self, step: u64, dt: f64, substeps: u64, displacement: &mut [Vec2]) {
+        displacement
+            .par_chunks_mut(2 * CHUNK)
+            .enumerate()
+            .for_each(|(chunk, ds)| self.add_noise_at(step, dt, substeps, chunk * 2 * CHUNK, ds));
+    }
+
+    /// [`ThermalDrive::add_noise`] for `ds.len()` degrees of freedom from
+    /// id `first` on (their displacements `ds`), on this thread: each
+    /// one's increment depends on its id alone, so any cut into parts
+    /// gives the same numbers.
+    pub fn add_noise_at(&self, step: u64, dt: f64, substeps: u64, first: usize, ds: &mut [Vec2]) {
         let k = substeps.max(1);
         let amplitude = (2.0 * self.temperature * dt / k as f64).sqrt();
         if amplitude == 0.0 {
             return;
         }
-        let seed = self.seed;
-        displacement
-            .par_chunks_mut(2 * CHUNK)
-            .enumerate()
-            .for_each(|(chunk, ds)| {
-                let first = (chunk * 2 * CHUNK) as u64;
-                for (group, ds) in ds.chunks_mut(LANES).enumerate() {
-                    let id0 = first + (group * LANES) as u64;
-                    let ids = std::array::from_fn(|l| id0 + l as u64);
-                    for j in 1..=k {
-                        let fine = (step - 1) * k + j;
-                        let purpose = Purpose::ThermalNoise;
-                        let normals = first_normals::<2>(seed, fine, ids, purpose);
-                        // Both normals from the first block where the
-                        // ziggurat's common case takes them, else from the
-                        // stream itself (the same deviates).
-                        let [mut x, mut y] = normals.normal;
-                        for l in normals.uncommon(ds.len()) {
-                            let mut s = normals.stream(l);
-                            x[l] = standard_normal(&mut s);
-                            y[l] = standard_normal(&mut s);
-                        }
-                        for ((d, x), y) in ds.iter_mut().zip(x).zip(y) {
-                            *d += amplitude * Vec2::new(x, y);
-                        }
-                    }
-                }
-            });
+        for (group, ds) in ds.chunks_mut(LANES).enumerate() {
+            let id0 = (first + group * LANES) as u64;
+            let ids = std::array::from_fn(|l| id0 + l as u64);
+            for j in 1..=k {
+                let fine = (step - 1) * k + j;
+                add_normal_pairs(self.seed, fine, ids, Purpose::ThermalNoise, amplitude, ds);
+            }
+        }
     }
 }
 

@@ -20,6 +20,7 @@
 //!   `benchmarks/results/extreme-cycling.md`).
 
 use super::bridge::MAX_SUBSTEPS;
+use super::drive::ThermalDrive;
 use rayon::prelude::*;
 use tissue_models::{par, LocalMoves, ModelError, Vec2};
 
@@ -44,6 +45,32 @@ pub fn heun_correction(v1: &[Vec2], v2: &[Vec2], dt: f64, displacement: &mut [Ve
 #[inline]
 pub fn euler_displacement(velocity: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
     par::zip_apply(displacement, velocity, MOVE_CHUNK, |d, v| *d = v * dt);
+}
+
+/// The whole Euler-Maruyama displacement of step `step`: `d = v dt`, then
+/// the thermal increment of `noise` (the drive and the step's noise
+/// sub-steps, [`ThermalDrive::add_noise`]), each chunk of degrees of
+/// freedom both at once: one parallel pass instead of two, the same
+/// numbers (every degree of freedom's increment depends on its id alone).
+pub fn euler_maruyama(
+    velocity: &[Vec2],
+    dt: f64,
+    step: u64,
+    noise: Option<(&ThermalDrive, u64)>,
+    displacement: &mut [Vec2],
+) {
+    displacement
+        .par_chunks_mut(MOVE_CHUNK)
+        .zip(velocity.par_chunks(MOVE_CHUNK))
+        .enumerate()
+        .for_each(|(c, (ds, vs))| {
+            for (d, v) in ds.iter_mut().zip(vs) {
+                *d = v * dt;
+            }
+            if let Some((thermal, substeps)) = noise {
+                thermal.add_noise_at(step, dt, substeps, c * MOVE_CHUNK, ds);
+            }
+        });
 }
 
 /// Scales every displacement longer than `cap` down to length `cap`.

@@ -8,6 +8,7 @@
 //! are visited, or on where a run was resumed.
 
 use rand::RngCore;
+use tissue_models::Vec2;
 
 mod ziggurat;
 
@@ -229,6 +230,66 @@ pub fn first_normals<const P: usize>(
     }
 }
 
+/// `ds[l] += amplitude * (x_l, y_l)` for every `l < ds.len()` (at most
+/// `LANES`), `x_l` and `y_l` the first two standard normals of the stream
+/// `(seed, step, ids[l], purpose)` as [`standard_normal`] draws them: bit
+/// for bit `*d += amplitude * Vec2::new(x, y)` with the stream's draws
+/// (`normal_pairs_are_the_streams`). A full group on the AVX2 path takes
+/// the blocks, the common case and the sums in registers; lanes the
+/// common case does not take, and every lane elsewhere, go through
+/// [`first_normals`] and the streams.
+#[inline(always)]
+#[allow(unsafe_code)]
+pub fn add_normal_pairs(
+    seed: u64,
+    step: u64,
+    ids: [u64; LANES],
+    purpose: Purpose,
+    amplitude: f64,
+    ds: &mut [Vec2],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if let (tissue_models::lanes::Path::Avx2, Ok(ds)) = (
+        tissue_models::lanes::path(),
+        <&mut [Vec2; LANES]>::try_from(&mut *ds),
+    ) {
+        let ctrs: [[u32; 4]; LANES] =
+            std::array::from_fn(|l| Stream::counter(step, ids[l], purpose));
+        let words = std::array::from_fn(|w| std::array::from_fn(|l| ctrs[l][w]));
+        // SAFETY: the one requirement of `avx2::philox` and
+        // `avx2::add_common_pairs` is a CPU with AVX2, which `path()`
+        // returns only where `is_x86_feature_detected!("avx2")` said so.
+        // The reason: the deviates and sums in registers, without the
+        // blocks' round trip through `FirstNormals`, cut the thermal step
+        // by 6-10% (N = 3000, `benchmarks/results/speed.md`, session 24).
+        let blocks = unsafe { avx2::philox(words, Stream::key(seed)) };
+        let common = unsafe { avx2::add_common_pairs(&blocks, amplitude, ds) };
+        const ALL: u32 = u32::MAX >> (32 - LANES);
+        let mut left = !common & ALL;
+        while left != 0 {
+            let l = left.trailing_zeros() as usize;
+            left &= left - 1;
+            let block = std::array::from_fn(|w| blocks[w][l]);
+            let mut s = Stream::after_first_block(seed, step, ids[l], purpose, block);
+            let (x, y) = (standard_normal(&mut s), standard_normal(&mut s));
+            ds[l] += amplitude * Vec2::new(x, y);
+        }
+        return;
+    }
+    let normals = first_normals::<2>(seed, step, ids, purpose);
+    // Both normals from the first block where the ziggurat's common case
+    // takes them, else from the stream itself (the same deviates).
+    let [mut x, mut y] = normals.normal;
+    for l in normals.uncommon(ds.len()) {
+        let mut s = normals.stream(l);
+        x[l] = standard_normal(&mut s);
+        y[l] = standard_normal(&mut s);
+    }
+    for ((d, x), y) in ds.iter_mut().zip(x).zip(y) {
+        *d += amplitude * Vec2::new(x, y);
+    }
+}
+
 /// [`ziggurat::fast_normal`] of the bits `lo[l] | hi[l] << 32` of every
 /// lane: the deviates and, in bit `l`, whether the fast test took lane
 /// `l`'s (entries it did not take are unspecified).
@@ -260,7 +321,7 @@ fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
 /// per counter word, lane `l` = counter `l`.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{philox_rounds, ziggurat::ZIG_NORM_X, LANES, M0, M1};
+    use super::{philox_rounds, ziggurat::ZIG_NORM_X, Vec2, LANES, M0, M1};
     use std::arch::x86_64::*;
 
     /// The Philox rounds; see [`super::philox4x32_10`] for one counter.
@@ -292,33 +353,82 @@ mod avx2 {
         })
     }
 
-    /// The eight lanes of `v`.
+    /// The eight lanes of `v`, by one store.
     #[inline]
     #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
     fn words(v: __m256i) -> [u32; 8] {
-        [
-            _mm256_extract_epi32::<0>(v) as u32,
-            _mm256_extract_epi32::<1>(v) as u32,
-            _mm256_extract_epi32::<2>(v) as u32,
-            _mm256_extract_epi32::<3>(v) as u32,
-            _mm256_extract_epi32::<4>(v) as u32,
-            _mm256_extract_epi32::<5>(v) as u32,
-            _mm256_extract_epi32::<6>(v) as u32,
-            _mm256_extract_epi32::<7>(v) as u32,
-        ]
+        let mut w = [0u32; 8];
+        // SAFETY: one unaligned 32-byte store into the 32 bytes of `w`.
+        unsafe { _mm256_storeu_si256(w.as_mut_ptr().cast(), v) };
+        w
+    }
+
+    /// `ds[l] += amplitude * (x_l, y_l)` for the lanes `l` whose two
+    /// deviates (`x_l` from words 0 and 1 of block `l`, `y_l` from words 2
+    /// and 3) the ziggurat's common case takes, as the scalar
+    /// `*d += amplitude * Vec2::new(x, y)` computes it (a product, then a
+    /// sum, each correctly rounded); returns the mask of those lanes. The
+    /// others' entries of `ds` are left as they are.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
+    pub(super) fn add_common_pairs(
+        blocks: &[[u32; LANES]; 4],
+        amplitude: f64,
+        ds: &mut [Vec2; LANES],
+    ) -> u32 {
+        /// The lane masks of a pair of points by their two common bits.
+        const PAIR_MASKS: [[i64; 4]; 4] = [[0, 0, 0, 0], [-1, -1, 0, 0], [0, 0, -1, -1], [-1; 4]];
+        let (x, tx) = common_normals(&blocks[0], &blocks[1]);
+        let (y, ty) = common_normals(&blocks[2], &blocks[3]);
+        let both = tx & ty;
+        let amp = _mm256_set1_pd(amplitude);
+        let d = ds.as_mut_ptr().cast::<f64>();
+        for q in 0..LANES / 4 {
+            // SAFETY: four f64 loads at 4q..4q + 4 < LANES of `x` and `y`.
+            let (ax, ay) = unsafe {
+                let at = |v: &[f64; LANES]| _mm256_loadu_pd(v.as_ptr().add(4 * q));
+                (_mm256_mul_pd(amp, at(&x)), _mm256_mul_pd(amp, at(&y)))
+            };
+            // (x0 y0 | x2 y2) and (x1 y1 | x3 y3), then points 0, 1 and 2, 3.
+            let (lo, hi) = (_mm256_unpacklo_pd(ax, ay), _mm256_unpackhi_pd(ax, ay));
+            let pairs = [
+                _mm256_permute2f128_pd::<0x20>(lo, hi),
+                _mm256_permute2f128_pd::<0x31>(lo, hi),
+            ];
+            for (h, pair) in pairs.into_iter().enumerate() {
+                let l = 4 * q + 2 * h;
+                let mask = PAIR_MASKS[((both >> l) & 3) as usize];
+                // SAFETY: points l and l + 1 < LANES of `ds` are the four
+                // f64 at 2l..2l + 4 (a `Vec2` is two f64, x then y); the
+                // mask is four i64.
+                unsafe {
+                    let mask = _mm256_castsi256_pd(_mm256_loadu_si256(mask.as_ptr().cast()));
+                    let old = _mm256_loadu_pd(d.add(2 * l));
+                    let new = _mm256_add_pd(old, pair);
+                    _mm256_storeu_pd(d.add(2 * l), _mm256_blendv_pd(old, new, mask));
+                }
+            }
+        }
+        both
     }
 
     /// [`super::ziggurat::fast_normal`] of `lo[l] | hi[l] << 32` in every
-    /// lane, four lanes in a register: the layer's two edges gathered from
-    /// the table, `u` from the top 52 bits as there, the product and the
-    /// test in `f64` lanes (correctly rounded, so bit for bit the scalar
-    /// ones); returns the deviates and the mask of lanes the test took.
+    /// lane, four lanes in a register: each lane's layer edge and the next
+    /// one read from the table as one pair (two adjacent entries, one
+    /// 16-byte load) and sorted into an edges and a nexts register, `u`
+    /// from the top 52 bits as there, the product and the test in `f64`
+    /// lanes (correctly rounded, so bit for bit the scalar ones); returns
+    /// the deviates and the mask of lanes the test took. The pairs'
+    /// loads replaced two gathers per four lanes, which took about a tenth
+    /// of a thermal step on this machine's cores
+    /// (`benchmarks/results/speed.md`, session 24).
     #[inline]
     #[target_feature(enable = "avx2")]
     #[allow(unsafe_code)]
     pub(super) fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
         let table = ZIG_NORM_X.as_ptr();
-        let low_byte = _mm256_set1_epi64x(0xff);
         let exponent = _mm256_set1_epi64x((1023 + 1) << 52);
         let three = _mm256_set1_pd(3.0);
         let sign = _mm256_set1_pd(-0.0);
@@ -335,15 +445,16 @@ mod avx2 {
                 )
             };
             let bits = _mm256_or_si256(wide(lo), _mm256_slli_epi64::<32>(wide(hi)));
-            let layer = _mm256_and_si256(bits, low_byte);
+            // (x_i, x_{i+1}) of lane l's layer i, the low byte of its word.
             // SAFETY: the layers are 0..=255 and the table has 257 entries,
-            // so both gathers (at `layer` and `layer + 1`) read inside it.
-            let (edge, next) = unsafe {
-                (
-                    _mm256_i64gather_pd::<8>(table, layer),
-                    _mm256_i64gather_pd::<8>(table.add(1), layer),
-                )
-            };
+            // so each pair (entries i and i + 1) lies inside it.
+            let pair =
+                |l: usize| unsafe { _mm_loadu_pd(table.add((lo[4 * q + l] & 0xff) as usize)) };
+            let (p02, p13) = (
+                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(0)), pair(2)),
+                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(1)), pair(3)),
+            );
+            let (edge, next) = (_mm256_unpacklo_pd(p02, p13), _mm256_unpackhi_pd(p02, p13));
             let u = _mm256_sub_pd(
                 _mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64::<12>(bits), exponent)),
                 three,
@@ -649,6 +760,43 @@ mod tests {
                 }
             }
             assert!(rejected > 500, "{path:?}: only {rejected} rejections");
+        }
+    }
+
+    /// On every kernel path, `add_normal_pairs` adds to each point its
+    /// stream's first two draws scaled, bit for bit as the scalar sum:
+    /// 4000 groups of sixteen streams (about a third of them with a lane
+    /// the common case does not take), full groups and a group's first
+    /// `n` points for every `n`.
+    #[test]
+    fn normal_pairs_are_the_streams() {
+        let purpose = Purpose::ThermalNoise;
+        let amplitude = 0.0123;
+        for path in tissue_models::lanes::Path::available() {
+            tissue_models::lanes::force(path).unwrap();
+            let mut uncommon = 0;
+            for group in 0..4000u64 {
+                let ids = std::array::from_fn(|l| group * LANES as u64 + l as u64);
+                let n = if group < 2000 {
+                    LANES
+                } else {
+                    group as usize % (LANES + 1)
+                };
+                let start: Vec<Vec2> = (0..n)
+                    .map(|l| Vec2::new(0.1 * l as f64 - 0.7, 1e-3 * group as f64))
+                    .collect();
+                let mut ds = start.clone();
+                add_normal_pairs(9, 4, ids, purpose, amplitude, &mut ds);
+                uncommon += first_normals::<2>(9, 4, ids, purpose).uncommon(n).count();
+                for (l, (d, s)) in ds.iter().zip(&start).enumerate() {
+                    let mut stream = Stream::new(9, 4, ids[l], purpose);
+                    let (x, y) = (standard_normal(&mut stream), standard_normal(&mut stream));
+                    let want = s + amplitude * Vec2::new(x, y);
+                    assert_eq!(d.x.to_bits(), want.x.to_bits(), "{path:?} {} {n}", ids[l]);
+                    assert_eq!(d.y.to_bits(), want.y.to_bits(), "{path:?} {} {n}", ids[l]);
+                }
+            }
+            assert!(uncommon > 500, "{path:?}: only {uncommon} uncommon lanes");
         }
     }
 

@@ -5,7 +5,9 @@
 
 use super::Simulation;
 use crate::dynamics::bridge::{split, BridgeOf, MAX_SUBSTEPS};
-use crate::dynamics::integrator::{euler_displacement, heun_correction, BlockMoves};
+use crate::dynamics::integrator::{
+    euler_displacement, euler_maruyama, heun_correction, BlockMoves,
+};
 use crate::scene::Integrator;
 use tissue_models::{ModelError, Tissue, Vec2};
 
@@ -19,15 +21,15 @@ impl Simulation {
         self.state
             .model
             .velocities(propulsion, &mut self.scratch.velocity);
-        euler_displacement(&self.scratch.velocity, dt, &mut self.scratch.displacement);
-        if let Some(t) = &self.thermal {
-            t.add_noise(
-                step,
-                dt,
-                self.scene.run.noise_substeps,
-                &mut self.scratch.displacement,
-            );
-        }
+        let noise = self.thermal.as_ref();
+        let noise = noise.map(|t| (t, self.scene.run.noise_substeps));
+        euler_maruyama(
+            &self.scratch.velocity,
+            dt,
+            step,
+            noise,
+            &mut self.scratch.displacement,
+        );
         let max_move = self.scene.run.max_move;
         if max_move > 0.0 {
             let largest = self
