@@ -196,6 +196,22 @@ impl<const P: usize> FirstNormals<P> {
     }
 }
 
+/// [`Stream::counter`] of every `(step, ids[l], purpose)`, word-major
+/// (`words[w][l]`), each word built for all lanes at once (a loop the
+/// compiler turns into vector packs; the counters one by one and their
+/// transposition took about a third of the instructions of a Philox call
+/// of sixteen lanes: `benchmarks/results/speed.md`, session 24).
+#[inline(always)]
+fn counter_words(step: u64, ids: [u64; LANES], purpose: Purpose) -> [[u32; LANES]; 4] {
+    let tag = u32::from(purpose as u8) << 16;
+    [
+        ids.map(|id| id as u32),
+        ids.map(|id| ((id >> 32) as u32 & 0xFFFF) | tag),
+        [step as u32; LANES],
+        [(step >> 32) as u32; LANES],
+    ]
+}
+
 /// The first blocks of the streams `(seed, step, ids[l], purpose)`,
 /// computed together (lane `l` is the first block of [`Stream::new`]'s
 /// stream for `ids[l]`), and the common-case deviates of their first `P`
@@ -211,8 +227,7 @@ pub fn first_normals<const P: usize>(
     purpose: Purpose,
 ) -> FirstNormals<P> {
     const { assert!(P <= 2, "a block holds two word pairs") };
-    let ctrs: [[u32; 4]; LANES] = std::array::from_fn(|l| Stream::counter(step, ids[l], purpose));
-    let words = std::array::from_fn(|w| std::array::from_fn(|l| ctrs[l][w]));
+    let words = counter_words(step, ids, purpose);
     let blocks = philox4x32_10_lanes(words, Stream::key(seed));
     let mut normal = [[0.0; LANES]; P];
     let mut common = [0; P];
@@ -253,9 +268,7 @@ pub fn add_normal_pairs(
         tissue_models::lanes::path(),
         <&mut [Vec2; LANES]>::try_from(&mut *ds),
     ) {
-        let ctrs: [[u32; 4]; LANES] =
-            std::array::from_fn(|l| Stream::counter(step, ids[l], purpose));
-        let words = std::array::from_fn(|w| std::array::from_fn(|l| ctrs[l][w]));
+        let words = counter_words(step, ids, purpose);
         // SAFETY: the one requirement of `avx2::philox` and
         // `avx2::add_common_pairs` is a CPU with AVX2, which `path()`
         // returns only where `is_x86_feature_detected!("avx2")` said so.
