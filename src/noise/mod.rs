@@ -330,8 +330,10 @@ fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
     (x, taken)
 }
 
-/// Philox4x32-10 on eight counters at once in AVX2 registers: one register
-/// per counter word, lane `l` = counter `l`.
+/// The noise's AVX2 kernels: Philox4x32-10 on sixteen counters (two
+/// registers of eight per counter word, lane `l` = counter `l`), the
+/// ziggurat's common case four lanes at a time, and the thermal sums of a
+/// full group.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{philox_rounds, ziggurat::ZIG_NORM_X, Vec2, LANES, M0, M1};
