@@ -41,7 +41,11 @@ def main():
     for r in range(rounds):
         for tag, binary in (("old", old), ("new", new)):
             times[tag].append(run(binary, filt, extra))
-        print(f"round {r + 1} of {rounds} done", file=sys.stderr)
+        # Each round's ratios as it ends (a round at N = 100000 takes about
+        # 20 minutes, and an interrupted run keeps what it measured).
+        o, w = times["old"][-1], times["new"][-1]
+        ratios = ", ".join(f"{n} {w[n] / o[n]:.3f}" for n in sorted(set(o) & set(w)))
+        print(f"round {r + 1} of {rounds} done: {ratios}", file=sys.stderr, flush=True)
     names = sorted(set(times["old"][0]) & set(times["new"][0]))
     print("| benchmark | old (us, median) | new (us, median) | new / old (median of rounds) |")
     print("| --- | --- | --- | --- |")
