@@ -22,7 +22,7 @@
 use super::bridge::MAX_SUBSTEPS;
 use super::drive::ThermalDrive;
 use rayon::prelude::*;
-use tissue_models::{par, LocalMoves, ModelError, Vec2};
+use tissue_models::{LocalMoves, ModelError, Vec2};
 
 /// Degrees of freedom per parallel task of the element-wise moves.
 const MOVE_CHUNK: usize = 2048;
@@ -44,19 +44,18 @@ pub fn heun_correction(v1: &[Vec2], v2: &[Vec2], dt: f64, displacement: &mut [Ve
 /// Euler-Maruyama displacement of the deterministic part: `d = v dt`.
 #[inline]
 pub fn euler_displacement(velocity: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
-    par::zip_apply(displacement, velocity, MOVE_CHUNK, |d, v| *d = v * dt);
+    euler_maruyama(velocity, dt, None, displacement);
 }
 
-/// The whole Euler-Maruyama displacement of step `step`: `d = v dt`, then
-/// the thermal increment of `noise` (the drive and the step's noise
-/// sub-steps, [`ThermalDrive::add_noise`]), each chunk of degrees of
+/// The whole Euler-Maruyama displacement: `d = v dt`, then, where `noise`
+/// gives the drive, the step and its noise sub-steps, the thermal
+/// increment ([`ThermalDrive::add_noise`]), each chunk of degrees of
 /// freedom both at once: one parallel pass instead of two, the same
 /// numbers (every degree of freedom's increment depends on its id alone).
 pub fn euler_maruyama(
     velocity: &[Vec2],
     dt: f64,
-    step: u64,
-    noise: Option<(&ThermalDrive, u64)>,
+    noise: Option<(&ThermalDrive, u64, u64)>,
     displacement: &mut [Vec2],
 ) {
     displacement
@@ -67,7 +66,7 @@ pub fn euler_maruyama(
             for (d, v) in ds.iter_mut().zip(vs) {
                 *d = v * dt;
             }
-            if let Some((thermal, substeps)) = noise {
+            if let Some((thermal, step, substeps)) = noise {
                 thermal.add_noise_at(step, dt, substeps, c * MOVE_CHUNK, ds);
             }
         });

@@ -21,15 +21,10 @@ impl Simulation {
         self.state
             .model
             .velocities(propulsion, &mut self.scratch.velocity);
-        let noise = self.thermal.as_ref();
-        let noise = noise.map(|t| (t, self.scene.run.noise_substeps));
-        euler_maruyama(
-            &self.scratch.velocity,
-            dt,
-            step,
-            noise,
-            &mut self.scratch.displacement,
-        );
+        let substeps = self.scene.run.noise_substeps;
+        let noise = self.thermal.as_ref().map(|t| (t, step, substeps));
+        let (velocity, displacement) = (&self.scratch.velocity, &mut self.scratch.displacement);
+        euler_maruyama(velocity, dt, noise, displacement);
         let max_move = self.scene.run.max_move;
         if max_move > 0.0 {
             let largest = self

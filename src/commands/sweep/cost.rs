@@ -26,10 +26,11 @@ use std::time::Instant;
 /// figures of `benchmarks/results/speed.md` before the vector passes of
 /// 2026-12-22 times the new / old ratios measured there for the current
 /// code (two runs of three rounds, old and new alternately, the mean of
-/// the two runs' medians, the TVM's of three runs; the ratios are what a
-/// shared machine measures reliably); the SPV with cycling by its ratio to the bare SPV,
-/// 1.4 at N = 30000 and tau_delta = 3000 since divisions and removals are
-/// local edits (median of ten rounds, `benchmarks/results/speed.md`).
+/// the two runs' medians, the TVM's the mean of five runs; the ratios are
+/// what a shared machine measures reliably); the SPV with cycling by its
+/// ratio to the bare SPV, 1.4 at N = 30000 and tau_delta = 3000 since
+/// divisions and removals are local edits (median of ten rounds,
+/// `benchmarks/results/speed.md`).
 /// No observers, no cycling elsewhere: a lower bound.
 pub fn benchmark_cost(scene: &Scene) -> f64 {
     let spv = 0.29 * 0.54;
