@@ -351,10 +351,9 @@ impl ThermalDrive {
         }
         for (group, ds) in ds.chunks_mut(LANES).enumerate() {
             let id0 = (first + group * LANES) as u64;
-            let ids = std::array::from_fn(|l| id0 + l as u64);
             for j in 1..=k {
                 let fine = (step - 1) * k + j;
-                add_normal_pairs(self.seed, fine, ids, Purpose::ThermalNoise, amplitude, ds);
+                add_normal_pairs(self.seed, fine, id0, Purpose::ThermalNoise, amplitude, ds);
             }
         }
     }

@@ -247,36 +247,43 @@ pub fn first_normals<const P: usize>(
 
 /// `ds[l] += amplitude * (x_l, y_l)` for every `l < ds.len()` (at most
 /// `LANES`), `x_l` and `y_l` the first two standard normals of the stream
-/// `(seed, step, ids[l], purpose)` as [`standard_normal`] draws them: bit
-/// for bit `*d += amplitude * Vec2::new(x, y)` with the stream's draws
-/// (`normal_pairs_are_the_streams`). A full group on the AVX2 path takes
-/// the blocks, the common case and the sums in registers; lanes the
-/// common case does not take, and every lane elsewhere, go through
-/// [`first_normals`] and the streams.
+/// `(seed, step, first_id + l, purpose)` as [`standard_normal`] draws
+/// them: bit for bit `*d += amplitude * Vec2::new(x, y)` with the stream's
+/// draws (`normal_pairs_are_the_streams`). A full group on the AVX2 path
+/// takes the counters, the blocks, the common case and the sums in
+/// registers; lanes the common case does not take, and every lane
+/// elsewhere, go through [`first_normals`] and the streams.
 #[inline(always)]
 #[allow(unsafe_code)]
 pub fn add_normal_pairs(
     seed: u64,
     step: u64,
-    ids: [u64; LANES],
+    first_id: u64,
     purpose: Purpose,
     amplitude: f64,
     ds: &mut [Vec2],
 ) {
+    let ids = std::array::from_fn(|l| first_id + l as u64);
     #[cfg(target_arch = "x86_64")]
-    if let (tissue_models::lanes::Path::Avx2, Ok(ds)) = (
+    if let (tissue_models::lanes::Path::Avx2, Ok(ds), Some(_)) = (
         tissue_models::lanes::path(),
         <&mut [Vec2; LANES]>::try_from(&mut *ds),
+        (first_id as u32).checked_add(LANES as u32 - 1),
     ) {
-        let words = counter_words(step, ids, purpose);
-        // SAFETY: the one requirement of `avx2::philox` and
-        // `avx2::add_common_pairs` is a CPU with AVX2, which `path()`
-        // returns only where `is_x86_feature_detected!("avx2")` said so.
-        // The reason: the deviates and sums in registers, without the
-        // blocks' round trip through `FirstNormals`, cut the thermal step
-        // by 6-10% (N = 3000, `benchmarks/results/speed.md`, session 24).
-        let blocks = unsafe { avx2::philox(words, Stream::key(seed)) };
-        let common = unsafe { avx2::add_common_pairs(&blocks, amplitude, ds) };
+        let mut blocks = [[0; LANES]; 4];
+        // SAFETY: the one requirement of `avx2::add_consecutive_pairs` is
+        // a CPU with AVX2, which `path()` returns only where
+        // `is_x86_feature_detected!("avx2")` said so; its counters are
+        // those of `ids`, the low words not carrying (checked above). The
+        // reason: the deviates and sums in registers, without the blocks'
+        // round trip through `FirstNormals`, cut the thermal step by 6-10%
+        // (N = 3000, `benchmarks/results/speed.md`, session 24), the
+        // counters and blocks in registers too by a further 3-4% (session
+        // 25).
+        let common = unsafe {
+            let ctr = Stream::counter(step, first_id, purpose);
+            avx2::add_consecutive_pairs(ctr, Stream::key(seed), amplitude, ds, &mut blocks)
+        };
         const ALL: u32 = u32::MAX >> (32 - LANES);
         let mut left = !common & ALL;
         while left != 0 {
@@ -333,14 +340,38 @@ fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
 /// The noise's AVX2 kernels: Philox4x32-10 on sixteen counters (two
 /// registers of eight per counter word, lane `l` = counter `l`), the
 /// ziggurat's common case four lanes at a time, and the thermal sums of a
-/// full group.
+/// full group of consecutive streams, from their counters to the sums
+/// without leaving the registers.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{philox_rounds, ziggurat::ZIG_NORM_X, Vec2, LANES, M0, M1};
     use std::arch::x86_64::*;
 
+    /// A counter word of the sixteen lanes: lanes 0-7 and 8-15.
+    type Word = [__m256i; 2];
+
     /// The Philox rounds; see [`super::philox4x32_10`] for one counter.
     /// Each word is two registers of eight lanes, two chains in flight.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn rounds(ctr: [Word; 4], key: [u32; 2]) -> [Word; 4] {
+        let m = [M0, M1].map(|m| [_mm256_set1_epi32(m as i32); 2]);
+        let xor = |a: Word, b: Word, k: u32| {
+            let k = _mm256_set1_epi32(k as i32);
+            [
+                _mm256_xor_si256(_mm256_xor_si256(a[0], b[0]), k),
+                _mm256_xor_si256(_mm256_xor_si256(a[1], b[1]), k),
+            ]
+        };
+        let mul = |c: Word, m: Word| {
+            let ((lo0, hi0), (lo1, hi1)) = (mul_hi_lo(c[0], m[0]), mul_hi_lo(c[1], m[1]));
+            ([lo0, lo1], [hi0, hi1])
+        };
+        philox_rounds(ctr, key, m, mul, xor)
+    }
+
+    /// [`rounds`] of counters stored word-major (`ctr[w][l]`), the blocks
+    /// stored so too.
     #[target_feature(enable = "avx2")]
     pub(super) fn philox(ctr: [[u32; LANES]; 4], key: [u32; 2]) -> [[u32; LANES]; 4] {
         let load = |w: [u32; LANES]| {
@@ -350,103 +381,152 @@ mod avx2 {
                 _mm256_set_epi32(w[15], w[14], w[13], w[12], w[11], w[10], w[9], w[8]),
             ]
         };
-        let m = [M0, M1].map(|m| [_mm256_set1_epi32(m as i32); 2]);
-        let xor = |a: [__m256i; 2], b: [__m256i; 2], k: u32| {
-            let k = _mm256_set1_epi32(k as i32);
-            [
-                _mm256_xor_si256(_mm256_xor_si256(a[0], b[0]), k),
-                _mm256_xor_si256(_mm256_xor_si256(a[1], b[1]), k),
-            ]
-        };
-        let mul = |c: [__m256i; 2], m: [__m256i; 2]| {
-            let ((lo0, hi0), (lo1, hi1)) = (mul_hi_lo(c[0], m[0]), mul_hi_lo(c[1], m[1]));
-            ([lo0, lo1], [hi0, hi1])
-        };
-        philox_rounds(ctr.map(load), key, m, mul, xor).map(|[a, b]| {
-            let (a, b) = (words(a), words(b));
-            std::array::from_fn(|l| if l < 8 { a[l] } else { b[l - 8] })
-        })
+        let mut blocks = [[0; LANES]; 4];
+        store_blocks(rounds(ctr.map(load), key), &mut blocks);
+        blocks
     }
 
-    /// The eight lanes of `v`, by one store.
+    /// The blocks of [`rounds`] word-major into `blocks` (`blocks[w][l]`).
     #[inline]
     #[target_feature(enable = "avx2")]
     #[allow(unsafe_code)]
-    fn words(v: __m256i) -> [u32; 8] {
-        let mut w = [0u32; 8];
-        // SAFETY: one unaligned 32-byte store into the 32 bytes of `w`.
-        unsafe { _mm256_storeu_si256(w.as_mut_ptr().cast(), v) };
-        w
+    fn store_blocks(words: [Word; 4], blocks: &mut [[u32; LANES]; 4]) {
+        for (b, w) in blocks.iter_mut().zip(words) {
+            // SAFETY: two unaligned 32-byte stores into the 64 bytes of `b`.
+            unsafe {
+                _mm256_storeu_si256(b.as_mut_ptr().cast(), w[0]);
+                _mm256_storeu_si256(b.as_mut_ptr().add(8).cast(), w[1]);
+            }
+        }
     }
 
-    /// `ds[l] += amplitude * (x_l, y_l)` for the lanes `l` whose two
-    /// deviates (`x_l` from words 0 and 1 of block `l`, `y_l` from words 2
-    /// and 3) the ziggurat's common case takes, as the scalar
+    /// `ds[l] += amplitude * (x_l, y_l)` for the lanes `l` of the streams
+    /// whose first counter is `ctr` plus `l` in its low word (consecutive
+    /// ids without a carry into the next word) and whose two deviates
+    /// (`x_l` from words 0 and 1 of block `l`, `y_l` from words 2 and 3)
+    /// the ziggurat's common case takes, as the scalar
     /// `*d += amplitude * Vec2::new(x, y)` computes it (a product, then a
-    /// sum, each correctly rounded); returns the mask of those lanes. The
-    /// others' entries of `ds` are left as they are.
+    /// sum, each correctly rounded); returns the mask of those lanes and
+    /// leaves the others' entries of `ds` as they are. The blocks, which
+    /// the other lanes draw from, go to `blocks`. Counters, blocks,
+    /// deviates and sums stay in registers: built in memory and handed from
+    /// one kernel to the next, the same work took 1217 instructions per
+    /// group of a thermal step instead of 1099 (`benchmarks/results/speed.md`,
+    /// session 25).
     #[inline]
     #[target_feature(enable = "avx2")]
     #[allow(unsafe_code)]
-    pub(super) fn add_common_pairs(
-        blocks: &[[u32; LANES]; 4],
+    pub(super) fn add_consecutive_pairs(
+        ctr: [u32; 4],
+        key: [u32; 2],
         amplitude: f64,
         ds: &mut [Vec2; LANES],
+        blocks: &mut [[u32; LANES]; 4],
     ) -> u32 {
-        /// The lane masks of a pair of points by their two common bits.
-        const PAIR_MASKS: [[i64; 4]; 4] = [[0, 0, 0, 0], [-1, -1, 0, 0], [0, 0, -1, -1], [-1; 4]];
-        let (x, tx) = common_normals(&blocks[0], &blocks[1]);
-        let (y, ty) = common_normals(&blocks[2], &blocks[3]);
-        let both = tx & ty;
+        let splat = |w: u32| [_mm256_set1_epi32(w as i32); 2];
+        let first = _mm256_set1_epi32(ctr[0] as i32);
+        let ids = [
+            _mm256_add_epi32(first, _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)),
+            _mm256_add_epi32(first, _mm256_setr_epi32(8, 9, 10, 11, 12, 13, 14, 15)),
+        ];
+        let words = rounds([ids, splat(ctr[1]), splat(ctr[2]), splat(ctr[3])], key);
+        store_blocks(words, blocks);
         let amp = _mm256_set1_pd(amplitude);
         let d = ds.as_mut_ptr().cast::<f64>();
-        for q in 0..LANES / 4 {
-            // SAFETY: four f64 loads at 4q..4q + 4 < LANES of `x` and `y`.
-            let (ax, ay) = unsafe {
-                let at = |v: &[f64; LANES]| _mm256_loadu_pd(v.as_ptr().add(4 * q));
-                (_mm256_mul_pd(amp, at(&x)), _mm256_mul_pd(amp, at(&y)))
-            };
-            // (x0 y0 | x2 y2) and (x1 y1 | x3 y3), then points 0, 1 and 2, 3.
-            let (lo, hi) = (_mm256_unpacklo_pd(ax, ay), _mm256_unpackhi_pd(ax, ay));
-            let pairs = [
-                _mm256_permute2f128_pd::<0x20>(lo, hi),
-                _mm256_permute2f128_pd::<0x31>(lo, hi),
-            ];
-            for (h, pair) in pairs.into_iter().enumerate() {
-                let l = 4 * q + 2 * h;
-                let mask = PAIR_MASKS[((both >> l) & 3) as usize];
-                // SAFETY: points l and l + 1 < LANES of `ds` are the four
-                // f64 at 2l..2l + 4 (a `Vec2` is two f64, x then y); the
-                // mask is four i64.
-                unsafe {
-                    let mask = _mm256_castsi256_pd(_mm256_loadu_si256(mask.as_ptr().cast()));
-                    let old = _mm256_loadu_pd(d.add(2 * l));
-                    let new = _mm256_add_pd(old, pair);
-                    _mm256_storeu_pd(d.add(2 * l), _mm256_blendv_pd(old, new, mask));
+        let mut both = 0;
+        // The bits of x and y by halves (lanes 0-7, 8-15) and quarters.
+        let halves = |lo: Word, hi: Word| [bits(lo[0], hi[0]), bits(lo[1], hi[1])];
+        let (x, y) = (halves(words[0], words[1]), halves(words[2], words[3]));
+        for (half, (x, y)) in x.into_iter().zip(y).enumerate() {
+            for (q, (x, y)) in x.into_iter().zip(y).enumerate() {
+                let l = 8 * half + 4 * q;
+                let (vx, okx) = fast_normals(x, &blocks[0][l..l + 4]);
+                let (vy, oky) = fast_normals(y, &blocks[2][l..l + 4]);
+                let ok = _mm256_and_pd(okx, oky);
+                // (x0 y0 | x2 y2) and (x1 y1 | x3 y3), then points 0, 1 and
+                // 2, 3; the mask likewise.
+                let (ax, ay) = (_mm256_mul_pd(amp, vx), _mm256_mul_pd(amp, vy));
+                let (lo, hi) = (_mm256_unpacklo_pd(ax, ay), _mm256_unpackhi_pd(ax, ay));
+                let (mlo, mhi) = (_mm256_unpacklo_pd(ok, ok), _mm256_unpackhi_pd(ok, ok));
+                let pairs = [
+                    (
+                        _mm256_permute2f128_pd::<0x20>(lo, hi),
+                        _mm256_permute2f128_pd::<0x20>(mlo, mhi),
+                    ),
+                    (
+                        _mm256_permute2f128_pd::<0x31>(lo, hi),
+                        _mm256_permute2f128_pd::<0x31>(mlo, mhi),
+                    ),
+                ];
+                for (h, (pair, mask)) in pairs.into_iter().enumerate() {
+                    // SAFETY: points l + 2h and l + 2h + 1 < LANES of `ds`
+                    // are the four f64 at 2 (l + 2h)..2 (l + 2h) + 4 (a
+                    // `Vec2` is two f64, x then y).
+                    unsafe {
+                        let at = d.add(2 * (l + 2 * h));
+                        let old = _mm256_loadu_pd(at);
+                        let new = _mm256_add_pd(old, pair);
+                        _mm256_storeu_pd(at, _mm256_blendv_pd(old, new, mask));
+                    }
                 }
+                both |= (_mm256_movemask_pd(ok) as u32) << l;
             }
         }
         both
     }
 
-    /// [`super::ziggurat::fast_normal`] of `lo[l] | hi[l] << 32` in every
-    /// lane, four lanes in a register: each lane's layer edge and the next
-    /// one read from the table as one pair (two adjacent entries, one
-    /// 16-byte load) and sorted into an edges and a nexts register, `u`
-    /// from the top 52 bits as there, the product and the test in `f64`
-    /// lanes (correctly rounded, so bit for bit the scalar ones); returns
-    /// the deviates and the mask of lanes the test took. The pairs'
-    /// loads replaced two gathers per four lanes, which took about a tenth
-    /// of a thermal step on this machine's cores
+    /// The 64-bit words `lo[l] | hi[l] << 32` of the eight lanes of `lo`
+    /// and `hi`, lanes 0-3 and 4-7: the 64-bit pairs of lanes put in the
+    /// order (0, 1), (4, 5), (2, 3), (6, 7), so that the unpacks within
+    /// each half of the register give the lanes in order.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn bits(lo: __m256i, hi: __m256i) -> [__m256i; 2] {
+        let lo = _mm256_permute4x64_epi64::<0b11_01_10_00>(lo);
+        let hi = _mm256_permute4x64_epi64::<0b11_01_10_00>(hi);
+        [_mm256_unpacklo_epi32(lo, hi), _mm256_unpackhi_epi32(lo, hi)]
+    }
+
+    /// [`super::ziggurat::fast_normal`] of the four lanes of `bits`
+    /// (`layers[l]`: lane `l`'s low word, whose low byte is its layer),
+    /// as the deviates and the mask of the lanes the test took: each lane's
+    /// layer edge and the next one read from the table as one pair (two
+    /// adjacent entries, one 16-byte load) and sorted into an edges and a
+    /// nexts register, `u` from the top 52 bits as there, the product and
+    /// the test in `f64` lanes (correctly rounded, so bit for bit the
+    /// scalar ones). The pairs' loads replaced two gathers per four lanes,
+    /// which took about a tenth of a thermal step on this machine's cores
     /// (`benchmarks/results/speed.md`, session 24).
     #[inline]
     #[target_feature(enable = "avx2")]
     #[allow(unsafe_code)]
-    pub(super) fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
+    fn fast_normals(bits: __m256i, layers: &[u32]) -> (__m256d, __m256d) {
         let table = ZIG_NORM_X.as_ptr();
+        // (x_i, x_{i+1}) of lane l's layer i.
+        // SAFETY: the layers are 0..=255 and the table has 257 entries, so
+        // each pair (entries i and i + 1) lies inside it.
+        let pair = |l: usize| unsafe { _mm_loadu_pd(table.add((layers[l] & 0xff) as usize)) };
+        let (p02, p13) = (
+            _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(0)), pair(2)),
+            _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(1)), pair(3)),
+        );
+        let (edge, next) = (_mm256_unpacklo_pd(p02, p13), _mm256_unpackhi_pd(p02, p13));
         let exponent = _mm256_set1_epi64x((1023 + 1) << 52);
-        let three = _mm256_set1_pd(3.0);
-        let sign = _mm256_set1_pd(-0.0);
+        let u = _mm256_sub_pd(
+            _mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64::<12>(bits), exponent)),
+            _mm256_set1_pd(3.0),
+        );
+        let v = _mm256_mul_pd(u, edge);
+        let ok = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(_mm256_set1_pd(-0.0), v), next);
+        (v, ok)
+    }
+
+    /// [`fast_normals`] of `lo[l] | hi[l] << 32` in every lane: the
+    /// deviates and, in bit `l`, whether the fast test took lane `l`'s.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
+    pub(super) fn common_normals(lo: &[u32; LANES], hi: &[u32; LANES]) -> ([f64; LANES], u32) {
         let mut x = [0.0; LANES];
         let mut taken = 0;
         for q in 0..LANES / 4 {
@@ -460,22 +540,7 @@ mod avx2 {
                 )
             };
             let bits = _mm256_or_si256(wide(lo), _mm256_slli_epi64::<32>(wide(hi)));
-            // (x_i, x_{i+1}) of lane l's layer i, the low byte of its word.
-            // SAFETY: the layers are 0..=255 and the table has 257 entries,
-            // so each pair (entries i and i + 1) lies inside it.
-            let pair =
-                |l: usize| unsafe { _mm_loadu_pd(table.add((lo[4 * q + l] & 0xff) as usize)) };
-            let (p02, p13) = (
-                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(0)), pair(2)),
-                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(1)), pair(3)),
-            );
-            let (edge, next) = (_mm256_unpacklo_pd(p02, p13), _mm256_unpackhi_pd(p02, p13));
-            let u = _mm256_sub_pd(
-                _mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64::<12>(bits), exponent)),
-                three,
-            );
-            let v = _mm256_mul_pd(u, edge);
-            let ok = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(sign, v), next);
+            let (v, ok) = fast_normals(bits, &lo[4 * q..4 * q + 4]);
             // SAFETY: four f64 stores at 4q..4q + 4 < LANES of `x`.
             unsafe { _mm256_storeu_pd(x.as_mut_ptr().add(4 * q), v) };
             taken |= (_mm256_movemask_pd(ok) as u32) << (4 * q);
@@ -748,7 +813,8 @@ mod tests {
             tissue_models::lanes::force(path).unwrap();
             let mut rejected = 0;
             for group in 0..2500u64 {
-                let ids = std::array::from_fn(|l| group * LANES as u64 + l as u64);
+                let first_id = group * LANES as u64;
+                let ids: [u64; LANES] = std::array::from_fn(|l| first_id + l as u64);
                 let first = first_normals::<2>(7, 3, ids, purpose);
                 for (l, &id) in ids.iter().enumerate() {
                     let block = philox4x32_10(Stream::counter(3, id, purpose), Stream::key(7));
@@ -782,16 +848,26 @@ mod tests {
     /// stream's first two draws scaled, bit for bit as the scalar sum:
     /// 4000 groups of sixteen streams (about a third of them with a lane
     /// the common case does not take), full groups and a group's first
-    /// `n` points for every `n`.
+    /// `n` points for every `n`, then groups whose ids cross a multiple of
+    /// 2^32 (the high counter word differs between lanes: not the AVX2
+    /// path's case) or come close to one (it is), with high words that are
+    /// not 0.
     #[test]
     fn normal_pairs_are_the_streams() {
         let purpose = Purpose::ThermalNoise;
         let amplitude = 0.0123;
+        let near_words = (1..400u64).flat_map(|k| {
+            let edge = k << 32;
+            [edge - 8, edge - 16, edge - 17, edge + 3 * k]
+        });
+        let groups = (0..4000u64)
+            .map(|g| (g * LANES as u64, g))
+            .chain(near_words.map(|id| (id, 0)));
         for path in tissue_models::lanes::Path::available() {
             tissue_models::lanes::force(path).unwrap();
             let mut uncommon = 0;
-            for group in 0..4000u64 {
-                let ids = std::array::from_fn(|l| group * LANES as u64 + l as u64);
+            for (first_id, group) in groups.clone() {
+                let ids: [u64; LANES] = std::array::from_fn(|l| first_id + l as u64);
                 let n = if group < 2000 {
                     LANES
                 } else {
@@ -801,7 +877,7 @@ mod tests {
                     .map(|l| Vec2::new(0.1 * l as f64 - 0.7, 1e-3 * group as f64))
                     .collect();
                 let mut ds = start.clone();
-                add_normal_pairs(9, 4, ids, purpose, amplitude, &mut ds);
+                add_normal_pairs(9, 4, first_id, purpose, amplitude, &mut ds);
                 uncommon += first_normals::<2>(9, 4, ids, purpose).uncommon(n).count();
                 for (l, (d, s)) in ds.iter().zip(&start).enumerate() {
                     let mut stream = Stream::new(9, 4, ids[l], purpose);
