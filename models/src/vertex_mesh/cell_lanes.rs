@@ -348,39 +348,47 @@ impl VertexMesh {
         let pressure = 2.0 * shape.ka * (area - a0);
         let tension = 2.0 * shape.kp * (perimeter - p0);
 
-        // The propulsion of each lane and what the rule needs of it.
-        let p = propulsion.map(|(p, _)| V4 {
-            x: F4::from_fn(lanes, |l| p[cells[l]].x),
-            y: F4::from_fn(lanes, |l| p[cells[l]].y),
-        });
-        let centroid = V4 {
-            x: s.x / (3.0 * twice_area),
-            y: s.y / (3.0 * twice_area),
-        };
+        let (areas, perimeters) = (area.to_array(), perimeter.to_array());
+        let geometry = each(|l| (areas[l], perimeters[l]));
         // The four cells' rows of slots (distinct cells: disjoint), cut to
         // `n` so that the loop's writes need no bounds checks.
         let rows = slots.get_disjoint_mut(each(|l| locals[l] * stride..locals[l] * stride + n));
         let mut rows = rows.expect("the slots of four distinct cells of the chunk");
-        for k in 0..n {
-            let (prev, cur, next) = (rel[k], rel[k + 1], rel[k + 2]);
-            let (u0, u1) = (unit[k], unit[k + 1]);
-            // area_gradient(prev, next)
-            let grad = V4 {
-                x: 0.5 * (next.y - prev.y),
-                y: 0.5 * (prev.x - next.x),
-            };
-            let mut f = V4 {
-                x: -(grad.x * pressure + (u0.x - u1.x) * tension),
-                y: -(grad.y * pressure + (u0.y - u1.y) * tension),
-            };
-            match (propulsion, p) {
-                (Some((_, Motility::VertexMean)), Some(p)) => {
-                    f = V4 {
-                        x: f.x + p.x / 3.0,
-                        y: f.y + p.y / 3.0,
-                    };
-                }
-                (Some((_, Motility::Centroid)), Some(p)) => {
+        let corners = (n, &*rel, &*unit, pressure, tension);
+        let Some((p, rule)) = propulsion else {
+            // The shape forces alone. Computed before the corner loop for
+            // every group, the rules' values (the centroid, the share
+            // `p / 3`, the pull) made the thermal step wait on their five
+            // divisions too: without them its forces take 5% fewer
+            // instructions and its step 0.88 of the time
+            // (`benchmarks/results/speed.md`, session 25).
+            write_corner_forces(
+                corners,
+                &mut rows,
+                #[inline(always)]
+                |f, _| f,
+            );
+            return geometry;
+        };
+        // The propulsion of each lane and what the rule needs of it.
+        let p = V4 {
+            x: F4::from_fn(lanes, |l| p[cells[l]].x),
+            y: F4::from_fn(lanes, |l| p[cells[l]].y),
+        };
+        let centroid = V4 {
+            x: s.x / (3.0 * twice_area),
+            y: s.y / (3.0 * twice_area),
+        };
+        write_corner_forces(
+            corners,
+            &mut rows,
+            #[inline(always)]
+            |f, [prev, cur, next, grad]| match rule {
+                Motility::VertexMean => V4 {
+                    x: f.x + p.x / 3.0,
+                    y: f.y + p.y / 3.0,
+                },
+                Motility::Centroid => {
                     // centroid_pull(prev, cur, next, area, centroid, p)
                     let c_prev = cross(prev, cur);
                     let c_cur = cross(cur, next);
@@ -393,21 +401,57 @@ impl VertexMesh {
                     };
                     let six_area = 6.0 * area;
                     let pull = dot(p, centroid) / area;
-                    f = V4 {
+                    V4 {
                         x: f.x + (ds.x / six_area - grad.x * pull),
                         y: f.y + (ds.y / six_area - grad.y * pull),
-                    };
+                    }
                 }
-                _ => {}
-            }
-            for (row, f) in rows.iter_mut().zip(f.to_array()) {
-                row[k] = f;
-            }
-        }
-        let (area, perimeter) = (area.to_array(), perimeter.to_array());
-        each(|l| (area[l], perimeter[l]))
+            },
+        );
+        geometry
     }
 }
+
+/// The corner loop of [`VertexMesh::four_cell_forces`]: for corners
+/// `k < n` (`rel`, `unit` as there), the shape force
+/// `-(grad A pressure + (u_{k-1} - u_k) tension)` and then
+/// `rule(force, [prev, cur, next, grad A])`, the motility rule's sum,
+/// written to slot `k` of each lane's row.
+#[inline(always)]
+fn write_corner_forces<L: Lanes>(
+    (n, rel, unit, pressure, tension): Corners<'_, L>,
+    rows: &mut [&mut [Vec2]; LANES],
+    rule: impl Fn(V4<L>, [V4<L>; 4]) -> V4<L>,
+) {
+    assert!(n <= MAX_GROUPED);
+    for k in 0..n {
+        let (prev, cur, next) = (rel[k], rel[k + 1], rel[k + 2]);
+        let (u0, u1) = (unit[k], unit[k + 1]);
+        // area_gradient(prev, next)
+        let grad = V4 {
+            x: 0.5 * (next.y - prev.y),
+            y: 0.5 * (prev.x - next.x),
+        };
+        let f = V4 {
+            x: -(grad.x * pressure + (u0.x - u1.x) * tension),
+            y: -(grad.y * pressure + (u0.y - u1.y) * tension),
+        };
+        let f = rule(f, [prev, cur, next, grad]);
+        for (row, f) in rows.iter_mut().zip(f.to_array()) {
+            row[k] = f;
+        }
+    }
+}
+
+/// A group's corners for [`write_corner_forces`]: their number, the
+/// corners and edge units of [`GroupLanes`], the pressure and the tension.
+type Corners<'a, L> = (
+    usize,
+    &'a [V4<L>; MAX_GROUPED + 2],
+    &'a [V4<L>; MAX_GROUPED + 1],
+    F4<L>,
+    F4<L>,
+);
 
 #[cfg(test)]
 mod tests {

@@ -26,7 +26,7 @@ use std::time::Instant;
 /// figures of `benchmarks/results/speed.md` before the vector passes of
 /// 2026-12-22 times the new / old ratios measured there for the current
 /// code (two runs of three rounds, old and new alternately, the mean of
-/// the two runs' medians, the TVM's the mean of five runs; the ratios are
+/// the two runs' medians, the TVM's of two runs of session 25; the ratios are
 /// what a shared machine measures reliably); the SPV with cycling by its
 /// ratio to the bare SPV, 1.4 at N = 30000 and tau_delta = 3000 since
 /// divisions and removals are local edits (median of ten rounds,
@@ -37,7 +37,7 @@ pub fn benchmark_cost(scene: &Scene) -> f64 {
     match (scene.model.kind, scene.model.motility) {
         (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.44,
         (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.49,
-        (ModelKind::Tvm, _) => 0.105 * 0.56,
+        (ModelKind::Tvm, _) => 0.105 * 0.48,
         (ModelKind::Spv, _) if scene.cycling.is_some() => spv * 1.4,
         (ModelKind::Spv, _) => spv,
     }
