@@ -91,6 +91,41 @@ fn stopped_and_resumed_runs_equal_uninterrupted_ones() {
             (Some("incomplete"), Some(1234))
         );
         assert!(pieces.join("checkpoint.json").is_file());
+        // A step the run has passed is refused (it would never come),
+        // the run left as it was.
+        let checkpoint = std::fs::read(pieces.join("checkpoint.json")).unwrap();
+        for passed in ["1234", "17"] {
+            let o = tissue(&[
+                "run",
+                "--resume",
+                pieces.to_str().unwrap(),
+                "--stop-after",
+                passed,
+            ]);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{kind}: {err}");
+            assert!(err.contains(&format!("--stop-after {passed}")), "{err}");
+            assert!(err.contains("at step 1234 already"), "{err}");
+        }
+        assert_eq!(
+            std::fs::read(pieces.join("checkpoint.json")).unwrap(),
+            checkpoint
+        );
+        if kind == "avm" {
+            // Steps count from 1: step 0 never comes either.
+            let never = dir.path().join("never");
+            let args = [
+                "run",
+                scene.to_str().unwrap(),
+                "--out",
+                never.to_str().unwrap(),
+            ];
+            let o = tissue(&[&args[..], &["--stop-after", "0"]].concat());
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{err}");
+            assert!(err.contains("--stop-after") && err.contains("0"), "{err}");
+            assert!(!never.exists(), "a refused run wrote {}", never.display());
+        }
         ok(tissue(&[
             "run",
             "--resume",

@@ -20,12 +20,22 @@ pub struct Args {
     resume: Option<PathBuf>,
     /// Stop after this step of the run proper, with a checkpoint, to be
     /// continued with --resume (runs in pieces; status `incomplete`).
-    #[arg(long, value_name = "STEP")]
+    #[arg(long, value_name = "STEP", value_parser = step_number)]
     stop_after: Option<u64>,
     /// Start from the final state of the run in this directory (the same as
     /// --set run.initial=RUN_DIR).
     #[arg(long, value_name = "RUN_DIR", conflicts_with = "resume")]
     from: Option<PathBuf>,
+}
+
+/// A step of the run proper for `--stop-after`: a whole number from 1
+/// (step 0 never comes, so a run asked to stop there would not stop).
+fn step_number(text: &str) -> Result<u64, String> {
+    match text.parse::<u64>() {
+        Ok(0) => Err("steps of the run proper count from 1".into()),
+        Ok(n) => Ok(n),
+        Err(_) => Err("not a step number (a whole number from 1)".into()),
+    }
 }
 
 /// Runs `tissue run`.
@@ -45,6 +55,16 @@ pub fn main(mut args: Args) -> ExitCode {
             Ok(r) => r,
             Err(e) => return read_or_write_error(e),
         };
+        // A step the run has passed would never come: the run would go on
+        // to its end (hours, perhaps) instead of stopping.
+        let done = resumable.steps_done();
+        if let Some(stop) = args.stop_after.filter(|&s| s <= done) {
+            return input_error(format!(
+                "--stop-after {stop}: the run in {} is at step {done} already; give a later \
+                 step, or leave --stop-after out to run it to its end",
+                run_dir.display()
+            ));
+        }
         return match resumable.run(options) {
             Ok((s, _)) => report(&s, &run_dir),
             Err(e) => failure(e),

@@ -209,6 +209,11 @@ impl Resumable {
         (self.scene, self.file.state)
     }
 
+    /// The steps of the run proper its checkpoint has done.
+    pub fn steps_done(&self) -> u64 {
+        self.file.state.steps_done
+    }
+
     /// Runs the rest of the run, into its directory.
     pub fn run(self, options: RunOptions) -> Result<(Summary, Observables)> {
         let wall = Instant::now();
