@@ -13,7 +13,7 @@
 //!
 //! Run: `cargo bench --bench model_step`; `MODEL_STEP_SIZES=300,3000,100000`
 //! chooses the sizes (default 300 and 3000; the warm-up of N = 100000 takes
-//! minutes).
+//! minutes per model, paid only for the benchmarks a filter keeps).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use tissue::scene::Scene;
@@ -43,6 +43,18 @@ fn scene(n: usize, motility: &str) -> Scene {
     scene
 }
 
+/// The scene's state after its relaxation and 20 time units of dynamics
+/// (the Voronoi start left behind), with the last step taken.
+fn warmed_up(n: usize, motility: &str) -> (Simulation, u64) {
+    let mut sim = Simulation::new(&scene(n, motility)).expect("initial state");
+    sim.relax(&mut |_| {}).expect("relaxation");
+    let warm_up_steps = 2000;
+    for step in 1..=warm_up_steps {
+        sim.step(step).expect("stable warm-up");
+    }
+    (sim, warm_up_steps)
+}
+
 fn model_step(c: &mut Criterion) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -58,28 +70,22 @@ fn model_step(c: &mut Criterion) {
         .unwrap_or_else(|_| vec![300, 3000]);
     for n in sizes {
         for motility in ["vertex-mean", "centroid", "thermal", "voronoi"] {
-            let mut sim = Simulation::new(&scene(n, motility)).expect("initial state");
-            let mut step = 0u64;
-            // Leave the Voronoi start behind: the scene's relaxation, then
-            // 20 time units of dynamics.
-            pool.install(|| {
-                sim.relax(&mut |_| {}).expect("relaxation");
-                for _ in 0..2000 {
-                    step += 1;
-                    sim.step(step).expect("stable warm-up");
-                }
-            });
-            group.throughput(Throughput::Elements(n as u64));
             let name = match motility {
                 "thermal" => format!("tvm/N{n}"),
                 "voronoi" => format!("spv/N{n}"),
                 _ => format!("avm/N{n}/{motility}"),
             };
+            // Built and warmed up on the benchmark's first call, which
+            // criterion makes only when its filter keeps the benchmark: a
+            // filtered run at N = 100000 pays for the models it measures.
+            let mut state: Option<(Simulation, u64)> = None;
+            group.throughput(Throughput::Elements(n as u64));
             group.bench_function(name, |b| {
                 pool.install(|| {
+                    let (sim, step) = state.get_or_insert_with(|| warmed_up(n, motility));
                     b.iter(|| {
-                        step += 1;
-                        sim.step(step).expect("stable step");
+                        *step += 1;
+                        sim.step(*step).expect("stable step");
                     })
                 })
             });

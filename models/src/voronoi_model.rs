@@ -413,6 +413,9 @@ impl Tissue for VoronoiModel {
         let mut groups = std::mem::take(&mut self.cell_groups);
         groups.resize_with(n.div_ceil(CELL_CHUNK), Default::default);
         let model = &*self;
+        // The kernels' index closures take `first` by value (`move`): one
+        // holding a reference to it reloaded it after every store through
+        // the slots, 2.5% more instructions in this pass (callgrind).
         groups
             .par_iter_mut()
             .enumerate()
@@ -420,7 +423,7 @@ impl Tissue for VoronoiModel {
                 let first = chunk * CELL_CHUNK;
                 crate::lanes::dispatch(CellGradients {
                     model,
-                    first,
+                    cell: move |i| first + i,
                     count: CELL_CHUNK.min(n - first),
                     groups,
                 })
@@ -437,7 +440,7 @@ impl Tissue for VoronoiModel {
                     delaunay,
                     points,
                     gradients,
-                    first,
+                    triangle: move |i| first + i,
                     count: TRIANGLE_CHUNK.min(nt - first),
                 })
             });

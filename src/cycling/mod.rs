@@ -34,12 +34,14 @@
 //! every step (`refusals`). A dying cell never ready stays dying; the
 //! summary says how many are dying at the end and the oldest one's age.
 
+mod candidates;
 mod fast;
 
 use crate::dynamics::drive::ActiveDrive;
 use crate::noise::{Purpose, Stream};
 use crate::scene::CyclingSection;
 use crate::tracers::tracer_tags;
+use candidates::Candidates;
 use fast::FastCells;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -412,9 +414,14 @@ impl Cycling {
         changed
     }
 
-    /// Whether the cell of tag `tag` may be chosen.
-    fn eligible(&self, tag: u64) -> bool {
-        self.tracers.binary_search(&tag).is_err() && self.dying.iter().all(|d| d.tag != tag)
+    /// The tags of the cells an event may not choose (tracers and dying
+    /// cells), sorted, distinct.
+    fn ineligible_tags(&self) -> Vec<u64> {
+        let mut tags: Vec<u64> = self.tracers.clone();
+        tags.extend(self.dying.iter().map(|d| d.tag));
+        tags.sort_unstable();
+        tags.dedup();
+        tags
     }
 
     fn event(
@@ -427,9 +434,7 @@ impl Cycling {
         let i = self.next_event;
         let event_time = self.next_time;
         let mut stream = Stream::new(self.seed, i, 0, Purpose::CycleChoice);
-        let mut candidates: Vec<usize> = (0..model.n_cells())
-            .filter(|&a| self.eligible(model.cell_tags()[a]))
-            .collect();
+        let mut candidates = Candidates::new(model.cell_tags(), &self.ineligible_tags());
         let record = |kind, tag, daughter_tag, position, axis| EventRecord {
             event: i,
             event_time,

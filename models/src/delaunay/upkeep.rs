@@ -140,7 +140,7 @@ impl PeriodicDelaunay {
             crate::lanes::dispatch(FailingEdges {
                 delaunay: self,
                 points,
-                first,
+                triangle: move |i| first + i,
                 count: chunk.min(nt - first),
                 part,
             })
@@ -149,6 +149,20 @@ impl PeriodicDelaunay {
         for part in parts.iter() {
             queue.extend_from_slice(part);
         }
+    }
+
+    /// The edges of `triangles` that fail the in-circle test, into `queue`
+    /// (cleared first) as `(t, k)` in the order of `triangles`, then of `k`
+    /// ([`PeriodicDelaunay::edge_fails`], in lanes as the global pass).
+    pub fn failing_edges_of(&self, points: &[Vec2], triangles: &[u32], queue: &mut Vec<(u32, u8)>) {
+        queue.clear();
+        crate::lanes::dispatch(FailingEdges {
+            delaunay: self,
+            points,
+            triangle: move |i| triangles[i] as usize,
+            count: triangles.len(),
+            part: queue,
+        })
     }
 
     /// Whether some triangle is inverted (or flat), searched in parallel.

@@ -1,5 +1,5 @@
 //! The two per-triangle passes of the Delaunay upkeep after every move, in
-//! lanes of four consecutive triangles: the circumcentres
+//! lanes of four triangles: the circumcentres
 //! ([`PeriodicDelaunay::update_circumcentres`]) and the in-circle test of
 //! every edge ([`PeriodicDelaunay::failing_edges`]).
 //!
@@ -54,36 +54,37 @@ impl Kernel for Circumcentres<'_> {
     }
 }
 
-/// The failing edges of the triangles `first..first + count`, as a
-/// [`Kernel`]: appended to `part` as `(t, k)` in triangle order.
-pub(super) struct FailingEdges<'a> {
+/// The failing edges of the triangles `triangle(i)`, `i` in `0..count`
+/// (a chunk of the global pass, `first + i`, or the triangles around a
+/// block of cells that moved alone), as a [`Kernel`]: appended to `part` as
+/// `(t, k)` in that order.
+pub(super) struct FailingEdges<'a, T: Fn(usize) -> usize> {
     pub delaunay: &'a PeriodicDelaunay,
     pub points: &'a [Vec2],
-    pub first: usize,
+    pub triangle: T,
     pub count: usize,
     pub part: &'a mut Vec<(u32, u8)>,
 }
 
-impl Kernel for FailingEdges<'_> {
+impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
     type Output = ();
     #[inline(always)]
     fn run<L: Lanes>(self, lanes: L) {
         let (dt, points) = (self.delaunay, self.points);
         let bx = dt.periodic_box;
-        let end = self.first + self.count;
-        let mut t = self.first;
-        while t + LANES <= end {
-            let tris = &dt.triangles[t..t + LANES];
-            let h = V4::from_fn(lanes, |l| tris[l].circumcentre);
+        let mut i = 0;
+        while i + LANES <= self.count {
+            let t = |l: usize| (self.triangle)(i + l);
+            let h = V4::from_fn(lanes, |l| dt.triangles[t(l)].circumcentre);
             // radius2: from the circumcentre to corner 0.
-            let r2 = V4::from_fn(lanes, |l| points[tris[l].corners[0] as usize])
+            let r2 = V4::from_fn(lanes, |l| points[dt.triangles[t(l)].corners[0] as usize])
                 .minus(h)
                 .min_image(bx)
                 .norm_squared();
             let threshold = (r2 * (1.0 - IN_CIRCLE_TOLERANCE)).to_array();
             let mut distances = [[0.0; LANES]; 3];
             for (k, d) in distances.iter_mut().enumerate() {
-                *d = V4::from_fn(lanes, |l| points[dt.opposite(t + l, k)])
+                *d = V4::from_fn(lanes, |l| points[dt.opposite(t(l), k)])
                     .minus(h)
                     .min_image(bx)
                     .norm_squared()
@@ -92,13 +93,14 @@ impl Kernel for FailingEdges<'_> {
             for l in 0..LANES {
                 for (k, d) in distances.iter().enumerate() {
                     if d[l] < threshold[l] {
-                        self.part.push(((t + l) as u32, k as u8));
+                        self.part.push((t(l) as u32, k as u8));
                     }
                 }
             }
-            t += LANES;
+            i += LANES;
         }
-        for t in t..end {
+        for i in i..self.count {
+            let t = (self.triangle)(i);
             let r2 = dt.radius2(points, t);
             for k in 0..3 {
                 if dt.inside(t, r2, points[dt.opposite(t, k)]) {
@@ -116,9 +118,10 @@ mod tests {
     use crate::{PeriodicBox, Vec2};
     use rand::{Rng, SeedableRng};
 
-    /// Circumcentres and failing edges of the lanes are the scalar ones,
-    /// bit for bit, on every path, after moves that leave many edges
-    /// failing (so the test sees hits in every lane and corner).
+    /// Circumcentres and failing edges of the lanes (over the whole
+    /// triangulation and over a list) are the scalar ones, bit for bit, on
+    /// every path, after moves that leave many edges failing (so the test
+    /// sees hits in every lane and corner).
     #[test]
     fn lanes_are_the_scalar_upkeep() {
         for (n, seed) in [(300, 3), (301, 4)] {
@@ -159,6 +162,17 @@ mod tests {
                 dt.failing_edges(&points, &mut parts, &mut queue);
                 assert_eq!(queue, scalar, "{path:?}");
                 assert!(scalar.len() > 20, "too few failing edges: {}", scalar.len());
+                // Over a list (every third triangle, backwards, and one
+                // more than a multiple of four): the list's order kept.
+                let list: Vec<u32> = (0..dt.triangles.len() as u32).rev().step_by(3).collect();
+                let listed: Vec<(u32, u8)> = list
+                    .iter()
+                    .flat_map(|&t| (0..3u8).map(move |k| (t, k)))
+                    .filter(|&(t, k)| dt.edge_fails(&points, t as usize, k as usize))
+                    .collect();
+                dt.failing_edges_of(&points, &list, &mut queue);
+                assert_eq!(queue, listed, "{path:?}, listed");
+                assert!(listed.len() > 5, "too few listed failing edges");
             }
         }
     }

@@ -1,8 +1,9 @@
 //! Passes 1 and 2 of the SPV's forces ([`VoronoiModel`]'s `velocities`) in
 //! lanes: four cells of the same number of sides at once (pass 1, the
 //! gradients of each cell's energy with respect to its polygon's corners),
-//! and four consecutive triangles at once (pass 2, `dE/dh` and the force
-//! terms through the circumcentre Jacobians).
+//! and four triangles at once (pass 2, `dE/dh` and the force terms through
+//! the circumcentre Jacobians), over a chunk of the global passes or the
+//! lists around a block of the local ones (`local.rs`).
 //!
 //! Each lane performs the operations of the scalar pass for its cell or
 //! triangle in the same order (`write_corner_gradients`, `triangle_terms`;
@@ -15,19 +16,22 @@ use crate::delaunay::PeriodicDelaunay;
 use crate::lanes::{cross, each, Groups, Kernel, Lanes, Visit, F4, LANES, MAX_GROUPED, V4};
 use crate::Vec2;
 
-/// Pass 1 over the cells `first..first + count` as a [`Kernel`].
-pub(super) struct CellGradients<'a> {
+/// Pass 1 over the cells `cell(i)`, `i` in `0..count`, as a [`Kernel`]: a
+/// chunk of cells in the global pass (`cell(i) = first + i`), the cells
+/// around a block in the local one (`cell(i) = list[i]`).
+pub(super) struct CellGradients<'a, C: Fn(usize) -> usize> {
     pub model: &'a VoronoiModel,
-    pub first: usize,
+    pub cell: C,
     pub count: usize,
     pub groups: &'a mut Groups,
 }
 
-impl Kernel for CellGradients<'_> {
+impl<C: Fn(usize) -> usize> Kernel for CellGradients<'_, C> {
     type Output = ();
     #[inline(always)]
     fn run<L: Lanes>(self, lanes: L) {
         let model = self.model;
+        let cell = &self.cell;
         // One polygon buffer per chunk of cells (the scalar pass's).
         let mut stack = [Vec2::zeros(); 32];
         let mut heap = Vec::new();
@@ -36,23 +40,21 @@ impl Kernel for CellGradients<'_> {
         // the `n` entries it reads.
         let mut poly = [V4::zero(lanes); MAX_GROUPED];
         self.groups.visit(
-            |a| model.rings[a].len(),
-            self.first,
+            |i| model.rings[cell(i)].len(),
+            0,
             self.count,
             #[inline(always)]
             |visit| match visit {
                 Visit::Four(n, locals) if n >= 3 => {
-                    let cells = each(|l| self.first + locals[l]);
+                    let cells = each(|l| cell(locals[l]));
                     model.four_cell_gradients(lanes, cells, n, &mut poly)
                 }
                 Visit::Four(_, locals) => {
                     for l in locals {
-                        model.write_corner_gradients(self.first + l, &mut stack, &mut heap);
+                        model.write_corner_gradients(cell(l), &mut stack, &mut heap);
                     }
                 }
-                Visit::One(l) => {
-                    model.write_corner_gradients(self.first + l, &mut stack, &mut heap)
-                }
+                Visit::One(l) => model.write_corner_gradients(cell(l), &mut stack, &mut heap),
             },
         );
     }
@@ -114,38 +116,42 @@ impl VoronoiModel {
     }
 }
 
-/// Pass 2 over the triangles `first..first + count` as a [`Kernel`].
-pub(super) struct TriangleTerms<'a> {
+/// Pass 2 over the triangles `triangle(i)`, `i` in `0..count`, as a
+/// [`Kernel`]: a chunk in the global pass (`triangle(i) = first + i`), the
+/// triangles around a block in the local one.
+pub(super) struct TriangleTerms<'a, T: Fn(usize) -> usize> {
     pub delaunay: &'a PeriodicDelaunay,
     pub points: &'a [Vec2],
     pub gradients: &'a [[SharedVec2; 3]],
-    pub first: usize,
+    pub triangle: T,
     pub count: usize,
 }
 
-impl Kernel for TriangleTerms<'_> {
+impl<T: Fn(usize) -> usize> Kernel for TriangleTerms<'_, T> {
     type Output = ();
     #[inline(always)]
     fn run<L: Lanes>(self, lanes: L) {
-        let end = self.first + self.count;
-        let mut t = self.first;
-        while t + LANES <= end {
-            self.four_terms(lanes, t);
-            t += LANES;
+        let mut i = 0;
+        while i + LANES <= self.count {
+            self.four_terms(lanes, i);
+            i += LANES;
         }
-        for t in t..end {
+        for i in i..self.count {
+            let t = (self.triangle)(i);
             triangle_terms(self.delaunay, self.points, self.gradients, t);
         }
     }
 }
 
-impl TriangleTerms<'_> {
-    /// `triangle_terms` of the triangles `t..t + 4`, in lanes.
+impl<T: Fn(usize) -> usize> TriangleTerms<'_, T> {
+    /// `triangle_terms` of the triangles `triangle(i + l)`, `l` in
+    /// `0..LANES`, in lanes.
     #[inline(always)]
-    fn four_terms<L: Lanes>(&self, lanes: L, t: usize) {
+    fn four_terms<L: Lanes>(&self, lanes: L, i: usize) {
         let bx = self.delaunay.periodic_box;
-        let corners: [[u32; 3]; LANES] = each(|l| self.delaunay.triangles[t + l].corners);
-        let slots: [&[SharedVec2; 3]; LANES] = each(|l| &self.gradients[t + l]);
+        let t = |l: usize| (self.triangle)(i + l);
+        let corners: [[u32; 3]; LANES] = each(|l| self.delaunay.triangles[t(l)].corners);
+        let slots: [&[SharedVec2; 3]; LANES] = each(|l| &self.gradients[t(l)]);
         // dE/dh: the three slots in ascending cell order, summed from zero.
         let g = {
             let order: [[usize; 3]; LANES] = each(|l| {

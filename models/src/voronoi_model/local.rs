@@ -5,8 +5,10 @@
 //! drags in): the rest of the tissue makes one Euler move and the block its
 //! short ones, so a short move costs the block, not the tissue.
 
-use super::{triangle_terms, VoronoiModel};
+use super::force_lanes::{CellGradients, TriangleTerms};
+use super::VoronoiModel;
 use crate::error::ModelError;
+use crate::lanes::Groups;
 use crate::tissue::LocalMoves;
 use crate::Vec2;
 
@@ -23,6 +25,8 @@ pub(super) struct Local {
     /// Per cell, the fast cell whose neighbourhood claimed it while
     /// [`LocalMoves::blocks`] runs; `u32::MAX` otherwise.
     owner: Vec<u32>,
+    /// Pass 1's groups of cells of one number of sides (scratch).
+    groups: Groups,
     /// The block that `triangles` and `corners` are listed for, and the
     /// model's topology count then: a block's moves reuse the lists until
     /// a flip changes the triangulation.
@@ -133,24 +137,27 @@ impl LocalMoves for VoronoiModel {
     fn velocities_of(&mut self, cells: &[usize], propulsion: Option<&[Vec2]>, out: &mut [Vec2]) {
         // The global passes restricted: pass 1 for every cell at a corner of
         // a triangle around the block (that fills each such triangle's three
-        // slots), pass 2 for those triangles, pass 3 for the block; each
-        // element computed as in the global passes, so bit for bit equal.
+        // slots), pass 2 for those triangles (both in lanes, as the global
+        // passes), pass 3 for the block; each element computed as in the
+        // global passes, so bit for bit equal.
         self.size_force_scratch();
         let mut local = std::mem::take(&mut self.local);
         self.list_around(cells, &mut local);
-        let mut stack = [Vec2::zeros(); 32];
-        let mut heap = Vec::new();
-        for &c in &local.corners {
-            self.write_corner_gradients(c as usize, &mut stack, &mut heap);
-        }
-        for &t in &local.triangles {
-            triangle_terms(
-                &self.delaunay,
-                &self.points,
-                &self.corner_gradients.0,
-                t as usize,
-            );
-        }
+        let corners: &[u32] = &local.corners;
+        crate::lanes::dispatch(CellGradients {
+            model: self,
+            cell: move |i| corners[i] as usize,
+            count: corners.len(),
+            groups: &mut local.groups,
+        });
+        let triangles: &[u32] = &local.triangles;
+        crate::lanes::dispatch(TriangleTerms {
+            delaunay: &self.delaunay,
+            points: &self.points,
+            gradients: &self.corner_gradients.0,
+            triangle: move |i| triangles[i] as usize,
+            count: triangles.len(),
+        });
         for &a in cells {
             out[a] = self.velocity_of(a, propulsion);
         }
@@ -184,14 +191,8 @@ impl LocalMoves for VoronoiModel {
         // has a moved corner if any of the four moved.
         self.list_around(cells, &mut local);
         self.refresh_circles(&local.triangles);
-        self.upkeep.queue.clear();
-        for &t in &local.triangles {
-            for k in 0..3 {
-                if self.delaunay.edge_fails(&self.points, t as usize, k) {
-                    self.upkeep.queue.push((t, k as u8));
-                }
-            }
-        }
+        self.delaunay
+            .failing_edges_of(&self.points, &local.triangles, &mut self.upkeep.queue);
         // Only they can have turned over, too (the rest is as it was:
         // counter-clockwise).
         let inverted = !self.upkeep.queue.is_empty()
