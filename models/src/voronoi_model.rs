@@ -415,7 +415,7 @@ impl Tissue for VoronoiModel {
         let model = &*self;
         // The kernels' index closures take `first` by value (`move`): one
         // holding a reference to it reloaded it after every store through
-        // the slots, 2.5% more instructions in this pass (callgrind).
+        // the slots: 3% more instructions in the forces (callgrind).
         groups
             .par_iter_mut()
             .enumerate()

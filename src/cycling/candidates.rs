@@ -1,10 +1,12 @@
 //! The cells an event may choose from, without listing them. An event drew
 //! from the list of every eligible cell (ascending), taking cells out by
-//! swap-removal; building that list cost a pass of a vector of every cell
-//! per event (at N = 30000, SPV with cycling, about half of the protocol's
-//! instructions by callgrind). [`Candidates`] lists only the ineligible
-//! cells and the positions a removal refilled, and gives at every position
-//! the cell the list would hold there, so the draws are the list's.
+//! swap-removal; building that list (every cell's tag looked up among the
+//! tracers and the dying cells, then a vector of every cell) took 84 of the
+//! protocol's 147 M instructions per 100 steps of an SPV with cycling at
+//! N = 30000 (callgrind). [`Candidates`] lists only the ineligible cells
+//! and the positions a removal refilled, and gives at every position the
+//! cell the list would hold there, so the draws are the list's (the
+//! protocol then took 120 M, most of it the lookups that remain).
 
 /// The eligible cells `0..n_cells` minus the ineligible ones, in ascending
 /// order, with [`Candidates::swap_remove`] acting as `Vec::swap_remove`
