@@ -467,11 +467,10 @@ impl Tissue for VoronoiModel {
 
     fn maintain_topology(&mut self) {
         let u = &mut self.upkeep;
-        self.delaunay
+        let inverted = self
+            .delaunay
             .failing_edges(&self.points, &mut u.parts, &mut u.queue);
-        if u.queue.is_empty()
-            || (!self.delaunay.has_inverted(&self.points) && self.repair_by_flips())
-        {
+        if u.queue.is_empty() || (!inverted && self.repair_by_flips()) {
             return;
         }
         // A failed rebuild keeps the old triangulation; the sanity check

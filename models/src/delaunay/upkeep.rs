@@ -5,7 +5,7 @@
 
 use super::upkeep_lanes::{Circumcentres, FailingEdges};
 use super::{circumcentre, PeriodicDelaunay, Side};
-use crate::par::{first_index, first_map};
+use crate::par::first_map;
 use crate::periodic_box::PeriodicBox;
 use crate::polygon;
 use crate::Vec2;
@@ -120,41 +120,53 @@ impl PeriodicDelaunay {
 
     /// The edges that fail the in-circle test, into `queue` (cleared
     /// first) in triangle order as `(t, k)` ([`PeriodicDelaunay::edge_fails`], the radius
-    /// computed once):
-    /// one parallel pass over chunks of triangles, each chunk into its own
-    /// list of `parts`, joined in order, so the list is the serial scan's.
-    /// The caller keeps `parts` and `queue`, so that a step allocates
-    /// nothing once they have grown.
+    /// computed once), and whether some triangle is inverted or flat
+    /// ([`PeriodicDelaunay::orientation`] `<= 0`, which the upkeep needs
+    /// whenever an edge fails): one parallel pass over chunks of triangles,
+    /// each chunk into its own list of `parts`, joined in order, so the
+    /// list is the serial scan's. The caller keeps `parts` and `queue`, so
+    /// that a step allocates nothing once they have grown.
     pub fn failing_edges(
         &self,
         points: &[Vec2],
         parts: &mut Vec<Vec<(u32, u8)>>,
         queue: &mut Vec<(u32, u8)>,
-    ) {
+    ) -> bool {
         let nt = self.triangles.len();
         let chunk = TRIANGLE_CHUNK;
         parts.resize_with(nt.div_ceil(chunk), Vec::new);
-        parts.par_iter_mut().enumerate().for_each(|(c, part)| {
-            part.clear();
-            let first = c * chunk;
-            crate::lanes::dispatch(FailingEdges {
-                delaunay: self,
-                points,
-                triangle: move |i| first + i,
-                count: chunk.min(nt - first),
-                part,
+        let inverted = parts
+            .par_iter_mut()
+            .enumerate()
+            .map(|(c, part)| {
+                part.clear();
+                let first = c * chunk;
+                crate::lanes::dispatch(FailingEdges {
+                    delaunay: self,
+                    points,
+                    triangle: move |i| first + i,
+                    count: chunk.min(nt - first),
+                    part,
+                })
             })
-        });
+            .reduce(|| false, |a, b| a || b);
         queue.clear();
         for part in parts.iter() {
             queue.extend_from_slice(part);
         }
+        inverted
     }
 
     /// The edges of `triangles` that fail the in-circle test, into `queue`
     /// (cleared first) as `(t, k)` in the order of `triangles`, then of `k`
-    /// ([`PeriodicDelaunay::edge_fails`], in lanes as the global pass).
-    pub fn failing_edges_of(&self, points: &[Vec2], triangles: &[u32], queue: &mut Vec<(u32, u8)>) {
+    /// ([`PeriodicDelaunay::edge_fails`], in lanes as the global pass), and
+    /// whether one of `triangles` is inverted or flat.
+    pub fn failing_edges_of(
+        &self,
+        points: &[Vec2],
+        triangles: &[u32],
+        queue: &mut Vec<(u32, u8)>,
+    ) -> bool {
         queue.clear();
         crate::lanes::dispatch(FailingEdges {
             delaunay: self,
@@ -163,19 +175,6 @@ impl PeriodicDelaunay {
             count: triangles.len(),
             part: queue,
         })
-    }
-
-    /// Whether some triangle is inverted (or flat), searched in parallel.
-    pub fn has_inverted(&self, points: &[Vec2]) -> bool {
-        let nt = self.triangles.len();
-        first_index(
-            0,
-            nt,
-            TRIANGLE_CHUNK,
-            || (),
-            |_, t| self.orientation(points, t) <= 0.0,
-        )
-        .is_some()
     }
 
     /// Lawson's flips, starting from the failing edges `queue` (in the

@@ -57,7 +57,9 @@ impl Kernel for Circumcentres<'_> {
 /// The failing edges of the triangles `triangle(i)`, `i` in `0..count`
 /// (a chunk of the global pass, `first + i`, or the triangles around a
 /// block of cells that moved alone), as a [`Kernel`]: appended to `part` as
-/// `(t, k)` in that order.
+/// `(t, k)` in that order; returns whether one of the triangles is
+/// inverted or flat ([`PeriodicDelaunay::orientation`] `<= 0`), which the
+/// upkeep needs whenever an edge fails (a pass of its own before).
 pub(super) struct FailingEdges<'a, T: Fn(usize) -> usize> {
     pub delaunay: &'a PeriodicDelaunay,
     pub points: &'a [Vec2],
@@ -67,20 +69,26 @@ pub(super) struct FailingEdges<'a, T: Fn(usize) -> usize> {
 }
 
 impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
-    type Output = ();
+    type Output = bool;
     #[inline(always)]
-    fn run<L: Lanes>(self, lanes: L) {
+    fn run<L: Lanes>(self, lanes: L) -> bool {
         let (dt, points) = (self.delaunay, self.points);
         let bx = dt.periodic_box;
+        let mut inverted = false;
         let mut i = 0;
         while i + LANES <= self.count {
             let t = |l: usize| (self.triangle)(i + l);
             let h = V4::from_fn(lanes, |l| dt.triangles[t(l)].circumcentre);
+            let corner =
+                |k: usize| V4::from_fn(lanes, |l| points[dt.triangles[t(l)].corners[k] as usize]);
+            let p0 = corner(0);
             // radius2: from the circumcentre to corner 0.
-            let r2 = V4::from_fn(lanes, |l| points[dt.triangles[t(l)].corners[0] as usize])
-                .minus(h)
-                .min_image(bx)
-                .norm_squared();
+            let r2 = p0.minus(h).min_image(bx).norm_squared();
+            // orientation: corners 1 and 2 unwrapped around corner 0.
+            let b = p0.plus(corner(1).minus(p0).min_image(bx)).minus(p0);
+            let c = p0.plus(corner(2).minus(p0).min_image(bx)).minus(p0);
+            let twice_area = (b.x * c.y - b.y * c.x).to_array();
+            inverted |= twice_area.iter().any(|&a| a <= 0.0);
             let threshold = (r2 * (1.0 - IN_CIRCLE_TOLERANCE)).to_array();
             let mut distances = [[0.0; LANES]; 3];
             for (k, d) in distances.iter_mut().enumerate() {
@@ -107,7 +115,9 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
                     self.part.push((t as u32, k as u8));
                 }
             }
+            inverted |= dt.orientation(points, t) <= 0.0;
         }
+        inverted
     }
 }
 
@@ -118,12 +128,14 @@ mod tests {
     use crate::{PeriodicBox, Vec2};
     use rand::{Rng, SeedableRng};
 
-    /// Circumcentres and failing edges of the lanes (over the whole
-    /// triangulation and over a list) are the scalar ones, bit for bit, on
-    /// every path, after moves that leave many edges failing (so the test
-    /// sees hits in every lane and corner).
+    /// Circumcentres, failing edges and the inverted-triangle flag of the
+    /// lanes (over the whole triangulation and over a list) are the scalar
+    /// ones, bit for bit, on every path, after moves that leave many edges
+    /// failing and some triangles turned over (so the test sees hits in
+    /// every lane and corner).
     #[test]
     fn lanes_are_the_scalar_upkeep() {
+        let mut inversions = 0;
         for (n, seed) in [(300, 3), (301, 4)] {
             let l = (n as f64).sqrt();
             let bx = PeriodicBox::new(l, l);
@@ -132,6 +144,10 @@ mod tests {
                 .map(|_| Vec2::new(rng.random_range(0.0..l), rng.random_range(0.0..l)))
                 .collect();
             let mut dt = PeriodicDelaunay::new(bx, &points).unwrap();
+            // A fresh triangulation: nothing fails, nothing is inverted.
+            let (mut parts, mut queue) = (Vec::new(), Vec::new());
+            assert!(!dt.failing_edges(&points, &mut parts, &mut queue));
+            assert!(queue.is_empty());
             for p in &mut points {
                 *p = bx
                     .wrap(*p + Vec2::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2)));
@@ -158,9 +174,12 @@ mod tests {
                         }
                     }
                 }
-                let (mut parts, mut queue) = (Vec::new(), Vec::new());
-                dt.failing_edges(&points, &mut parts, &mut queue);
+                let scalar_inverted =
+                    |ts: &[usize]| ts.iter().any(|&t| dt.orientation(&points, t) <= 0.0);
+                let inverted = dt.failing_edges(&points, &mut parts, &mut queue);
                 assert_eq!(queue, scalar, "{path:?}");
+                let all: Vec<usize> = (0..dt.triangles.len()).collect();
+                assert_eq!(inverted, scalar_inverted(&all));
                 assert!(scalar.len() > 20, "too few failing edges: {}", scalar.len());
                 // Over a list (every third triangle, backwards, and one
                 // more than a multiple of four): the list's order kept.
@@ -170,10 +189,14 @@ mod tests {
                     .flat_map(|&t| (0..3u8).map(move |k| (t, k)))
                     .filter(|&(t, k)| dt.edge_fails(&points, t as usize, k as usize))
                     .collect();
-                dt.failing_edges_of(&points, &list, &mut queue);
+                let inverted = dt.failing_edges_of(&points, &list, &mut queue);
                 assert_eq!(queue, listed, "{path:?}, listed");
                 assert!(listed.len() > 5, "too few listed failing edges");
+                let in_list: Vec<usize> = list.iter().map(|&t| t as usize).collect();
+                assert_eq!(inverted, scalar_inverted(&in_list));
+                inversions += usize::from(inverted);
             }
         }
+        assert!(inversions > 0, "no inverted triangle in any list");
     }
 }

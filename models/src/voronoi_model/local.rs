@@ -191,15 +191,12 @@ impl LocalMoves for VoronoiModel {
         // has a moved corner if any of the four moved.
         self.list_around(cells, &mut local);
         self.refresh_circles(&local.triangles);
-        self.delaunay
-            .failing_edges_of(&self.points, &local.triangles, &mut self.upkeep.queue);
         // Only they can have turned over, too (the rest is as it was:
-        // counter-clockwise).
-        let inverted = !self.upkeep.queue.is_empty()
-            && local
-                .triangles
-                .iter()
-                .any(|&t| self.delaunay.orientation(&self.points, t as usize) <= 0.0);
+        // counter-clockwise); that matters only if an edge fails.
+        let inverted =
+            self.delaunay
+                .failing_edges_of(&self.points, &local.triangles, &mut self.upkeep.queue)
+                && !self.upkeep.queue.is_empty();
         if inverted && !may_rebuild {
             // Undone exactly: the old positions, and the circles computed
             // from them again.
