@@ -194,9 +194,18 @@ mod tests {
                 assert!(listed.len() > 5, "too few listed failing edges");
                 let in_list: Vec<usize> = list.iter().map(|&t| t as usize).collect();
                 assert_eq!(inverted, scalar_inverted(&in_list));
-                inversions += usize::from(inverted);
+                // Lane by lane: every group of four alone.
+                for four in (0..dt.triangles.len() as u32)
+                    .collect::<Vec<_>>()
+                    .chunks_exact(4)
+                {
+                    let inverted = dt.failing_edges_of(&points, four, &mut queue);
+                    let four: Vec<usize> = four.iter().map(|&t| t as usize).collect();
+                    assert_eq!(inverted, scalar_inverted(&four), "{path:?}, {four:?}");
+                    inversions += usize::from(inverted);
+                }
             }
         }
-        assert!(inversions > 0, "no inverted triangle in any list");
+        assert!(inversions > 0, "no inverted triangle in any group");
     }
 }
