@@ -383,13 +383,30 @@ pub const MAX_GROUPED: usize = 10;
 
 /// Items of a chunk (cells) sorted by their length (number of corners),
 /// so that the four lanes of a group run the same loop: reused scratch.
+///
+/// The sorted lists are kept with the lengths they were sorted from and
+/// reused while the lengths stay the same (a vertex mesh's cells keep
+/// theirs between topology edits, most of an SPV's chunks between flips):
+/// a visit then costs a comparison of the lengths, not a sort, which at N
+/// = 3000 took 5% of the thermal vertex model's step by instruction counts
+/// and 8% by the clock (the pushes wait on each other's stored lengths).
+/// The lists are a function of the lengths alone, so a reused sort is the
+/// one a new sort makes.
 #[derive(Clone, Debug, Default)]
 pub struct Groups {
+    /// `by_len[n]`: the items of length `n <= MAX_GROUPED`, ascending.
     by_len: Vec<Vec<u32>>,
+    /// The items longer than [`MAX_GROUPED`], ascending.
+    long: Vec<u32>,
+    /// The lengths the lists are sorted from (item `i` of length
+    /// `lens[i]`): always `by_len` and `long` are their sort.
+    lens: Vec<u32>,
+    /// Scratch of [`Groups::visit`]: the lengths of its call.
+    fresh: Vec<u32>,
 }
 
 /// What [`Groups::visit`] hands over: four items of length `n` each, or
-/// one item (by index from the chunk's first).
+/// one item (by index).
 pub enum Visit {
     /// Four items of the same length.
     Four(usize, [usize; LANES]),
@@ -398,28 +415,31 @@ pub enum Visit {
 }
 
 impl Groups {
-    /// Visits the items `first..first + count` (by index from `first`),
-    /// item `i` of length `len(i)`: groups of four of the same length (at
-    /// most [`MAX_GROUPED`]), then each item left over. Every item is
-    /// visited once; the order is not the items' order.
+    /// Visits the items `0..count`, item `i` of length `len(i)`: each item
+    /// longer than [`MAX_GROUPED`], then for each length its groups of
+    /// four, then its items left over one by one. Every item is visited
+    /// once; the order is not the items' order (but the same for the same
+    /// lengths).
     #[inline(always)]
-    pub fn visit(
-        &mut self,
-        len: impl Fn(usize) -> usize,
-        first: usize,
-        count: usize,
-        mut f: impl FnMut(Visit),
-    ) {
-        self.by_len.resize_with(MAX_GROUPED + 1, Vec::new);
-        for local in 0..count {
-            let n = len(first + local);
-            if n <= MAX_GROUPED {
-                self.by_len[n].push(local as u32);
-            } else {
-                f(Visit::One(local));
-            }
+    pub fn visit(&mut self, len: impl Fn(usize) -> usize, count: usize, f: impl FnMut(Visit)) {
+        let mut fresh = std::mem::take(&mut self.fresh);
+        fresh.clear();
+        fresh.extend((0..count).map(|i| len(i) as u32));
+        self.visit_lens(&fresh, f);
+        self.fresh = fresh;
+    }
+
+    /// [`Groups::visit`] of the items `0..lens.len()`, item `i` of length
+    /// `lens[i]`.
+    #[inline(always)]
+    pub fn visit_lens(&mut self, lens: &[u32], mut f: impl FnMut(Visit)) {
+        if self.lens[..] != *lens {
+            self.sort(lens);
         }
-        for (n, items) in self.by_len.iter_mut().enumerate() {
+        for &local in &self.long {
+            f(Visit::One(local as usize));
+        }
+        for (n, items) in self.by_len.iter().enumerate() {
             let mut four = items.chunks_exact(LANES);
             for group in &mut four {
                 f(Visit::Four(n, std::array::from_fn(|l| group[l] as usize)));
@@ -427,8 +447,23 @@ impl Groups {
             for &local in four.remainder() {
                 f(Visit::One(local as usize));
             }
-            items.clear();
         }
+    }
+
+    /// Sorts the items of lengths `lens` into the lists and keeps `lens`.
+    #[inline(always)]
+    fn sort(&mut self, lens: &[u32]) {
+        self.by_len.resize_with(MAX_GROUPED + 1, Vec::new);
+        self.by_len.iter_mut().for_each(Vec::clear);
+        self.long.clear();
+        for (local, &n) in lens.iter().enumerate() {
+            match self.by_len.get_mut(n as usize) {
+                Some(items) => items.push(local as u32),
+                None => self.long.push(local as u32),
+            }
+        }
+        self.lens.clear();
+        self.lens.extend_from_slice(lens);
     }
 }
 
@@ -793,6 +828,58 @@ mod tests {
                     a[l] = x;
                     let scalar = !(0.0..hi[l]).contains(&x);
                     assert_eq!(dispatch(Outside(a, hi)), scalar, "{p:?} lane {l}: {x}");
+                }
+            }
+        }
+    }
+
+    /// What a visit hands over, in order.
+    fn visits(run: impl FnOnce(&mut dyn FnMut(Visit))) -> Vec<(usize, Vec<usize>)> {
+        let mut seen = Vec::new();
+        run(&mut |v| match v {
+            Visit::Four(n, items) => seen.push((n, items.to_vec())),
+            Visit::One(i) => seen.push((usize::MAX, vec![i])),
+        });
+        seen
+    }
+
+    proptest::proptest! {
+        /// Visits over a sequence of length lists (each the one before
+        /// with a few entries changed, or the same), on one `Groups`
+        /// that also serves visits of other lengths in between: every
+        /// call hands over what a fresh `Groups` hands over for those
+        /// lengths, in the same order, and every item once, in groups of
+        /// its length. (Checked to fail when the lists are reused after
+        /// a change of lengths.)
+        #[test]
+        fn kept_groups_are_fresh_groups(
+            start in proptest::collection::vec(3u32..14, 0..40),
+            edits in proptest::collection::vec(
+                (proptest::collection::vec((0usize..40, 3u32..14), 0..3), proptest::bool::ANY),
+                1..8,
+            ),
+        ) {
+            let mut kept = Groups::default();
+            let mut lens = start;
+            for (changes, other_between) in edits {
+                for (i, n) in changes {
+                    if let Some(x) = lens.get_mut(i) {
+                        *x = n;
+                    }
+                }
+                let got = visits(|f| kept.visit_lens(&lens, f));
+                let fresh = visits(|f| Groups::default().visit(|i| lens[i] as usize, lens.len(), f));
+                proptest::prop_assert_eq!(&got, &fresh);
+                let mut once: Vec<usize> = got.iter().flat_map(|(_, v)| v.clone()).collect();
+                once.sort_unstable();
+                proptest::prop_assert_eq!(once, (0..lens.len()).collect::<Vec<_>>());
+                for (n, items) in &got {
+                    if *n != usize::MAX {
+                        proptest::prop_assert!(items.iter().all(|&i| lens[i] as usize == *n));
+                    }
+                }
+                if other_between {
+                    visits(|f| kept.visit(|i| lens[i] as usize + 1, lens.len(), f));
                 }
             }
         }

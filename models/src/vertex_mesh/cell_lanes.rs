@@ -139,10 +139,8 @@ impl VertexMesh {
     ) {
         let stride = self.stride;
         let mut buffers = GroupLanes::new(lanes);
-        groups.visit(
-            |a| self.cell_len[a] as usize,
-            first,
-            geometry.len(),
+        groups.visit_lens(
+            &self.cell_len[first..first + geometry.len()],
             #[inline(always)]
             |visit| match visit {
                 Visit::Four(n, locals) => {
@@ -190,10 +188,8 @@ impl VertexMesh {
         out: &mut [bool],
     ) {
         let mut buffers = GroupLanes::new(lanes);
-        groups.visit(
-            |a| self.cell_len[a] as usize,
-            first,
-            out.len(),
+        groups.visit_lens(
+            &self.cell_len[first..first + out.len()],
             #[inline(always)]
             |visit| match visit {
                 Visit::Four(n, locals) if n >= 4 => {

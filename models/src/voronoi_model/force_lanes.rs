@@ -41,7 +41,6 @@ impl<C: Fn(usize) -> usize> Kernel for CellGradients<'_, C> {
         let mut poly = [V4::zero(lanes); MAX_GROUPED];
         self.groups.visit(
             |i| model.rings[cell(i)].len(),
-            0,
             self.count,
             #[inline(always)]
             |visit| match visit {
