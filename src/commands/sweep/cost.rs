@@ -25,19 +25,19 @@ use std::time::Instant;
 /// `scene` runs, from `cargo bench --bench model_step` at N = 3000: the
 /// figures of `benchmarks/results/speed.md` before the vector passes of
 /// 2026-12-22 times the new / old ratios measured there for the current
-/// code (two runs of three rounds, old and new alternately, the mean of
-/// the two runs' medians, the TVM's of two runs of session 25; the ratios are
-/// what a shared machine measures reliably); the SPV with cycling by its
-/// ratio to the bare SPV, 1.4 at N = 30000 and tau_delta = 3000 since
-/// divisions and removals are local edits (median of ten rounds,
+/// code (two runs of session 27, of three and four rounds, old and new
+/// alternately, the mean of the two runs' medians; the ratios are what a
+/// shared machine measures reliably); the SPV with cycling by its ratio to
+/// the bare SPV, 1.4 at N = 30000 and tau_delta = 3000 since divisions and
+/// removals are local edits (median of ten rounds,
 /// `benchmarks/results/speed.md`).
 /// No observers, no cycling elsewhere: a lower bound.
 pub fn benchmark_cost(scene: &Scene) -> f64 {
-    let spv = 0.29 * 0.54;
+    let spv = 0.29 * 0.57;
     match (scene.model.kind, scene.model.motility) {
-        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.44,
-        (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.49,
-        (ModelKind::Tvm, _) => 0.105 * 0.48,
+        (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.42,
+        (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.43,
+        (ModelKind::Tvm, _) => 0.105 * 0.46,
         (ModelKind::Spv, _) if scene.cycling.is_some() => spv * 1.4,
         (ModelKind::Spv, _) => spv,
     }
