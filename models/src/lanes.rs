@@ -389,7 +389,7 @@ pub const MAX_GROUPED: usize = 10;
 /// theirs between topology edits, most of an SPV's chunks between flips):
 /// a visit then costs a comparison of the lengths, not a sort, which at N
 /// = 3000 took 5% of the thermal vertex model's step by instruction counts
-/// and 8% by the clock (the pushes wait on each other's stored lengths).
+/// and 6-9% by the clock (the pushes wait on each other's stored lengths).
 /// The lists are a function of the lengths alone, so a reused sort is the
 /// one a new sort makes.
 #[derive(Clone, Debug, Default)]
