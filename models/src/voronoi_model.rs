@@ -29,6 +29,9 @@ use rayon::prelude::*;
 mod events;
 mod force_lanes;
 mod local;
+mod rings;
+
+use rings::Rings;
 
 use crate::lanes::V4;
 use force_lanes::{CellGradients, TriangleTerms};
@@ -57,7 +60,7 @@ pub struct VoronoiModel {
     targets: Targets,
     delaunay: PeriodicDelaunay,
     /// For each cell, its triangles counter-clockwise and its corner in each.
-    rings: Vec<Vec<(u32, u8)>>,
+    rings: Rings,
     rebuilds: u64,
     flips: u64,
     /// Changes of the triangulation (flip repairs, triangulations,
@@ -95,6 +98,8 @@ struct Upkeep {
     touched: Vec<u32>,
     /// The cells at their corners `(cell, triangle, corner)`, one each.
     corners: Vec<(u32, u32, u8)>,
+    /// A ring traced again.
+    ring: Vec<(u32, u8)>,
 }
 
 /// Scratch of the force passes, one [`SharedVec2`] per triangle corner;
@@ -154,6 +159,14 @@ fn triangle_terms(
     }
 }
 
+/// The rings of `delaunay`'s points, traced.
+fn rings_of(delaunay: &PeriodicDelaunay) -> Result<Rings, MeshError> {
+    let pairs = delaunay
+        .corners_around_points()
+        .map_err(|e| MeshError::Triangulation(e.to_string()))?;
+    Rings::from_pairs(&pairs).map_err(|e| MeshError::Triangulation(e.to_string()))
+}
+
 impl VoronoiModel {
     /// The Voronoi model of `points` with uniform targets `a0`, `p0`, whose
     /// divisions put the daughter centres `division_distance` apart.
@@ -176,7 +189,7 @@ impl VoronoiModel {
             },
             delaunay: PeriodicDelaunay::new(periodic_box, points)
                 .map_err(|e| MeshError::Triangulation(e.to_string()))?,
-            rings: Vec::new(),
+            rings: Rings::default(),
             rebuilds: 0,
             flips: 0,
             topology_changes: 0,
@@ -187,10 +200,7 @@ impl VoronoiModel {
             local: local::Local::default(),
         };
         model.delaunay.sort_by_corner();
-        model.rings = model
-            .delaunay
-            .corners_around_points()
-            .map_err(|e| MeshError::Triangulation(e.to_string()))?;
+        model.rings = rings_of(&model.delaunay)?;
         Ok(model)
     }
 
@@ -223,9 +233,7 @@ impl VoronoiModel {
         let mut delaunay = PeriodicDelaunay::new(self.periodic_box, &self.points)
             .map_err(|e| MeshError::Triangulation(e.to_string()))?;
         delaunay.sort_by_corner();
-        self.rings = delaunay
-            .corners_around_points()
-            .map_err(|e| MeshError::Triangulation(e.to_string()))?;
+        self.rings = rings_of(&delaunay)?;
         self.delaunay = delaunay;
         self.topology_changes += 1;
         Ok(())
@@ -269,9 +277,12 @@ impl VoronoiModel {
         }
         corners.sort_unstable_by_key(|c| c.0);
         corners.dedup_by_key(|c| c.0);
+        let ring = &mut self.upkeep.ring;
         for &(p, t, k) in corners.iter() {
-            let ring = &mut self.rings[p as usize];
-            if self.delaunay.trace_ring(p as usize, (t, k), ring).is_err() {
+            let p = p as usize;
+            if self.delaunay.trace_ring(p, (t, k), ring).is_err()
+                || self.rings.set(p, ring).is_err()
+            {
                 return false;
             }
         }
@@ -294,8 +305,9 @@ impl VoronoiModel {
     /// 2 left in its corner slots, current), plus its self-propulsion.
     fn velocity_of(&self, a: usize, propulsion: Option<&[Vec2]>) -> Vec2 {
         let mut f = Vec2::zeros();
-        for &(t, k) in &self.rings[a] {
-            f -= self.corner_gradients.0[t as usize][k as usize].load();
+        let slots = self.corner_gradients.0.as_flattened();
+        for c in self.rings.ring(a) {
+            f -= slots[c.slot()].load();
         }
         f + propulsion.map_or(Vec2::zeros(), |p| p[a])
     }
@@ -305,7 +317,7 @@ impl VoronoiModel {
     /// to that triangle corner's slot. `stack` holds the polygon; a cell
     /// with more sides than it has uses `heap`.
     fn write_corner_gradients(&self, a: usize, stack: &mut [Vec2; 32], heap: &mut Vec<Vec2>) {
-        let ring = &self.rings[a];
+        let ring = self.rings.ring(a);
         let len = ring.len();
         let poly: &mut [Vec2] = if len <= stack.len() {
             &mut stack[..len]
@@ -313,21 +325,21 @@ impl VoronoiModel {
             heap.resize(len, Vec2::zeros());
             heap
         };
-        for (v, &(t, _)) in poly.iter_mut().zip(ring) {
+        for (v, c) in poly.iter_mut().zip(ring) {
             *v = self.periodic_box.delta(
                 self.points[a],
-                self.delaunay.triangles[t as usize].circumcentre,
+                self.delaunay.triangles[c.triangle()].circumcentre,
             );
         }
         let area = polygon::area(poly);
         let perimeter = polygon::perimeter(poly);
         let ta = 2.0 * self.shape.ka * (area - self.targets.a0[a]);
         let tp = 2.0 * self.shape.kp * (perimeter - self.targets.p0[a]);
-        let gradients = &self.corner_gradients.0;
-        for (m, &(t, k)) in ring.iter().enumerate() {
+        let gradients = self.corner_gradients.0.as_flattened();
+        for (m, c) in ring.iter().enumerate() {
             let prev = poly[if m == 0 { len - 1 } else { m - 1 }];
             let next = poly[if m + 1 == len { 0 } else { m + 1 }];
-            gradients[t as usize][k as usize].store(
+            gradients[c.slot()].store(
                 ta * area_gradient(prev, next) + tp * perimeter_gradient(prev, poly[m], next),
             );
         }
@@ -350,7 +362,7 @@ impl VoronoiModel {
     fn polygon(&self, a: usize, out: &mut Vec<Vec2>) {
         out.clear();
         let c = self.points[a];
-        out.extend(self.rings[a].iter().map(|&(t, _)| {
+        out.extend(self.rings.pairs(a).map(|(t, _)| {
             self.periodic_box
                 .delta(c, self.delaunay.triangles[t as usize].circumcentre)
         }));
@@ -636,7 +648,7 @@ impl Tissue for VoronoiModel {
         // rings' tracing of a broken one.
         let mut delaunay = self.delaunay.clone();
         delaunay.reorder_points(order);
-        let Ok(rings) = delaunay.corners_around_points() else {
+        let Ok(rings) = rings_of(&delaunay) else {
             return false;
         };
         self.delaunay = delaunay;
@@ -651,8 +663,8 @@ impl Tissue for VoronoiModel {
     fn snapshot(&self) -> Snapshot {
         let mut offsets = vec![0u64];
         let mut cells = Vec::new();
-        for ring in &self.rings {
-            cells.extend(ring.iter().map(|&(t, _)| u64::from(t)));
+        for a in 0..self.rings.len() {
+            cells.extend(self.rings.pairs(a).map(|(t, _)| u64::from(t)));
             offsets.push(cells.len() as u64);
         }
         Snapshot {
@@ -790,7 +802,10 @@ mod tests {
         assert!(model.reorder_cells(&order));
         model.sanity_check().unwrap();
         model.check_delaunay_brute_force().unwrap();
-        assert_eq!(model.rings, model.delaunay.corners_around_points().unwrap());
+        assert_eq!(
+            model.rings.to_pairs(),
+            model.delaunay.corners_around_points().unwrap()
+        );
         let by_tag = |m: &VoronoiModel| {
             let mut t: Vec<[u64; 3]> = triples(&m.delaunay)
                 .into_iter()
@@ -839,7 +854,10 @@ mod tests {
                 assert_eq!(triples(&model.delaunay), triples(&fresh));
                 // The rings traced again only around flipped triangles are
                 // those of a full rebuild, starting triangles included.
-                assert_eq!(model.rings, model.delaunay.corners_around_points().unwrap());
+                assert_eq!(
+                    model.rings.to_pairs(),
+                    model.delaunay.corners_around_points().unwrap()
+                );
                 model.sanity_check().unwrap();
                 model.check_delaunay_brute_force().unwrap();
             }
@@ -928,7 +946,7 @@ mod tests {
                 // and the rings traced again are those of a full trace.
                 let fresh = PeriodicDelaunay::new(bx, &model.points).unwrap();
                 proptest::prop_assert_eq!(triples(&model.delaunay), triples(&fresh));
-                proptest::prop_assert_eq!(&model.rings, &model.delaunay.corners_around_points().unwrap());
+                proptest::prop_assert_eq!(model.rings.to_pairs(), model.delaunay.corners_around_points().unwrap());
                 let a = pick % model.n_cells();
                 let area = model.cell_area(a);
                 proptest::prop_assert_eq!(model.removable(a, area * 1.01), true);

@@ -25,7 +25,7 @@ impl VoronoiModel {
         let mut done = taken.is_some();
         self.points[cell] = mother;
         self.points.push(daughter);
-        self.rings.push(Vec::new());
+        self.rings.push_empty();
         // The mother's new centre from where her old one was, the
         // daughter's from the last triangle made (one at the mother's).
         let mut start = taken.unwrap_or(0);
@@ -67,7 +67,7 @@ impl VoronoiModel {
     fn take_centre(&mut self, cell: usize, touched: &mut Vec<u32>) -> Option<usize> {
         touched.clear();
         self.topology_changes += 1;
-        let ring = std::mem::take(&mut self.rings[cell]);
+        let ring = self.rings.take(cell);
         let taken = self.delaunay.take_point(&self.points, cell, &ring, touched);
         self.count_flips(taken.map(|(flips, _)| flips));
         taken.map(|(_, t)| t)

@@ -11,6 +11,7 @@
 //! the scalar ones bit for bit (`lanes_are_the_scalar_passes` below and
 //! `tests/lanes.rs`); cells and triangles left over take the scalar pass.
 
+use super::rings::Corner;
 use super::{triangle_terms, SharedVec2, VoronoiModel};
 use crate::delaunay::PeriodicDelaunay;
 use crate::lanes::{cross, each, Groups, Kernel, Lanes, Visit, F4, LANES, MAX_GROUPED, V4};
@@ -40,7 +41,7 @@ impl<C: Fn(usize) -> usize> Kernel for CellGradients<'_, C> {
         // the `n` entries it reads.
         let mut poly = [V4::zero(lanes); MAX_GROUPED];
         self.groups.visit(
-            |i| model.rings[cell(i)].len(),
+            |i| model.rings.ring(cell(i)).len(),
             self.count,
             #[inline(always)]
             |visit| match visit {
@@ -71,11 +72,11 @@ impl VoronoiModel {
         n: usize,
         poly: &mut [V4<L>; MAX_GROUPED],
     ) {
-        let rings: [&[(u32, u8)]; LANES] = each(|l| &self.rings[cells[l]][..]);
+        let rings: [&[Corner]; LANES] = each(|l| self.rings.ring(cells[l]));
         let triangles = &self.delaunay.triangles;
         let centre = V4::from_fn(lanes, |l| self.points[cells[l]]);
         for (m, v) in poly[..n].iter_mut().enumerate() {
-            *v = V4::from_fn(lanes, |l| triangles[rings[l][m].0 as usize].circumcentre)
+            *v = V4::from_fn(lanes, |l| triangles[rings[l][m].triangle()].circumcentre)
                 .minus(centre)
                 .min_image(self.periodic_box);
         }
@@ -93,7 +94,7 @@ impl VoronoiModel {
         let p0 = F4::from_fn(lanes, |l| self.targets.p0[cells[l]]);
         let ta = 2.0 * self.shape.ka * (area - a0);
         let tp = 2.0 * self.shape.kp * (perimeter - p0);
-        let gradients = &self.corner_gradients.0;
+        let gradients = self.corner_gradients.0.as_flattened();
         for m in 0..n {
             let prev = poly[if m == 0 { n - 1 } else { m - 1 }];
             let (cur, next) = (poly[m], poly[next_of(m)]);
@@ -108,8 +109,7 @@ impl VoronoiModel {
             }
             .to_array();
             for l in 0..LANES {
-                let (t, k) = rings[l][m];
-                gradients[t as usize][k as usize].store(g[l]);
+                gradients[rings[l][m].slot()].store(g[l]);
             }
         }
     }

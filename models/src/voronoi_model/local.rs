@@ -39,7 +39,7 @@ impl VoronoiModel {
     /// triangles), sorted and distinct, into `out`.
     fn neighbourhood(&self, a: usize, out: &mut Vec<usize>) {
         out.clear();
-        for &(t, _) in &self.rings[a] {
+        for (t, _) in self.rings.pairs(a) {
             let corners = self.delaunay.triangles[t as usize].corners;
             out.extend(corners.iter().map(|&c| c as usize));
         }
@@ -65,9 +65,7 @@ impl VoronoiModel {
         }
         local.triangles.clear();
         for &a in cells {
-            local
-                .triangles
-                .extend(self.rings[a].iter().map(|&(t, _)| t));
+            local.triangles.extend(self.rings.pairs(a).map(|(t, _)| t));
         }
         local.triangles.sort_unstable();
         local.triangles.dedup();
@@ -342,7 +340,10 @@ mod tests {
                 assert_eq!(m.points, whole.points);
                 let fresh = PeriodicDelaunay::new(m.periodic_box, &m.points).unwrap();
                 assert_eq!(triples(&m.delaunay), triples(&fresh));
-                assert_eq!(m.rings, m.delaunay.corners_around_points().unwrap());
+                assert_eq!(
+                    m.rings.to_pairs(),
+                    m.delaunay.corners_around_points().unwrap()
+                );
                 m.sanity_check().unwrap();
                 m.check_delaunay_brute_force().unwrap();
             }
