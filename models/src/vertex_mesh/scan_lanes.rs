@@ -1,4 +1,4 @@
-//! The T1 pass's search for short edges ([`VertexMesh::next_short_edge`])
+//! The T1 pass's search for short edges ([`VertexMesh::short_edge_vertices`])
 //! four vertices at a time, in lanes of [`F4`].
 //!
 //! Each lane computes what the scalar test computes for its vertex and each

@@ -37,9 +37,12 @@ use super::cell_lists::replace;
 use super::sanity::self_intersection;
 use super::scan_lanes::ShortEdges;
 use super::VertexMesh;
-use crate::par::{first_index, first_map};
+use crate::par::first_index;
 use crate::polygon::{self, cross};
 use crate::Vec2;
+use rayon::prelude::*;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 /// Vertices per parallel task of the searches of the T1 and fold passes
 /// (cells: a quarter of it; a cell's fold test costs several vertex tests).
@@ -98,51 +101,94 @@ impl VertexMesh {
     /// this pass wait for the next pass.
     ///
     /// A vertex without a short edge to a higher neighbour does nothing in
-    /// the scan, so the scan jumps from one vertex that has one to the next,
-    /// each found by a parallel search on the current positions (short
-    /// edges are rare: a few per pass at N = 3000): the pass is the serial
-    /// one, bit for bit.
+    /// the scan, so the scan visits only the vertices that may have one:
+    /// those one parallel search finds at the start of the pass (short
+    /// edges are rare: a few per pass at N = 3000), and those a visit may
+    /// have given one. A visit to `i` moves `i` and a neighbour and rewires
+    /// the neighbours of both, all within two edges of `i` before and
+    /// after it, so only vertices there can gain or lose a short edge; they
+    /// are tested again after each visit. Every vertex is tested again when
+    /// its turn comes: the pass is the serial one, bit for bit (one search
+    /// per pass where a search per visit made each visit wait on both
+    /// threads).
     pub fn t1_pass(&mut self, threshold: f64, lambda: f64) -> T1Stats {
+        let t2 = threshold * threshold;
         let mut pass = Pass::new(self.stride);
+        let mut next = self.short_edge_vertices(t2).into_iter().peekable();
+        let mut gained = BinaryHeap::new();
+        let mut near = Vec::new();
         let mut from = 0;
-        while let Some(i) = self.next_short_edge(from, threshold * threshold) {
+        loop {
+            while next.next_if(|&i| i < from).is_some() {}
+            while gained.peek().is_some_and(|&Reverse(i)| i < from) {
+                gained.pop();
+            }
+            let i = match (next.peek(), gained.peek()) {
+                (Some(&i), Some(&Reverse(j))) => i.min(j),
+                (Some(&i), None) | (None, Some(&Reverse(i))) => i,
+                (None, None) => break,
+            };
+            from = i + 1;
+            if !self.has_short_edge(i, t2) {
+                continue;
+            }
+            near.clear();
+            self.within_two_edges(i, &mut near);
             for k in 0..3 {
                 let j = self.vertex_neighbours[i][k] as usize;
                 if j > i {
                     self.pass_edge(i, j, threshold, lambda, &mut pass);
                 }
             }
-            from = i + 1;
+            self.within_two_edges(i, &mut near);
+            gained.extend(
+                near.iter()
+                    .filter(|&&v| v > i && self.has_short_edge(v, t2))
+                    .map(|&v| Reverse(v)),
+            );
         }
         self.finish_pass(pass)
     }
 
-    /// The first vertex from `from` on with an edge to a higher neighbour
-    /// shorter than `sqrt(t2)` (the test of [`VertexMesh::pass_edge`]):
-    /// blocks of [`SCAN_CHUNK`] vertices searched in lanes
-    /// ([`super::scan_lanes`]), in parallel, the first hit in order.
-    fn next_short_edge(&self, from: usize, t2: f64) -> Option<usize> {
+    /// Every vertex with an edge to a higher neighbour shorter than
+    /// `sqrt(t2)` (the test of [`VertexMesh::pass_edge`]), in order: blocks
+    /// of [`SCAN_CHUNK`] vertices searched in lanes
+    /// ([`super::scan_lanes`]), in parallel.
+    fn short_edge_vertices(&self, t2: f64) -> Vec<usize> {
         let n = self.n_vertices();
-        let blocks = n.saturating_sub(from).div_ceil(SCAN_CHUNK);
-        first_map(
-            0,
-            blocks,
-            1,
-            || (),
-            |_, b| {
-                let lo = from + b * SCAN_CHUNK;
-                crate::lanes::dispatch(ShortEdges {
-                    mesh: self,
-                    lo,
-                    hi: (lo + SCAN_CHUNK).min(n),
-                    t2,
+        (0..n.div_ceil(SCAN_CHUNK))
+            .into_par_iter()
+            .flat_map_iter(|b| {
+                let (mut lo, hi) = (b * SCAN_CHUNK, ((b + 1) * SCAN_CHUNK).min(n));
+                std::iter::from_fn(move || {
+                    let hit = crate::lanes::dispatch(ShortEdges {
+                        mesh: self,
+                        lo,
+                        hi,
+                        t2,
+                    })?;
+                    lo = hit + 1;
+                    Some(hit)
                 })
-            },
-        )
+            })
+            .collect()
+    }
+
+    /// Vertex `i`, its neighbours and theirs, appended to `out`.
+    fn within_two_edges(&self, i: usize, out: &mut Vec<usize>) {
+        out.push(i);
+        for &j in &self.vertex_neighbours[i] {
+            out.push(j as usize);
+            out.extend(
+                self.vertex_neighbours[j as usize]
+                    .iter()
+                    .map(|&k| k as usize),
+            );
+        }
     }
 
     /// Whether vertex `i` has an edge to a higher neighbour shorter than
-    /// `sqrt(t2)` (the scalar test of [`VertexMesh::next_short_edge`]).
+    /// `sqrt(t2)` (the scalar test of [`VertexMesh::short_edge_vertices`]).
     pub(super) fn has_short_edge(&self, i: usize, t2: f64) -> bool {
         self.vertex_neighbours[i]
             .iter()
@@ -771,6 +817,34 @@ mod tests {
                 let mut rebuilt = mesh.clone();
                 rebuilt.rebuild_vertex_slots();
                 assert_eq!(mesh.vertex_slots, rebuilt.vertex_slots, "seed {seed}");
+            }
+        }
+    }
+
+    /// A pass visits the vertices one search found and those a flip gave a
+    /// short edge, and is the plain serial scan (every edge in vertex order
+    /// through `pass_edge`) bit for bit: same counts, same mesh, on meshes
+    /// where flips make new short edges beside them (thresholds up to 0.4).
+    #[test]
+    fn a_pass_is_the_serial_scan() {
+        for seed in 0..6 {
+            for threshold in [0.2, 0.3, 0.4] {
+                let mut mesh = crate::vertex_mesh::test_support::random_mesh(200, seed);
+                let mut serial = mesh.clone();
+                let stats = mesh.t1_pass(threshold, 1.5);
+                let mut pass = super::Pass::new(serial.stride);
+                for i in 0..serial.n_vertices() {
+                    for k in 0..3 {
+                        let j = serial.vertex_neighbours[i][k] as usize;
+                        if j > i {
+                            serial.pass_edge(i, j, threshold, 1.5, &mut pass);
+                        }
+                    }
+                }
+                assert_eq!(stats, serial.finish_pass(pass), "seed {seed}, {threshold}");
+                assert!(stats.performed > 3, "seed {seed}: {stats:?}");
+                let text = |m: &super::VertexMesh| serde_json::to_string(m).unwrap();
+                assert_eq!(text(&mesh), text(&serial), "seed {seed}, {threshold}");
             }
         }
     }
