@@ -362,7 +362,7 @@ impl VoronoiModel {
     fn polygon(&self, a: usize, out: &mut Vec<Vec2>) {
         out.clear();
         let c = self.points[a];
-        out.extend(self.rings.pairs(a).map(|(t, _)| {
+        out.extend(self.rings.triangles(a).map(|t| {
             self.periodic_box
                 .delta(c, self.delaunay.triangles[t as usize].circumcentre)
         }));
@@ -664,7 +664,7 @@ impl Tissue for VoronoiModel {
         let mut offsets = vec![0u64];
         let mut cells = Vec::new();
         for a in 0..self.rings.len() {
-            cells.extend(self.rings.pairs(a).map(|(t, _)| u64::from(t)));
+            cells.extend(self.rings.triangles(a).map(u64::from));
             offsets.push(cells.len() as u64);
         }
         Snapshot {

@@ -39,7 +39,7 @@ impl VoronoiModel {
     /// triangles), sorted and distinct, into `out`.
     fn neighbourhood(&self, a: usize, out: &mut Vec<usize>) {
         out.clear();
-        for (t, _) in self.rings.pairs(a) {
+        for t in self.rings.triangles(a) {
             let corners = self.delaunay.triangles[t as usize].corners;
             out.extend(corners.iter().map(|&c| c as usize));
         }
@@ -65,7 +65,7 @@ impl VoronoiModel {
         }
         local.triangles.clear();
         for &a in cells {
-            local.triangles.extend(self.rings.pairs(a).map(|(t, _)| t));
+            local.triangles.extend(self.rings.triangles(a));
         }
         local.triangles.sort_unstable();
         local.triangles.dedup();

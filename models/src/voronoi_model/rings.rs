@@ -108,6 +108,11 @@ impl Rings {
         &self.entries[s.start as usize..s.start as usize + usize::from(s.len)]
     }
 
+    /// Cell `p`'s triangles, in ring order.
+    pub fn triangles(&self, p: usize) -> impl Iterator<Item = u32> + '_ {
+        self.ring(p).iter().map(|c| c.triangle() as u32)
+    }
+
     /// Cell `p`'s ring as `(triangle, corner)` pairs.
     pub fn pairs(&self, p: usize) -> impl Iterator<Item = (u32, u8)> + '_ {
         self.ring(p).iter().map(|c| c.get())
