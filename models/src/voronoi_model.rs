@@ -368,6 +368,59 @@ impl VoronoiModel {
         }));
     }
 
+    /// Whether every index holds: one tag, target pair and ring per centre;
+    /// triangle corners naming centres; each neighbour naming a triangle
+    /// that names this one back across the same edge; each ring entry
+    /// naming a triangle whose corner it says the cell is. A state read
+    /// back (a checkpoint) may break any of these; the rest of the model
+    /// indexes without checking.
+    fn check_indices(&self) -> Result<(), MeshError> {
+        let bad = |what: String| Err(MeshError::Topology(what));
+        let (n, triangles) = (self.points.len(), &self.delaunay.triangles);
+        let lengths = [
+            self.tags.len(),
+            self.targets.a0.len(),
+            self.targets.p0.len(),
+            self.rings.len(),
+        ];
+        if lengths.iter().any(|&l| l != n) {
+            return bad(format!(
+                "{n} centres but {} tags, {} and {} targets, {} rings",
+                lengths[0], lengths[1], lengths[2], lengths[3]
+            ));
+        }
+        for (t, tri) in triangles.iter().enumerate() {
+            if let Some(c) = tri.corners.iter().find(|&&c| c as usize >= n) {
+                return bad(format!("triangle {t} has corner {c}, past the {n} centres"));
+            }
+            for (k, side) in tri.neighbours.iter().enumerate() {
+                let (u, e) = side.get();
+                let back = triangles
+                    .get(u as usize)
+                    .map(|o| o.neighbours[e as usize].get());
+                if back != Some((t as u32, k as u8)) {
+                    return bad(format!(
+                        "triangle {t}'s neighbour across edge {k} is ({u}, {e}), which does not name it back"
+                    ));
+                }
+            }
+        }
+        for p in 0..n {
+            if self.rings.ring(p).len() < 3 {
+                return bad(format!("cell {p}'s ring has fewer than three triangles"));
+            }
+            for c in self.rings.ring(p) {
+                let (t, k) = c.get();
+                if triangles.get(t as usize).map(|tri| tri.corners[k as usize]) != Some(p as u32) {
+                    return bad(format!(
+                        "cell {p}'s ring names corner {k} of triangle {t}, which is not the cell"
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Delaunay rebuilds so far.
     pub fn rebuilds(&self) -> u64 {
         self.rebuilds
@@ -550,9 +603,12 @@ impl Tissue for VoronoiModel {
     }
 
     fn sanity_check(&self) -> Result<(), ModelError> {
-        // Every cell positive, areas summing to the box area, and the local
-        // Delaunay test on every edge (for a triangulation, locally Delaunay
-        // everywhere is Delaunay; the brute-force test is in the tests).
+        // Every index in range first (a state read back is checked here
+        // before anything indexes with it); then every cell positive, areas
+        // summing to the box area, and the local Delaunay test on every edge
+        // (for a triangulation, locally Delaunay everywhere is Delaunay; the
+        // brute-force test is in the tests).
+        self.check_indices()?;
         let mut total = 0.0;
         let mut poly = Vec::new();
         for a in 0..self.points.len() {
@@ -779,6 +835,45 @@ mod tests {
             .collect();
         v.sort();
         v
+    }
+
+    /// A model read back with an index out of range or inconsistent (a
+    /// hand-edited checkpoint) fails its check with the index named,
+    /// instead of indexing with it.
+    #[test]
+    fn a_state_read_back_with_a_bad_index_is_refused() {
+        let (bx, pts) = random_points(100, 4);
+        let shape = ShapeParams { ka: 1.0, kp: 1.0 };
+        let model = VoronoiModel::new(bx, &pts, shape, [1.0, 3.8], 0.1).unwrap();
+        model.sanity_check().unwrap();
+        let text = serde_json::to_value(&model).unwrap();
+        type Edit = fn(&mut serde_json::Value);
+        let edits: [(Edit, &str); 5] = [
+            (
+                |m| m["rings"][3][0] = serde_json::json!([999999, 0]),
+                "cell 3's ring",
+            ),
+            (
+                |m| m["rings"][5] = serde_json::json!([]),
+                "cell 5's ring has fewer",
+            ),
+            (|m| m["tags"] = serde_json::json!([1, 2]), "but 2 tags"),
+            (
+                |m| m["delaunay"]["triangles"][7]["corners"][1] = serde_json::json!(100),
+                "triangle 7 has corner 100",
+            ),
+            (
+                |m| m["delaunay"]["triangles"][2]["neighbours"][0] = serde_json::json!([2, 0]),
+                "which does not name it back",
+            ),
+        ];
+        for (edit, why) in edits {
+            let mut bad = text.clone();
+            edit(&mut bad);
+            let bad: VoronoiModel = serde_json::from_value(bad).unwrap();
+            let e = bad.sanity_check().unwrap_err().to_string();
+            assert!(e.contains(why), "{why}: {e}");
+        }
     }
 
     /// Renumbering the cells renames the triangulation and nothing else:
