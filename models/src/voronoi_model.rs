@@ -368,7 +368,8 @@ impl VoronoiModel {
         }));
     }
 
-    /// Whether every index holds: one tag, target pair and ring per centre;
+    /// Whether every index holds: one tag, target pair, ring and
+    /// triangulated point per centre;
     /// triangle corners naming centres; each neighbour naming a triangle
     /// that names this one back across the same edge; each ring entry
     /// naming a triangle whose corner it says the cell is. A state read
@@ -382,11 +383,12 @@ impl VoronoiModel {
             self.targets.a0.len(),
             self.targets.p0.len(),
             self.rings.len(),
+            self.delaunay.points.len(),
         ];
         if lengths.iter().any(|&l| l != n) {
             return bad(format!(
-                "{n} centres but {} tags, {} and {} targets, {} rings",
-                lengths[0], lengths[1], lengths[2], lengths[3]
+                "{n} centres but {} tags, {} and {} targets, {} rings, {} triangulated points",
+                lengths[0], lengths[1], lengths[2], lengths[3], lengths[4]
             ));
         }
         for (t, tri) in triangles.iter().enumerate() {
@@ -848,7 +850,7 @@ mod tests {
         model.sanity_check().unwrap();
         let text = serde_json::to_value(&model).unwrap();
         type Edit = fn(&mut serde_json::Value);
-        let edits: [(Edit, &str); 5] = [
+        let edits: [(Edit, &str); 6] = [
             (
                 |m| m["rings"][3][0] = serde_json::json!([999999, 0]),
                 "cell 3's ring",
@@ -858,6 +860,10 @@ mod tests {
                 "cell 5's ring has fewer",
             ),
             (|m| m["tags"] = serde_json::json!([1, 2]), "but 2 tags"),
+            (
+                |m| m["delaunay"]["points"] = serde_json::json!([[1.0, 1.0]]),
+                "1 triangulated points",
+            ),
             (
                 |m| m["delaunay"]["triangles"][7]["corners"][1] = serde_json::json!(100),
                 "triangle 7 has corner 100",
