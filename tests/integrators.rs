@@ -159,3 +159,68 @@ fn displacement_cap_survives_a_stiff_case() {
     );
     assert!(capped < steps, "every step was split: {capped} of {steps}");
 }
+
+/// A step whose moves leave the finite numbers (a self-propulsion of
+/// 1e300, or for the TVM a temperature of 1e300) is refused: the error
+/// names a degree of freedom whose move is not finite, and the cells and
+/// their corners are where they were before the step, for each model and
+/// with one and two threads (the Euler pass scans the moves as it writes
+/// them; a refused step goes through the model's checked move).
+#[test]
+fn a_step_to_non_finite_positions_is_refused_and_moves_nothing() {
+    let cases = [
+        ("avm", "model.v0=1e300"),
+        ("tvm", "model.temperature=1e300"),
+        ("spv", "model.v0=1e300"),
+    ];
+    for (kind, extreme) in cases {
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut o = vec![
+                format!("model.kind={kind}"),
+                "model.n_cells=100".to_string(),
+                extreme.to_string(),
+            ];
+            if kind == "tvm" {
+                o.push("model.v0=0".into());
+            }
+            let sc = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
+            let mut sim = Simulation::new(&sc).unwrap();
+            let refused = pool.install(|| {
+                (1..=5).find_map(|step| {
+                    let before = sim.snapshot();
+                    match sim.step(step) {
+                        Ok(()) => None,
+                        Err(e) => Some((e, before)),
+                    }
+                })
+            });
+            let (e, before) = refused.unwrap_or_else(|| panic!("{kind}: no step refused"));
+            match e {
+                tissue_models::ModelError::NonFinite { index, x, y } => {
+                    assert!(index < sim.model().n_dof(), "{kind}: index {index}");
+                    assert!(!(x.is_finite() && y.is_finite()), "{kind}: ({x}, {y})");
+                }
+                other => panic!("{kind}: {other}"),
+            }
+            // Bit for bit (the step before can leave centroids that are
+            // NaN already: cells stretched across the box).
+            let bits = |v: &[Vec2]| -> Vec<[u64; 2]> {
+                v.iter().map(|p| [p.x.to_bits(), p.y.to_bits()]).collect()
+            };
+            let after = sim.snapshot();
+            for (what, a, b) in [
+                ("centres", &after.centres, &before.centres),
+                ("corners", &after.vertices, &before.vertices),
+            ] {
+                assert!(
+                    bits(a) == bits(b),
+                    "{kind}, {threads} threads: {what} moved"
+                );
+            }
+        }
+    }
+}

@@ -103,8 +103,14 @@ pub enum ModelError {
     },
 }
 
-/// Degrees of freedom per task of [`check_finite`].
+/// Degrees of freedom per task of [`check_finite`], about
+/// ([`crate::par::balanced_chunk`]).
 const FINITE_CHUNK: usize = 2048;
+
+/// Degrees of freedom that [`FiniteMoves::fill`] writes and then scans at a
+/// time (16 KB: still in the core's first-level cache when scanned).
+const FILL_BLOCK: usize = 1024;
+const _: () = assert!(FILL_BLOCK.is_multiple_of(crate::par::LANE_ALIGN));
 
 /// The error for the first degree of freedom whose move in `displacement`
 /// is not finite (from `positions`), if any: every model's `displace` checks
@@ -114,12 +120,13 @@ pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<
     // are counted without stopping at a hit (a loop the compiler turns into
     // vector compares), and only a chunk with a hit is searched.
     let finite = |d: &Vec2| d.x.is_finite() & d.y.is_finite();
+    let size = crate::par::balanced_chunk(displacement.len(), FINITE_CHUNK);
     let first_bad = |chunk: usize| {
-        let lo = chunk * FINITE_CHUNK;
-        let part = &displacement[lo..(lo + FINITE_CHUNK).min(displacement.len())];
+        let lo = chunk * size;
+        let part = &displacement[lo..(lo + size).min(displacement.len())];
         (!all_finite(part)).then(|| lo + part.iter().position(|d| !finite(d)).unwrap_or(0))
     };
-    let chunks = displacement.len().div_ceil(FINITE_CHUNK);
+    let chunks = displacement.len().div_ceil(size);
     match crate::par::first_map(0, chunks, 1, || (), |_, c| first_bad(c)) {
         Some(index) => {
             let r = positions[index] + displacement[index];
@@ -133,23 +140,77 @@ pub(crate) fn check_finite(positions: &[Vec2], displacement: &[Vec2]) -> Result<
     }
 }
 
+/// Moves every coordinate of which was found finite as it was written
+/// ([`FiniteMoves::fill`]): a model moves by them without scanning them
+/// again ([`crate::Tissue::displace_finite`]), one parallel pass fewer per
+/// step.
+#[derive(Clone, Copy, Debug)]
+pub struct FiniteMoves<'a>(&'a [Vec2]);
+
+impl<'a> FiniteMoves<'a> {
+    /// Fills `out` in parallel tasks of about `chunk` elements
+    /// ([`crate::par::balanced_chunk`]), `fill(first, part)` writing the
+    /// part that starts at element `first` (parts of at most
+    /// [`FILL_BLOCK`], starting at multiples of
+    /// [`crate::par::LANE_ALIGN`]), and scans each part for a coordinate
+    /// that is not finite straight after it was written (still in the
+    /// core's first-level cache). `Ok` when every coordinate is
+    /// finite; otherwise `Err` with the moves, which the model's
+    /// [`crate::Tissue::displace`] refuses naming the first one that is
+    /// not. Every part is filled either way.
+    pub fn fill(
+        out: &'a mut [Vec2],
+        chunk: usize,
+        fill: impl Fn(usize, &mut [Vec2]) + Sync,
+    ) -> Result<Self, &'a [Vec2]> {
+        use rayon::prelude::*;
+        let size = crate::par::balanced_chunk(out.len(), chunk);
+        // `reduce`, not `all`: `all` may stop before every part is filled.
+        let finite = out
+            .par_chunks_mut(size)
+            .enumerate()
+            .map(|(c, task)| {
+                let mut finite = true;
+                for (b, part) in task.chunks_mut(FILL_BLOCK).enumerate() {
+                    fill(c * size + b * FILL_BLOCK, part);
+                    finite &= all_finite(part);
+                }
+                finite
+            })
+            .reduce(|| true, |a, b| a & b);
+        if finite {
+            Ok(FiniteMoves(out))
+        } else {
+            Err(out)
+        }
+    }
+
+    /// The moves.
+    pub fn as_slice(&self) -> &'a [Vec2] {
+        self.0
+    }
+}
+
 /// Whether every coordinate in `part` is finite: `x - x` is 0 for a
 /// finite `x` and NaN for an infinite or NaN one, and a sum stays NaN once
-/// it is. Four independent sums (two 2-vectors a round), which the compiler
-/// keeps in vector registers: about a third of the instructions of a count
-/// of `is_finite` tests.
+/// it is. Sixteen independent sums (eight 2-vectors a round), which the
+/// compiler keeps in four vector registers: about a third of the
+/// instructions of a count of `is_finite` tests, and four chains of
+/// additions instead of one (one chain of four sums waited on the
+/// addition's latency: 6000 vertices took about 3 us).
 #[allow(clippy::eq_op)] // `x - x` is the test itself
 fn all_finite(part: &[Vec2]) -> bool {
-    let mut sums = [0.0f64; 4];
-    let pairs = part.chunks_exact(2);
-    for d in pairs.remainder() {
+    const ROUND: usize = 8;
+    let mut sums = [0.0f64; 2 * ROUND];
+    let rounds = part.chunks_exact(ROUND);
+    for d in rounds.remainder() {
         sums[0] += d.x - d.x;
         sums[1] += d.y - d.y;
     }
-    for p in pairs {
-        let v = [p[0].x, p[0].y, p[1].x, p[1].y];
-        for (s, x) in sums.iter_mut().zip(v) {
-            *s += x - x;
+    for p in rounds {
+        for (s, d) in sums.chunks_exact_mut(2).zip(p) {
+            s[0] += d.x - d.x;
+            s[1] += d.y - d.y;
         }
     }
     sums.iter().all(|&s| s == 0.0)
@@ -196,11 +257,11 @@ mod tests {
     use super::*;
 
     /// `all_finite` sees one infinite or NaN coordinate in any place of
-    /// slices of odd and even lengths (the pairs and the one left over),
-    /// and passes finite ones, zeros and the largest values included.
+    /// slices of lengths up to two whole rounds of eight and some left
+    /// over, and passes finite ones, zeros and the largest values included.
     #[test]
     fn all_finite_sees_every_non_finite_coordinate() {
-        for len in 1..8 {
+        for len in 1..20 {
             let good = vec![Vec2::new(-f64::MAX, 0.0); len];
             assert!(all_finite(&good), "{len}");
             for at in 0..len {
@@ -210,6 +271,45 @@ mod tests {
                         part[at][axis] = bad;
                         assert!(!all_finite(&part), "{len} {at} {axis} {bad}");
                     }
+                }
+            }
+        }
+    }
+
+    /// `FiniteMoves::fill` writes every element whether or not one is
+    /// non-finite, in parts that start at multiples of the lane alignment
+    /// and hold at most `FILL_BLOCK`, and is `Ok` exactly when all are
+    /// finite, with one or two threads.
+    #[test]
+    fn fill_writes_everything_and_sees_a_non_finite_move() {
+        let n = 5000;
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for bad in [None, Some(0), Some(1023), Some(1024), Some(n - 1)] {
+                let mut out = vec![Vec2::zeros(); n];
+                let value = |i: usize| match bad == Some(i) {
+                    true => Vec2::new(1.0, f64::INFINITY),
+                    false => Vec2::new(i as f64, -1.0),
+                };
+                let filled = pool.install(|| {
+                    FiniteMoves::fill(&mut out, 2048, |first, part| {
+                        assert_eq!(first % crate::par::LANE_ALIGN, 0);
+                        assert!(part.len() <= FILL_BLOCK);
+                        for (k, d) in part.iter_mut().enumerate() {
+                            *d = value(first + k);
+                        }
+                    })
+                    .map(|m| m.as_slice().len())
+                    .map_err(|d| d.len())
+                });
+                assert_eq!(filled.is_ok(), bad.is_none(), "{threads} threads, {bad:?}");
+                assert_eq!(filled.unwrap_or_else(|len| len), n);
+                for (i, d) in out.iter().enumerate() {
+                    let v = value(i);
+                    assert!(d.x == v.x && d.y == v.y, "{threads} threads, {bad:?}: {i}");
                 }
             }
         }
@@ -230,7 +330,10 @@ mod tests {
             pool.install(|| {
                 let mut d = vec![Vec2::new(1e-3, -1e-3); n];
                 assert!(check_finite(&positions, &d).is_ok());
-                for (bad, also) in [(0, 4999), (2047, 2048), (2048, 4000), (4999, 4999)] {
+                // Both ends of the first task, and the last point.
+                let c = crate::par::balanced_chunk(n, FINITE_CHUNK);
+                assert!(c < n);
+                for (bad, also) in [(0, n - 1), (c - 1, c), (c, 2 * c + 1), (n - 1, n - 1)] {
                     d.fill(Vec2::new(1e-3, -1e-3));
                     d[bad].y = f64::NAN;
                     d[also].x = f64::INFINITY;

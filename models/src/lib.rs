@@ -66,7 +66,7 @@ pub mod voronoi_model;
 pub type Vec2 = nalgebra::Vector2<f64>;
 
 pub use counter::Counter;
-pub use error::{CyclingRefusal, MeshError, ModelError};
+pub use error::{CyclingRefusal, FiniteMoves, MeshError, ModelError};
 pub use model::Model;
 pub use periodic_box::PeriodicBox;
 pub use shape::ShapeParams;

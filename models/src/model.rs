@@ -3,7 +3,7 @@
 //! layer holds, clones and checkpoints; every operation is the [`Tissue`]
 //! trait's, forwarded to the model inside.
 
-use crate::error::{CyclingRefusal, ModelError};
+use crate::error::{CyclingRefusal, FiniteMoves, ModelError};
 use crate::shape::ShapeParams;
 use crate::tissue::{Division, LocalMoves, Snapshot, Tissue};
 use crate::vertex_model::VertexModel;
@@ -76,6 +76,10 @@ impl Tissue for Model {
 
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {
         each!(self, m => m.displace(displacement))
+    }
+
+    fn displace_finite(&mut self, moves: FiniteMoves<'_>) {
+        each!(self, m => m.displace_finite(moves))
     }
 
     fn after_step(&mut self, pass_due: bool) -> bool {

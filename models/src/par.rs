@@ -51,6 +51,29 @@ pub(crate) fn first_map<S, T: Send>(
         })
 }
 
+/// The task length for an element-wise pass over `len` elements, about
+/// `chunk` long: the number of tasks a multiple of the pool's threads, so
+/// that each thread gets the same share (for the 6000 vertices of an
+/// N = 3000 vertex model, three tasks of 2048 left one thread a third of
+/// the pass alone: the TVM's Euler move with its noise took 36 us on two
+/// threads, balanced halves 28 us, `benchmarks/results/speed.md`). The
+/// length is a multiple of [`LANE_ALIGN`]; a pass of at most `chunk`
+/// elements, or any pass on one thread, is in tasks of `chunk` (rounded up
+/// to a multiple of it).
+pub fn balanced_chunk(len: usize, chunk: usize) -> usize {
+    let threads = rayon::current_num_threads();
+    if threads == 1 || len <= chunk {
+        return chunk.max(1).next_multiple_of(LANE_ALIGN);
+    }
+    let tasks = len.div_ceil(chunk * threads) * threads;
+    len.div_ceil(tasks).next_multiple_of(LANE_ALIGN)
+}
+
+/// What every task length of [`balanced_chunk`] is a multiple of: a
+/// pass that numbers its elements in groups (the thermal noise's lanes of
+/// 16) sees whole groups in each task.
+pub const LANE_ALIGN: usize = 64;
+
 /// `f(&mut out[i], &input[i])` for every `i` (the shorter length), in
 /// parallel over chunks of `chunk` elements, each a plain zipped loop. One
 /// writer per element, so the result is the serial loop's for any number
@@ -66,8 +89,9 @@ pub fn zip_apply<A: Send, B: Sync>(
     });
 }
 
-/// `f(&mut out[k..k + chunk], &input[k..k + chunk])` for the chunks of
-/// `chunk` elements (the last one shorter), in parallel: for a pass that
+/// `f(&mut out[k..k + c], &input[k..k + c])` for the chunks of `c`
+/// elements (the last one shorter), in parallel, `c` about `chunk` and
+/// the same share for every thread ([`balanced_chunk`]): for a pass that
 /// looks at a whole chunk before or after it writes it.
 pub fn zip_chunks<A: Send, B: Sync>(
     out: &mut [A],
@@ -75,7 +99,7 @@ pub fn zip_chunks<A: Send, B: Sync>(
     chunk: usize,
     f: impl Fn(&mut [A], &[B]) + Sync,
 ) {
-    let chunk = chunk.max(1);
+    let chunk = balanced_chunk(out.len().min(input.len()), chunk);
     out.par_chunks_mut(chunk)
         .zip(input.par_chunks(chunk))
         .for_each(|(o, i)| f(o, i));
@@ -129,6 +153,35 @@ mod tests {
                 assert_eq!(f(19), Some(600));
                 assert_eq!(f(4096), None);
                 assert_eq!(f(5000), None);
+            }
+        }
+    }
+
+    #[test]
+    fn balanced_tasks_give_every_thread_the_same_share() {
+        for threads in 1..=3 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            for len in [1, 64, 600, 2048, 2049, 3000, 6000, 60_001, 200_000] {
+                for chunk in [512, 1024, 2048] {
+                    let c = pool.install(|| balanced_chunk(len, chunk));
+                    if threads == 1 || len <= chunk {
+                        assert_eq!(c, chunk);
+                        continue;
+                    }
+                    let tasks = len.div_ceil(c);
+                    let busiest = tasks.div_ceil(threads) * c;
+                    assert_eq!(c % LANE_ALIGN, 0, "len {len} chunk {chunk}: {c}");
+                    assert!(c < chunk + LANE_ALIGN, "len {len} chunk {chunk}: {c}");
+                    // The busiest thread's share exceeds an equal one by the
+                    // rounding to whole groups at most.
+                    assert!(
+                        busiest <= len.div_ceil(threads) + LANE_ALIGN * tasks.div_ceil(threads),
+                        "len {len} chunk {chunk} threads {threads}: {tasks} tasks of {c}"
+                    );
+                }
             }
         }
     }

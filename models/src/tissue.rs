@@ -6,7 +6,7 @@
 //! degrees of freedom, moves them, and lets the model repair its topology.
 
 use crate::counter::Counter;
-use crate::error::{CyclingRefusal, ModelError};
+use crate::error::{CyclingRefusal, FiniteMoves, ModelError};
 use crate::shape::ShapeParams;
 use crate::{PeriodicBox, Vec2};
 
@@ -53,6 +53,9 @@ pub trait Tissue: Send {
     fn velocities(&mut self, propulsion: Option<&[Vec2]>, out: &mut [Vec2]);
     /// Moves every degree of freedom; fails if a position is not finite.
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError>;
+    /// [`Tissue::displace`] by moves already found finite: the same move,
+    /// without the scan.
+    fn displace_finite(&mut self, moves: FiniteMoves<'_>);
     /// Called after every step; `pass_due` says whether the scheduled
     /// topology pass (the vertex models' T1 pass every `t_T1`, a trigger of
     /// the shared layer) falls on this step. Returns whether the topology

@@ -3,7 +3,7 @@
 //! vertex models are this type; they differ only in the drive.
 
 use crate::counter::Counter;
-use crate::error::{check_finite, CyclingRefusal, ModelError};
+use crate::error::{check_finite, CyclingRefusal, FiniteMoves, ModelError};
 use crate::polygon;
 use crate::shape::{ShapeParams, Targets};
 use crate::tissue::{Division, Snapshot, Tissue};
@@ -162,6 +162,10 @@ impl Tissue for VertexModel {
         check_finite(self.mesh.positions(), displacement)?;
         self.mesh.displace(displacement);
         Ok(())
+    }
+
+    fn displace_finite(&mut self, moves: FiniteMoves<'_>) {
+        self.mesh.displace(moves.as_slice());
     }
 
     fn after_step(&mut self, pass_due: bool) -> bool {

@@ -18,7 +18,7 @@
 
 use crate::counter::Counter;
 use crate::delaunay::{PeriodicDelaunay, TRIANGLE_CHUNK};
-use crate::error::{check_finite, CyclingRefusal, MeshError, ModelError};
+use crate::error::{check_finite, CyclingRefusal, FiniteMoves, MeshError, ModelError};
 use crate::par::SharedVec2;
 use crate::polygon::{self, area_gradient, perimeter_gradient};
 use crate::shape::{ShapeParams, Targets};
@@ -216,6 +216,18 @@ impl VoronoiModel {
         }
         self.tags = tags;
         Ok(self)
+    }
+
+    /// Moves every centre by its (finite) displacement. The tessellation
+    /// follows the centres at once (circumcentres, then Delaunay repair):
+    /// it is a function of the positions, not an event of a protocol, and
+    /// forces at an intermediate point (Heun's predictor) must be those of
+    /// the Voronoi cells there.
+    fn move_centres(&mut self, displacement: &[Vec2]) {
+        self.periodic_box
+            .displace_wrapped(&mut self.points, displacement);
+        self.delaunay.update_circumcentres(&self.points);
+        self.maintain_topology();
     }
 
     /// Rebuilds the triangulation of the current centres (the rescue of
@@ -516,15 +528,12 @@ impl Tissue for VoronoiModel {
 
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {
         check_finite(&self.points, displacement)?;
-        self.periodic_box
-            .displace_wrapped(&mut self.points, displacement);
-        // The tessellation follows the centres at once (circumcentres, then
-        // Delaunay repair): it is a function of the positions, not an event
-        // of a protocol, and forces at an intermediate point (Heun's
-        // predictor) must be those of the Voronoi cells there.
-        self.delaunay.update_circumcentres(&self.points);
-        self.maintain_topology();
+        self.move_centres(displacement);
         Ok(())
+    }
+
+    fn displace_finite(&mut self, moves: FiniteMoves<'_>) {
+        self.move_centres(moves.as_slice());
     }
 
     fn after_step(&mut self, _pass_due: bool) -> bool {

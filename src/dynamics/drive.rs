@@ -171,6 +171,8 @@ const CELL_LANES: usize = tissue_models::lanes::LANES;
 
 // The streams computed together are whole groups of rotated cells.
 const _: () = assert!(LANES.is_multiple_of(CELL_LANES));
+// The parallel tasks of the noise start at whole groups of streams.
+const _: () = assert!(tissue_models::par::LANE_ALIGN.is_multiple_of(LANES));
 
 /// One chunk of [`ActiveDrive::advance`] as a [`Kernel`]: the angle
 /// increments of four cells at a time (their streams' first blocks
@@ -333,16 +335,18 @@ impl ThermalDrive {
     /// freedom (id = its index).
     /// `substeps` as in [`ActiveDrive::advance`].
     pub fn add_noise(&self, step: u64, dt: f64, substeps: u64, displacement: &mut [Vec2]) {
+        let chunk = tissue_models::par::balanced_chunk(displacement.len(), 2 * CHUNK);
         displacement
-            .par_chunks_mut(2 * CHUNK)
+            .par_chunks_mut(chunk)
             .enumerate()
-            .for_each(|(chunk, ds)| self.add_noise_at(step, dt, substeps, chunk * 2 * CHUNK, ds));
+            .for_each(|(c, ds)| self.add_noise_at(step, dt, substeps, c * chunk, ds));
     }
 
     /// [`ThermalDrive::add_noise`] for `ds.len()` degrees of freedom from
     /// id `first` on (their displacements `ds`), on this thread: each
     /// one's increment depends on its id alone, so any cut into parts
-    /// gives the same numbers.
+    /// whose ids start at multiples of [`LANES`] gives the same numbers
+    /// (every [`tissue_models::par::balanced_chunk`] is one).
     pub fn add_noise_at(&self, step: u64, dt: f64, substeps: u64, first: usize, ds: &mut [Vec2]) {
         let k = substeps.max(1);
         let amplitude = (2.0 * self.temperature * dt / k as f64).sqrt();

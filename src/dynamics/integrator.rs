@@ -22,18 +22,20 @@
 use super::bridge::MAX_SUBSTEPS;
 use super::drive::ThermalDrive;
 use rayon::prelude::*;
-use tissue_models::{LocalMoves, ModelError, Vec2};
+use tissue_models::{par, FiniteMoves, LocalMoves, ModelError, Vec2};
 
-/// Degrees of freedom per parallel task of the element-wise moves.
+/// Degrees of freedom per parallel task of the element-wise moves, about
+/// ([`par::balanced_chunk`]).
 const MOVE_CHUNK: usize = 2048;
 
 /// Heun's corrector move from the predicted point: `(v2 - v1) dt / 2`.
 #[inline]
 pub fn heun_correction(v1: &[Vec2], v2: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
+    let chunk = par::balanced_chunk(displacement.len(), MOVE_CHUNK);
     displacement
-        .par_chunks_mut(MOVE_CHUNK)
-        .zip(v1.par_chunks(MOVE_CHUNK))
-        .zip(v2.par_chunks(MOVE_CHUNK))
+        .par_chunks_mut(chunk)
+        .zip(v1.par_chunks(chunk))
+        .zip(v2.par_chunks(chunk))
         .for_each(|((d, a), b)| {
             for ((d, a), b) in d.iter_mut().zip(a).zip(b) {
                 *d = (b - a) * (0.5 * dt);
@@ -44,32 +46,32 @@ pub fn heun_correction(v1: &[Vec2], v2: &[Vec2], dt: f64, displacement: &mut [Ve
 /// Euler-Maruyama displacement of the deterministic part: `d = v dt`.
 #[inline]
 pub fn euler_displacement(velocity: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
-    euler_maruyama(velocity, dt, None, displacement);
+    // These moves are changed before they are made, and go through the
+    // model's checked `displace`.
+    let _ = euler_maruyama(velocity, dt, None, displacement);
 }
 
 /// The whole Euler-Maruyama displacement: `d = v dt`, then, where `noise`
 /// gives the drive, the step and its noise sub-steps, the thermal
 /// increment ([`ThermalDrive::add_noise`]), each chunk of degrees of
-/// freedom both at once: one parallel pass instead of two, the same
+/// freedom both at once and scanned for non-finite moves straight after
+/// ([`FiniteMoves::fill`]): one parallel pass instead of three, the same
 /// numbers (every degree of freedom's increment depends on its id alone).
-pub fn euler_maruyama(
+/// `Err` with the moves when one is not finite.
+pub fn euler_maruyama<'a>(
     velocity: &[Vec2],
     dt: f64,
     noise: Option<(&ThermalDrive, u64, u64)>,
-    displacement: &mut [Vec2],
-) {
-    displacement
-        .par_chunks_mut(MOVE_CHUNK)
-        .zip(velocity.par_chunks(MOVE_CHUNK))
-        .enumerate()
-        .for_each(|(c, (ds, vs))| {
-            for (d, v) in ds.iter_mut().zip(vs) {
-                *d = v * dt;
-            }
-            if let Some((thermal, step, substeps)) = noise {
-                thermal.add_noise_at(step, dt, substeps, c * MOVE_CHUNK, ds);
-            }
-        });
+    displacement: &'a mut [Vec2],
+) -> Result<FiniteMoves<'a>, &'a [Vec2]> {
+    FiniteMoves::fill(displacement, MOVE_CHUNK, |first, ds| {
+        for (d, v) in ds.iter_mut().zip(&velocity[first..]) {
+            *d = v * dt;
+        }
+        if let Some((thermal, step, substeps)) = noise {
+            thermal.add_noise_at(step, dt, substeps, first, ds);
+        }
+    })
 }
 
 /// Scales every displacement longer than `cap` down to length `cap`.

@@ -24,21 +24,24 @@ impl Simulation {
         let substeps = self.scene.run.noise_substeps;
         let noise = self.thermal.as_ref().map(|t| (t, step, substeps));
         let (velocity, displacement) = (&self.scratch.velocity, &mut self.scratch.displacement);
-        euler_maruyama(velocity, dt, noise, displacement);
+        let moves = euler_maruyama(velocity, dt, noise, displacement);
         let max_move = self.scene.run.max_move;
         if max_move > 0.0 {
-            let largest = self
-                .scratch
-                .displacement
-                .iter()
-                .map(|d| d.norm())
-                .fold(0.0, f64::max);
+            let all = match &moves {
+                Ok(finite) => finite.as_slice(),
+                Err(some_not) => some_not,
+            };
+            let largest = all.iter().map(|d| d.norm()).fold(0.0, f64::max);
             let m = ((largest / max_move).ceil() as u64).clamp(1, MAX_SUBSTEPS);
             if m > 1 {
                 return self.advance_block(step, m);
             }
         }
-        self.state.model.displace(&self.scratch.displacement)?;
+        match moves {
+            Ok(finite) => self.state.model.displace_finite(finite),
+            // Refused, naming the first move that is not finite.
+            Err(some_not) => self.state.model.displace(some_not)?,
+        }
         if let Some(d) = self.state.drive.as_mut() {
             d.advance(
                 step,

@@ -152,14 +152,16 @@ impl VertexMesh {
 
     /// Every vertex with an edge to a higher neighbour shorter than
     /// `sqrt(t2)` (the test of [`VertexMesh::pass_edge`]), in order: blocks
-    /// of [`SCAN_CHUNK`] vertices searched in lanes
+    /// of about [`SCAN_CHUNK`] vertices ([`crate::par::balanced_chunk`])
+    /// searched in lanes
     /// ([`super::scan_lanes`]), in parallel.
     fn short_edge_vertices(&self, t2: f64) -> Vec<usize> {
         let n = self.n_vertices();
-        (0..n.div_ceil(SCAN_CHUNK))
+        let chunk = crate::par::balanced_chunk(n, SCAN_CHUNK);
+        (0..n.div_ceil(chunk))
             .into_par_iter()
             .flat_map_iter(|b| {
-                let (mut lo, hi) = (b * SCAN_CHUNK, ((b + 1) * SCAN_CHUNK).min(n));
+                let (mut lo, hi) = (b * chunk, ((b + 1) * chunk).min(n));
                 std::iter::from_fn(move || {
                     let hit = crate::lanes::dispatch(ShortEdges {
                         mesh: self,
