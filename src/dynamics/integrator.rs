@@ -43,12 +43,13 @@ pub fn heun_correction(v1: &[Vec2], v2: &[Vec2], dt: f64, displacement: &mut [Ve
         });
 }
 
-/// Euler-Maruyama displacement of the deterministic part: `d = v dt`.
+/// Euler-Maruyama displacement of the deterministic part: `d = v dt`,
+/// without the finiteness scan of [`euler_maruyama`] (its callers change
+/// the moves before they make them, through the model's checked
+/// `displace`).
 #[inline]
 pub fn euler_displacement(velocity: &[Vec2], dt: f64, displacement: &mut [Vec2]) {
-    // These moves are changed before they are made, and go through the
-    // model's checked `displace`.
-    let _ = euler_maruyama(velocity, dt, None, displacement);
+    par::zip_apply(displacement, velocity, MOVE_CHUNK, |d, v| *d = v * dt);
 }
 
 /// The whole Euler-Maruyama displacement: `d = v dt`, then, where `noise`
