@@ -14,10 +14,13 @@
 //! Run: `cargo bench --bench scaling` (prints a Markdown table). Sizes can
 //! be chosen with `SCALING_SIZES=300,3000`, models with
 //! `SCALING_MODELS=avm,spv`, rounds with `SCALING_ROUNDS` (default 7).
+//! With `--features pass-clock` a second table gives each pass's time per
+//! step (medians over the same rounds, `tissue_models::pass_clock`).
 
 use std::time::Instant;
 use tissue::scene::Scene;
 use tissue::simulation::Simulation;
+use tissue_models::pass_clock;
 
 fn scene(kind: &str, n: usize) -> Scene {
     let mut o: Vec<String> = vec![
@@ -88,6 +91,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(20.0);
     let (one, two) = (pool(1), pool(2));
+    let mut pass_rows = Vec::new();
     println!("| model | N | 1 thread (us/cell-step) | 2 threads | speed-up (median of rounds) |");
     println!("| --- | --- | --- | --- | --- |");
     for kind in &models {
@@ -104,13 +108,29 @@ fn main() {
             // A block of about 0.3 s single-threaded (0.1 us per cell-step).
             let steps = ((3e6 / n as f64).round() as u64).clamp(10, 2000);
             let (mut t1, mut t2, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+            // Each pass's us per step in each round, one and two threads.
+            let mut passes = vec![(Vec::new(), Vec::new()); pass_clock::COUNT];
+            let per_step = |totals: [(pass_clock::Pass, std::time::Duration);
+                                pass_clock::COUNT]| {
+                totals.map(|(_, d)| 1e6 * d.as_secs_f64() / steps as f64)
+            };
             for r in 0..rounds {
                 let first = warm + 1 + (r as u64) * steps;
+                pass_clock::take();
                 let a = time_block(&one, &sim, first, steps);
+                let pa = per_step(pass_clock::take());
                 let b = time_block(&two, &sim, first, steps);
+                let pb = per_step(pass_clock::take());
+                for (p, (x, y)) in passes.iter_mut().enumerate() {
+                    x.push(pa[p]);
+                    y.push(pb[p]);
+                }
                 t1.push(a);
                 t2.push(b);
                 ratio.push(a / b);
+            }
+            if pass_clock::ENABLED {
+                pass_rows.push((kind.clone(), n, passes));
             }
             let per_cell = |t: f64| 1e6 * t / n as f64;
             println!(
@@ -119,6 +139,23 @@ fn main() {
                 per_cell(median(t2)),
                 median(ratio)
             );
+        }
+    }
+    if !pass_rows.is_empty() {
+        println!();
+        println!("| model | N | pass | 1 thread (us/step) | 2 threads | ratio |");
+        println!("| --- | --- | --- | --- | --- | --- |");
+        for (kind, n, passes) in pass_rows {
+            for (pass, (x, y)) in pass_clock::Pass::ALL.iter().zip(passes) {
+                let (x, y) = (median(x), median(y));
+                if x > 0.0 || y > 0.0 {
+                    println!(
+                        "| {kind} | {n} | {} | {x:.1} | {y:.1} | {:.2} |",
+                        pass.name(),
+                        x / y
+                    );
+                }
+            }
         }
     }
 }

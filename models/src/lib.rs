@@ -11,6 +11,8 @@
 //!   time to run them (the one `unsafe` call of this crate, into a kernel
 //!   compiled with AVX2 once the CPU said it has it; imports nothing of
 //!   this crate).
+//! * [`pass_clock`]: the wall-clock time of each pass of the step, behind
+//!   the cargo feature `pass-clock` (imports nothing of this crate).
 //! * [`order`]: renumberings of per-item arrays by a permutation (imports
 //!   nothing of this crate).
 //! * [`periodic_box`]: the periodic simulation box and minimum-image vectors.
@@ -54,6 +56,7 @@ pub mod lanes;
 pub mod model;
 pub mod order;
 pub mod par;
+pub mod pass_clock;
 pub mod periodic_box;
 pub mod polygon;
 pub mod shape;

@@ -4,6 +4,7 @@
 
 use crate::counter::Counter;
 use crate::error::{check_finite, CyclingRefusal, FiniteMoves, ModelError};
+use crate::pass_clock::{timed, Pass};
 use crate::polygon;
 use crate::shape::{ShapeParams, Targets};
 use crate::tissue::{Division, Snapshot, Tissue};
@@ -118,20 +119,23 @@ impl VertexModel {
     /// touches valid ([`VertexMesh::fold_repair_pass`]); relaxation and the
     /// settling of a run's last state take relaxation's repair.
     fn topology_pass(&mut self, in_run: bool) {
-        self.t1_stats += self.mesh.t1_pass(self.t1.threshold, self.t1.lambda);
+        let (threshold, lambda) = (self.t1.threshold, self.t1.lambda);
+        self.t1_stats += timed(Pass::T1, || self.mesh.t1_pass(threshold, lambda));
         // A fold can need two exchanges (two vertices of a collapsing wedge
         // crossed): passes go on while they repair something, four at most.
-        for _ in 0..4 {
-            let a0 = in_run.then_some(self.targets.a0.as_slice());
-            let pass = self.mesh.fold_repair_pass(self.t1.lambda, a0);
-            self.repairs += pass.repaired;
-            self.crossing_repairs += pass.at_crossing;
-            self.unresolved = pass.failed;
-            if pass.repaired == 0 {
-                self.repair_failed += pass.failed;
-                break;
+        timed(Pass::FoldRepair, || {
+            for _ in 0..4 {
+                let a0 = in_run.then_some(self.targets.a0.as_slice());
+                let pass = self.mesh.fold_repair_pass(lambda, a0);
+                self.repairs += pass.repaired;
+                self.crossing_repairs += pass.at_crossing;
+                self.unresolved = pass.failed;
+                if pass.repaired == 0 {
+                    self.repair_failed += pass.failed;
+                    break;
+                }
             }
-        }
+        });
     }
 }
 

@@ -20,6 +20,7 @@ use crate::counter::Counter;
 use crate::delaunay::{PeriodicDelaunay, TRIANGLE_CHUNK};
 use crate::error::{check_finite, CyclingRefusal, FiniteMoves, MeshError, ModelError};
 use crate::par::SharedVec2;
+use crate::pass_clock::{timed, Pass};
 use crate::polygon::{self, area_gradient, perimeter_gradient};
 use crate::shape::{ShapeParams, Targets};
 use crate::tissue::{Division, Snapshot, Tissue};
@@ -224,10 +225,14 @@ impl VoronoiModel {
     /// forces at an intermediate point (Heun's predictor) must be those of
     /// the Voronoi cells there.
     fn move_centres(&mut self, displacement: &[Vec2]) {
-        self.periodic_box
-            .displace_wrapped(&mut self.points, displacement);
-        self.delaunay.update_circumcentres(&self.points);
-        self.maintain_topology();
+        let (bx, points) = (self.periodic_box, &mut self.points);
+        timed(Pass::VoronoiWrap, || {
+            bx.displace_wrapped(points, displacement)
+        });
+        timed(Pass::VoronoiCircumcentres, || {
+            self.delaunay.update_circumcentres(&self.points)
+        });
+        timed(Pass::VoronoiUpkeep, || self.maintain_topology());
     }
 
     /// Rebuilds the triangulation of the current centres (the rescue of
@@ -495,35 +500,41 @@ impl Tissue for VoronoiModel {
         // The kernels' index closures take `first` by value (`move`): one
         // holding a reference to it reloaded it after every store through
         // the slots: 3% more instructions in the forces (callgrind).
-        groups
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(chunk, groups)| {
-                let first = chunk * CELL_CHUNK;
-                crate::lanes::dispatch(CellGradients {
-                    model,
-                    cell: move |i| first + i,
-                    count: CELL_CHUNK.min(n - first),
-                    groups,
+        timed(Pass::VoronoiCells, || {
+            groups
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(chunk, groups)| {
+                    let first = chunk * CELL_CHUNK;
+                    crate::lanes::dispatch(CellGradients {
+                        model,
+                        cell: move |i| first + i,
+                        count: CELL_CHUNK.min(n - first),
+                        groups,
+                    })
                 })
-            });
+        });
         self.cell_groups = groups;
         let (delaunay, points, gradients) =
             (&self.delaunay, &self.points, &self.corner_gradients.0);
         let nt = gradients.len();
-        (0..nt.div_ceil(TRIANGLE_CHUNK))
-            .into_par_iter()
-            .for_each(|chunk| {
-                let first = chunk * TRIANGLE_CHUNK;
-                crate::lanes::dispatch(TriangleTerms {
-                    delaunay,
-                    points,
-                    gradients,
-                    triangle: move |i| first + i,
-                    count: TRIANGLE_CHUNK.min(nt - first),
+        timed(Pass::VoronoiTriangles, || {
+            (0..nt.div_ceil(TRIANGLE_CHUNK))
+                .into_par_iter()
+                .for_each(|chunk| {
+                    let first = chunk * TRIANGLE_CHUNK;
+                    crate::lanes::dispatch(TriangleTerms {
+                        delaunay,
+                        points,
+                        gradients,
+                        triangle: move |i| first + i,
+                        count: TRIANGLE_CHUNK.min(nt - first),
+                    })
                 })
-            });
-        self.forces_through_triangles(propulsion, out);
+        });
+        timed(Pass::VoronoiSums, || {
+            self.forces_through_triangles(propulsion, out)
+        });
     }
 
     fn displace(&mut self, displacement: &[Vec2]) -> Result<(), ModelError> {

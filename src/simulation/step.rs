@@ -9,6 +9,7 @@ use crate::dynamics::integrator::{
     euler_displacement, euler_maruyama, heun_correction, BlockMoves,
 };
 use crate::scene::Integrator;
+use tissue_models::pass_clock::{timed, Pass};
 use tissue_models::{ModelError, Tissue, Vec2};
 
 impl Simulation {
@@ -18,13 +19,17 @@ impl Simulation {
     pub(super) fn advance(&mut self, step: u64) -> Result<(), ModelError> {
         let dt = self.scene.run.dt;
         let propulsion = self.state.drive.as_ref().map(|d| d.propulsion());
-        self.state
-            .model
-            .velocities(propulsion, &mut self.scratch.velocity);
+        timed(Pass::Velocities, || {
+            self.state
+                .model
+                .velocities(propulsion, &mut self.scratch.velocity)
+        });
         let substeps = self.scene.run.noise_substeps;
         let noise = self.thermal.as_ref().map(|t| (t, step, substeps));
         let (velocity, displacement) = (&self.scratch.velocity, &mut self.scratch.displacement);
-        let moves = euler_maruyama(velocity, dt, noise, displacement);
+        let moves = timed(Pass::Euler, || {
+            euler_maruyama(velocity, dt, noise, displacement)
+        });
         let max_move = self.scene.run.max_move;
         if max_move > 0.0 {
             let all = match &moves {
@@ -37,18 +42,20 @@ impl Simulation {
                 return self.advance_block(step, m);
             }
         }
-        match moves {
-            Ok(finite) => self.state.model.displace_finite(finite),
+        let model = &mut self.state.model;
+        timed(Pass::Move, || match moves {
+            Ok(finite) => {
+                model.displace_finite(finite);
+                Ok(())
+            }
             // Refused, naming the first move that is not finite.
-            Err(some_not) => self.state.model.displace(some_not)?,
-        }
+            Err(some_not) => model.displace(some_not),
+        })?;
         if let Some(d) = self.state.drive.as_mut() {
-            d.advance(
-                step,
-                dt,
-                self.scene.run.noise_substeps,
-                self.state.model.cell_tags(),
-            );
+            let tags = self.state.model.cell_tags();
+            timed(Pass::Polarity, || {
+                d.advance(step, dt, self.scene.run.noise_substeps, tags)
+            });
         }
         if self.scene.run.integrator == Integrator::Heun {
             // Corrector: forces at the predicted point with the polarities
@@ -65,7 +72,7 @@ impl Simulation {
             );
             self.state.model.displace(&self.scratch.displacement)?;
         }
-        self.finish_step(step)
+        timed(Pass::EndOfStep, || self.finish_step(step))
     }
 
     /// Step `step`, whose largest move exceeds the cap, with its stiff

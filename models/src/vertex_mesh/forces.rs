@@ -18,6 +18,7 @@ use super::cell_lanes::ChunkForces;
 use super::VertexMesh;
 use crate::lanes::Groups;
 use crate::par::SharedVec2;
+use crate::pass_clock::{timed, Pass};
 use crate::polygon::{area_gradient, centroid_pull, cross};
 use crate::shape::{ShapeParams, Targets};
 use crate::Vec2;
@@ -154,23 +155,31 @@ impl VertexMesh {
         let forces = (shape, targets, propulsion);
         if rayon::current_num_threads() == 1 {
             if slot_bytes > SCATTER_ABOVE_BYTES {
-                return self.velocities_scatter(forces, ws, out);
+                let scatter = || self.velocities_scatter(forces, ws, out);
+                return timed(Pass::VertexScatter, scatter);
             }
         } else if slot_bytes > SCATTER_ABOVE_BYTES_PARALLEL {
-            return self.velocities_scatter_parallel(forces, ws, out);
+            let scatter = || self.velocities_scatter_parallel(forces, ws, out);
+            return timed(Pass::VertexScatter, scatter);
         }
         ws.slot_force.resize(self.n_cells() * stride, Vec2::zeros());
-        ws.slot_force
-            .par_chunks_mut(stride * CELL_CHUNK)
-            .zip(ws.cell_geometry.par_chunks_mut(CELL_CHUNK))
-            .zip(ws.scratch.par_iter_mut())
-            .enumerate()
-            .for_each(|(chunk, ((slots, geometry), scratch))| {
-                self.chunk_pass(chunk, shape, targets, propulsion, scratch, slots, geometry);
-            });
+        timed(Pass::VertexCells, || {
+            ws.slot_force
+                .par_chunks_mut(stride * CELL_CHUNK)
+                .zip(ws.cell_geometry.par_chunks_mut(CELL_CHUNK))
+                .zip(ws.scratch.par_iter_mut())
+                .enumerate()
+                .for_each(|(chunk, ((slots, geometry), scratch))| {
+                    self.chunk_pass(chunk, shape, targets, propulsion, scratch, slots, geometry);
+                })
+        });
         let slot_force = &ws.slot_force;
-        crate::par::zip_apply(out, &self.vertex_slots, VERTEX_CHUNK, |v, s| {
-            *v = slot_force[s[0] as usize] + slot_force[s[1] as usize] + slot_force[s[2] as usize];
+        timed(Pass::VertexGather, || {
+            crate::par::zip_apply(out, &self.vertex_slots, VERTEX_CHUNK, |v, s| {
+                *v = slot_force[s[0] as usize]
+                    + slot_force[s[1] as usize]
+                    + slot_force[s[2] as usize];
+            })
         });
     }
 
