@@ -77,12 +77,16 @@ pub struct ForceWorkspace {
 }
 
 /// Scratch of [`VertexMesh::velocities_scatter_parallel`]: one sum per
-/// vertex and the parts' buffers; not state (rewritten every evaluation),
+/// vertex and the parts' buffers; not state (rewritten every evaluation,
+/// the parts' border cells whenever the topology or the parts changed),
 /// so a clone starts empty.
 #[derive(Debug, Default)]
 struct ScatterScratch {
     sums: Vec<SharedVec2>,
     parts: Vec<ScatterPart>,
+    /// The mesh topology and the cells per part for which the parts'
+    /// `border` lists are known.
+    border_of: Option<(u64, usize)>,
 }
 
 impl Clone for ScatterScratch {
@@ -91,12 +95,15 @@ impl Clone for ScatterScratch {
     }
 }
 
-/// One part of the parallel scatter: its chunk's slots and the slots it
-/// holds for vertices of earlier parts.
+/// One part of the parallel scatter: its chunk's slots, the slots it
+/// holds for vertices of earlier parts, and its border cells.
 #[derive(Debug, Default)]
 struct ScatterPart {
     slots: Vec<Vec2>,
     late: Vec<(u32, Vec2)>,
+    /// The part's cells, ascending, with a corner whose vertex belongs to
+    /// an earlier part: only their corners need the owner test.
+    border: Vec<u32>,
 }
 
 /// One cell's corners in its own frame and its edges' unit vectors, laid
@@ -199,9 +206,18 @@ impl VertexMesh {
     fn velocities_scatter(&self, forces: Forces, ws: &mut ForceWorkspace, out: &mut [Vec2]) {
         out.fill(Vec2::new(-0.0, -0.0));
         let (geometry, scratch) = (&mut ws.cell_geometry[..], &mut ws.scratch[..]);
-        self.scatter_chunks(0, forces, geometry, scratch, &mut ws.slot_force, |v, f| {
-            out[v as usize] += f;
-        });
+        self.scatter_chunks(
+            0,
+            forces,
+            geometry,
+            scratch,
+            &mut ws.slot_force,
+            |_, vs, fs| {
+                for (&v, &f) in vs.iter().zip(fs) {
+                    out[v as usize] += f;
+                }
+            },
+        );
     }
 
     /// [`VertexMesh::velocities_scatter`] on several threads: the chunks
@@ -213,6 +229,18 @@ impl VertexMesh {
     /// ascending order, and the forces are the same bit for bit for any
     /// number of threads and parts. The lists hold the vertices along the
     /// parts' borders only.
+    ///
+    /// The owner test (each corner reads its vertex's lowest slot) is paid
+    /// only in the part's border cells, the cells with a corner of an
+    /// earlier part's vertex. Which cells those are depends on the topology
+    /// and the parts alone: an evaluation that does not know them tests
+    /// every corner and notes them, the next ones with the same topology
+    /// and parts test their corners only (the T1 pass changes the topology
+    /// at most every fifth step). At N = 100000 on two threads the test of
+    /// every corner cost up to about 10% of the pass; with the border
+    /// cells (1.5% of the cells in a sorted mesh) the pass took 0.92 (AVM)
+    /// and 0.97 (TVM) of its time (`benchmarks/results/speed.md`, session
+    /// 30).
     fn velocities_scatter_parallel(
         &self,
         forces: Forces,
@@ -233,6 +261,8 @@ impl VertexMesh {
             .par_chunks(VERTEX_CHUNK)
             .for_each(|c| c.iter().for_each(|s| s.store(Vec2::new(-0.0, -0.0))));
         let sums = &scatter.sums;
+        let border_of = Some((self.topology, per_part));
+        let border_known = scatter.border_of == border_of;
         ws.cell_geometry
             .par_chunks_mut(per_part * CELL_CHUNK)
             .zip(ws.scratch.par_chunks_mut(per_part))
@@ -241,17 +271,49 @@ impl VertexMesh {
             .for_each(|(p, ((geometry, scratch), part))| {
                 let c0 = p * per_part;
                 let owned_from = (c0 * CELL_CHUNK * stride) as u32;
-                let ScatterPart { slots, late } = part;
+                let ScatterPart {
+                    slots,
+                    late,
+                    border,
+                } = part;
                 late.clear();
-                self.scatter_chunks(c0, forces, geometry, scratch, slots, |v, f| {
-                    if self.vertex_slots[v as usize][0] >= owned_from {
-                        let sum = &sums[v as usize];
-                        sum.store(sum.load() + f);
+                if !border_known {
+                    border.clear();
+                }
+                // The next border cell's place in `border` (when known).
+                let mut next_border = 0;
+                self.scatter_chunks(c0, forces, geometry, scratch, slots, |cell, vs, fs| {
+                    let corners = vs.iter().zip(fs);
+                    let test_corners = if !border_known {
+                        true
+                    } else if border.get(next_border) == Some(&(cell as u32)) {
+                        next_border += 1;
+                        true
                     } else {
-                        late.push((v, f));
+                        false
+                    };
+                    if !test_corners {
+                        for (&v, &f) in corners {
+                            let sum = &sums[v as usize];
+                            sum.store(sum.load() + f);
+                        }
+                        return;
+                    }
+                    let late_before = late.len();
+                    for (&v, &f) in corners {
+                        if self.vertex_slots[v as usize][0] >= owned_from {
+                            let sum = &sums[v as usize];
+                            sum.store(sum.load() + f);
+                        } else {
+                            late.push((v, f));
+                        }
+                    }
+                    if !border_known && late.len() > late_before {
+                        border.push(cell as u32);
                     }
                 });
             });
+        scatter.border_of = border_of;
         crate::par::zip_apply(out, sums, VERTEX_CHUNK, |o, s| *o = s.load());
         for &(v, f) in scatter.parts.iter().flat_map(|p| &p.late) {
             out[v as usize] += f;
@@ -260,8 +322,8 @@ impl VertexMesh {
 
     /// The per-cell pass over the chunks from `first_chunk` on (`geometry`
     /// and `scratch` their parts of the workspace), each chunk's slots in
-    /// `slots` (grown to one chunk), then `add(vertex, slot force)` for
-    /// every corner, cells in ascending order.
+    /// `slots` (grown to one chunk), then `add(cell, its vertices, their
+    /// slot forces)` for every cell, in ascending order.
     fn scatter_chunks(
         &self,
         first_chunk: usize,
@@ -269,7 +331,7 @@ impl VertexMesh {
         geometry: &mut [(f64, f64)],
         scratch: &mut [CellScratch],
         slots: &mut Vec<Vec2>,
-        mut add: impl FnMut(u32, Vec2),
+        mut add: impl FnMut(usize, &[u32], &[Vec2]),
     ) {
         let stride = self.stride;
         slots.resize(stride * CELL_CHUNK, Vec2::zeros());
@@ -280,9 +342,8 @@ impl VertexMesh {
             self.chunk_pass(chunk, shape, targets, propulsion, scratch, slots, geometry);
             let first = chunk * CELL_CHUNK;
             for (local, cell_slots) in slots.chunks(stride).enumerate() {
-                for (&v, &f) in self.cell(first + local).iter().zip(cell_slots.iter()) {
-                    add(v, f);
-                }
+                let cell = first + local;
+                add(cell, self.cell(cell), cell_slots);
             }
         }
     }
@@ -492,6 +553,69 @@ mod tests {
             .count();
         assert!(rest.iter().all(|v| v.x == 0.0 && v.y == 0.0));
         assert!(negative_zeros > 0, "no -0.0 sum: the case is not exercised");
+    }
+
+    /// The parallel scatter's border cells, noted by one evaluation, serve
+    /// the next ones of the same topology and parts, and are found again
+    /// after a T1 pass (a new topology) and for other parts: every
+    /// evaluation gives the gather's velocities bit for bit, from a
+    /// workspace kept throughout, and a known list is in use (the owner
+    /// test of every corner skipped) where it should be.
+    #[test]
+    fn border_cells_are_found_again_after_a_topology_edit() {
+        let mut mesh = random_mesh(2500, 3);
+        let n = mesh.n_cells();
+        let shape = ShapeParams { ka: 1.0, kp: 0.7 };
+        let t = targets(n, 3.8);
+        let bits = |v: &[Vec2]| -> Vec<u64> {
+            v.iter()
+                .flat_map(|x| [x.x.to_bits(), x.y.to_bits()])
+                .collect()
+        };
+        let pools = [2, 3].map(|threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool")
+        });
+        let mut ws = ForceWorkspace::default();
+        let mut known = 0;
+        for round in 0..3 {
+            if round > 0 {
+                let stats = mesh.t1_pass(0.25, 1.5);
+                assert!(stats.performed > 20, "{stats:?}");
+            }
+            let nv = mesh.n_vertices();
+            let mut gathered = vec![Vec2::zeros(); nv];
+            // (The gather, below the scatter's size, also sizes `ws`.)
+            mesh.velocities(shape, &t, None, &mut ws, &mut gathered);
+            // Each round begins with the parts the last one ended with, so
+            // only the topology tells the lists are stale.
+            let order = if round % 2 == 0 { [0, 1] } else { [1, 0] };
+            for pool in order.map(|i| &pools[i]) {
+                for _ in 0..2 {
+                    let before = ws.scatter.border_of;
+                    let mut parallel = vec![Vec2::new(1.0, 1.0); nv];
+                    pool.install(|| {
+                        mesh.velocities_scatter_parallel((shape, &t, None), &mut ws, &mut parallel)
+                    });
+                    let border_known = before.is_some() && before == ws.scatter.border_of;
+                    known += usize::from(border_known);
+                    assert_eq!(
+                        bits(&gathered),
+                        bits(&parallel),
+                        "round {round} threads {} known {border_known}",
+                        pool.current_num_threads()
+                    );
+                    let border: usize = ws.scatter.parts.iter().map(|p| p.border.len()).sum();
+                    // Some cells on each side of the test (this mesh is not sorted).
+                    assert!(border > 0 && border < n, "{border} border cells");
+                }
+            }
+        }
+        // Per round: the second evaluation on each pool knew the lists
+        // (two threads have parts of two chunks, three of one).
+        assert_eq!(known, 6);
     }
 
     #[test]

@@ -64,6 +64,19 @@ pub struct VertexMesh {
     /// appears, ascending: the gather pattern of the force loop. Derived from
     /// the cell lists; rebuilt after topology edits.
     vertex_slots: Vec<[u32; 3]>,
+    /// Which topology this is: a number no other topology had, taken
+    /// whenever `vertex_slots` is rebuilt or updated (so after every
+    /// topology edit); a clone shares it, being the same topology. What is
+    /// derived from the topology alone may be kept under it between force
+    /// evaluations ([`forces::ForceWorkspace`]'s border cells).
+    #[serde(skip, default = "next_topology")]
+    topology: u64,
+}
+
+/// A topology number not given before (see `VertexMesh::topology`).
+fn next_topology() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 impl VertexMesh {
@@ -106,6 +119,7 @@ impl VertexMesh {
             stride,
             cell_tags: (0..n as u64).collect(),
             vertex_slots: Vec::new(),
+            topology: next_topology(),
         };
         mesh.rebuild_vertex_slots();
         Ok(mesh)
@@ -171,6 +185,7 @@ impl VertexMesh {
             stride,
             cell_tags: tags,
             vertex_slots: Vec::new(),
+            topology: next_topology(),
         };
         mesh.rebuild_vertex_slots();
         Ok(mesh)
@@ -295,6 +310,7 @@ impl VertexMesh {
     /// cells once (a broken mesh, which the sanity check reports), the full
     /// rebuild runs instead, so the pattern is always the full rebuild's.
     pub(crate) fn update_vertex_slots_around(&mut self, vertices: &[usize]) {
+        self.topology = next_topology();
         let mut cells: Vec<u32> = vertices
             .iter()
             .flat_map(|&v| self.vertex_cells[v])
@@ -341,6 +357,7 @@ impl VertexMesh {
             }
         }
         self.vertex_slots = slots;
+        self.topology = next_topology();
     }
 }
 
