@@ -277,6 +277,28 @@ impl VertexMesh {
     /// every pair in fixed frames, so a touch within rounding is refused
     /// here rather than left for it to see or not.
     pub(crate) fn new_edges_meet_others(&self, new: &[(u32, u32)], near: &[u32]) -> bool {
+        self.edges_near(new, near, segments_meet)
+    }
+
+    /// Whether one of the edges `new` crosses an edge at one of the
+    /// vertices `near` (edges sharing a vertex with it excepted), by the
+    /// full check's strict test ([`check_no_crossing_edges`](Self::check_no_crossing_edges)):
+    /// what that check would find among them.
+    pub(crate) fn new_edges_cross_others(&self, new: &[(u32, u32)], near: &[u32]) -> bool {
+        self.edges_near(new, near, |d, q1, q2| {
+            segments_cross(Vec2::zeros(), d, q1, q2)
+        })
+    }
+
+    /// Whether `meets(d, q1, q2)` for one of the edges `new` (from its
+    /// first vertex, `0-d`) and an edge at one of the vertices `near`
+    /// (`q1-q2` in the same frame), edges sharing a vertex excepted.
+    fn edges_near(
+        &self,
+        new: &[(u32, u32)],
+        near: &[u32],
+        meets: impl Fn(Vec2, Vec2, Vec2) -> bool,
+    ) -> bool {
         let bx = self.periodic_box;
         let at = |v: u32| self.positions[v as usize];
         new.iter().any(|&(u, w)| {
@@ -285,7 +307,7 @@ impl VertexMesh {
                 let rv = bx.delta(at(u), at(v));
                 self.vertex_neighbours[v as usize].iter().any(|&z| {
                     let rz = rv + bx.delta(at(v), at(z));
-                    ![u, w].contains(&v) && ![u, w].contains(&z) && segments_meet(d, rv, rz)
+                    ![u, w].contains(&v) && ![u, w].contains(&z) && meets(d, rv, rz)
                 })
             })
         })

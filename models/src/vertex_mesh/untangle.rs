@@ -15,8 +15,14 @@
 //! the patch convex and the patch a tiling; a vertex-mesh rim is a zigzag,
 //! not convex, so the result is checked: patches of one, two and three
 //! rings of neighbours are tried in turn, and one is kept only if the
-//! whole mesh then passes [`VertexMesh::sanity_check`]. Otherwise the mesh
-//! is left as it was.
+//! whole mesh then passes [`VertexMesh::sanity_check`]. When no patch
+//! around all the invalid cells at once does, each tangle is mended in
+//! turn with its own patch (the smallest that leaves the patch's cells
+//! valid), and the result is kept if the whole mesh then passes: tangles
+//! far apart may need patches of different sizes (the AVM's relaxation of
+//! a random start at N = 30000, s0 = 3.8, `run.relax` = 0.5: five invalid
+//! cells, each mended alone by one, two or three rings, no ring count
+//! mending all five). Otherwise the mesh is left as it was.
 //!
 //! The re-placement is not dynamics: vertices jump (by up to a cell size)
 //! and the energy changes. It is meant only where a run would otherwise
@@ -78,31 +84,134 @@ impl VertexMesh {
                 largest_move: 0.0,
             });
         }
+        // One patch around every invalid cell, kept when the whole mesh
+        // passes.
         for rings in RINGS {
             let patch = self.patch(&bad, rings);
-            let free = self.free_vertices(&patch);
-            let Some(placed) = self.barycentric(&patch, &free) else {
-                continue;
-            };
-            let old: Vec<Vec2> = free.iter().map(|&v| self.positions[v]).collect();
-            let bx = self.periodic_box;
-            let mut largest_move: f64 = 0.0;
-            for (&v, &p) in free.iter().zip(&placed) {
-                largest_move = largest_move.max(bx.delta(self.positions[v], p).norm());
-                self.positions[v] = bx.wrap(p);
-            }
-            if self.check_geometry().is_ok() {
+            let placed = self.place_patch(&patch, |mesh, _| mesh.check_geometry().is_ok());
+            if let Some((vertices, largest_move)) = placed {
                 return Ok(Untangled {
                     cells: bad.len() as u64,
-                    vertices: free.len() as u64,
+                    vertices,
                     largest_move,
                 });
             }
-            for (&v, &p) in free.iter().zip(&old) {
-                self.positions[v] = p;
-            }
         }
-        Err(UntangleRefusal::NoPatch)
+        self.untangle_each(bad)
+    }
+
+    /// Each tangle of `bad` (the invalid cells) in turn, with the smallest
+    /// patch that leaves its own cells valid; a tangle whose patches all
+    /// meet another tangle still invalid waits until another is mended.
+    /// Kept when every tangle is mended and the whole mesh then passes,
+    /// else every position is put back.
+    fn untangle_each(&mut self, mut bad: Vec<usize>) -> Result<Untangled, UntangleRefusal> {
+        let before = self.positions.clone();
+        let mut done = Untangled {
+            cells: 0,
+            vertices: 0,
+            largest_move: 0.0,
+        };
+        // The cells of tangles tried since the last one mended.
+        let mut waiting: Vec<usize> = Vec::new();
+        while let Some(&first) = bad.iter().find(|a| !waiting.contains(a)) {
+            let mended = RINGS.iter().find_map(|&rings| {
+                let (seeds, patch) = self.tangle_patch(first, &bad, rings);
+                let valid = |mesh: &Self, free: &[usize]| mesh.patch_is_valid(&patch, free);
+                self.place_patch(&patch, valid)
+                    .map(|placed| (seeds.len(), placed))
+            });
+            let Some((seeds, (vertices, largest_move))) = mended else {
+                waiting.extend(self.tangle_patch(first, &bad, 1).0);
+                continue;
+            };
+            done.cells += seeds as u64;
+            done.vertices += vertices;
+            done.largest_move = done.largest_move.max(largest_move);
+            // Only the patch's cells moved, and they are valid now: the
+            // list loses at least this tangle's cells.
+            bad = self.invalid_cells();
+            waiting.clear();
+        }
+        if bad.is_empty() && self.check_geometry().is_ok() {
+            Ok(done)
+        } else {
+            self.positions = before;
+            Err(UntangleRefusal::NoPatch)
+        }
+    }
+
+    /// The invalid cells of the tangle of invalid cell `first` and its
+    /// patch of `rings`: the tangle is `first` and
+    /// every cell of `bad` within two rings of it or of another of the
+    /// tangle's cells (or within `rings`, if more), so that a tangle that
+    /// left valid cells between its invalid ones is one tangle and no
+    /// invalid cell lies on the patch's rim.
+    fn tangle_patch(&self, first: usize, bad: &[usize], rings: usize) -> (Vec<usize>, Vec<usize>) {
+        let mut seeds = vec![first];
+        loop {
+            let reach = self.patch(&seeds, rings.max(2));
+            let reached: Vec<usize> = bad
+                .iter()
+                .copied()
+                .filter(|a| reach.binary_search(a).is_ok() && !seeds.contains(a))
+                .collect();
+            if reached.is_empty() {
+                let patch = self.patch(&seeds, rings);
+                return (seeds, patch);
+            }
+            seeds.extend(reached);
+            seeds.sort_unstable();
+        }
+    }
+
+    /// Whether the cells of `patch` are valid ([`VertexMesh::check_cell`])
+    /// and no edge at one of its `free` vertices (the moved ones) crosses
+    /// another edge of the patch's vertices: what the whole mesh's check
+    /// would find in the patch, where other tangles may still be invalid.
+    fn patch_is_valid(&self, patch: &[usize], free: &[usize]) -> bool {
+        let mut poly = Vec::new();
+        if !patch.iter().all(|&a| self.check_cell(a, &mut poly).is_ok()) {
+            return false;
+        }
+        let moved: Vec<(u32, u32)> = free
+            .iter()
+            .flat_map(|&v| self.vertex_neighbours[v].map(|w| (v as u32, w)))
+            .collect();
+        let mut near: Vec<u32> = patch
+            .iter()
+            .flat_map(|&a| self.cell(a).iter().copied())
+            .collect();
+        near.sort_unstable();
+        near.dedup();
+        !self.new_edges_cross_others(&moved, &near)
+    }
+
+    /// Moves the free vertices of `patch` to their barycentric places and
+    /// keeps them there when `accept(mesh, free vertices)` says so
+    /// (returning how many moved and the largest move); otherwise puts them
+    /// back.
+    fn place_patch(
+        &mut self,
+        patch: &[usize],
+        accept: impl FnOnce(&Self, &[usize]) -> bool,
+    ) -> Option<(u64, f64)> {
+        let free = self.free_vertices(patch);
+        let placed = self.barycentric(patch, &free)?;
+        let old: Vec<Vec2> = free.iter().map(|&v| self.positions[v]).collect();
+        let bx = self.periodic_box;
+        let mut largest_move: f64 = 0.0;
+        for (&v, &p) in free.iter().zip(&placed) {
+            largest_move = largest_move.max(bx.delta(self.positions[v], p).norm());
+            self.positions[v] = bx.wrap(p);
+        }
+        if accept(self, &free) {
+            return Some((free.len() as u64, largest_move));
+        }
+        for (&v, &p) in free.iter().zip(&old) {
+            self.positions[v] = p;
+        }
+        None
     }
 
     /// `seeds` and every cell within `rings` steps of one (a step: to the
@@ -381,6 +490,86 @@ mod tests {
                 "{name}: {mended} of {tangled} mended"
             );
         }
+    }
+
+    /// The ring counts whose one patch around the invalid cells mends
+    /// `mesh` (the first attempt of the untangling, ring by ring).
+    fn rings_that_mend(mesh: &VertexMesh) -> Vec<usize> {
+        let bad = mesh.invalid_cells();
+        super::RINGS
+            .into_iter()
+            .filter(|&rings| {
+                let mut m = mesh.clone();
+                let patch = m.patch(&bad, rings);
+                m.place_patch(&patch, |m, _| m.check_geometry().is_ok())
+                    .is_some()
+            })
+            .collect()
+    }
+
+    /// Two tangles far apart that no one ring count mends together (each
+    /// mended alone by patches of other sizes, so that one patch around
+    /// both, the first attempt, fails) are mended each with its own patch
+    /// (without that second attempt every pair here would be refused):
+    /// pairs of hand-built tangles (inverted, twisted, a corner driven 2
+    /// and 3 times through) on every third cell of a 400-cell mesh, at
+    /// least a third of the box apart (their patches may still meet: one
+    /// tangle then waits for the other).
+    #[test]
+    fn tangles_far_apart_that_need_patches_of_different_sizes_are_mended() {
+        type Tangle = fn(&mut VertexMesh, usize);
+        let tangles: [Tangle; 4] = [
+            invert_cell,
+            twist_cell,
+            |m, a| drive_corner_through(m, a, 2.0),
+            |m, a| drive_corner_through(m, a, 3.0),
+        ];
+        // The first pairs (of 3373 on every cell).
+        const PAIRS: usize = 60;
+        let mesh = voronoi_mesh(400, 11);
+        let bx = mesh.periodic_box();
+        // Each tangle on each cell, with the ring counts that mend it.
+        let mut mended_by = Vec::new();
+        for (k, tangle) in tangles.iter().enumerate() {
+            for a in (0..mesh.n_cells()).step_by(3) {
+                let mut m = mesh.clone();
+                tangle(&mut m, a);
+                if m.sanity_check().is_ok() {
+                    continue;
+                }
+                let rings = rings_that_mend(&m);
+                if !rings.is_empty() {
+                    mended_by.push((k, a, rings));
+                }
+            }
+        }
+        let mut pairs = 0;
+        for (i, (ka, a, ra)) in mended_by.iter().enumerate() {
+            for (kb, b, rb) in &mended_by[i + 1..] {
+                let apart = bx.delta(mesh.centroid(*a), mesh.centroid(*b)).norm();
+                if apart < bx.lx() / 3.0 || ra.iter().any(|r| rb.contains(r)) {
+                    continue;
+                }
+                let mut both = mesh.clone();
+                tangles[*ka](&mut both, *a);
+                tangles[*kb](&mut both, *b);
+                // (Rarely one patch around both mends them after all: the
+                // two parts are solved together, at other rounding.)
+                if !rings_that_mend(&both).is_empty() {
+                    continue;
+                }
+                let outcome = untangle_checked(&mut both);
+                assert!(
+                    outcome.is_ok_and(|u| u.cells >= 2),
+                    "cells {a} ({ra:?}) and {b} ({rb:?})"
+                );
+                pairs += 1;
+                if pairs == PAIRS {
+                    return;
+                }
+            }
+        }
+        assert_eq!(pairs, PAIRS);
     }
 
     /// The mended inverted cell is counter-clockwise again, with the same
