@@ -9,7 +9,10 @@
 //! (`benchmarks/results/speed.md`, session 29). `cargo bench --bench
 //! scaling --features pass-clock` prints them beside its speed-ups.
 //! Passes nest: a model's own passes are parts of the step's
-//! [`Pass::Velocities`], [`Pass::Move`] and [`Pass::EndOfStep`].
+//! [`Pass::Velocities`], [`Pass::Move`] and [`Pass::EndOfStep`]. The
+//! step's own passes are timed in its common path (the Euler step within
+//! the cap); Heun's corrector and the capped step's blocks and splits
+//! count only in the model's passes.
 
 /// A timed part of the step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
