@@ -261,6 +261,10 @@ impl VertexMesh {
             .par_chunks(VERTEX_CHUNK)
             .for_each(|c| c.iter().for_each(|s| s.store(Vec2::new(-0.0, -0.0))));
         let sums = &scatter.sums;
+        let add_to_sum = |v: u32, f: Vec2| {
+            let sum = &sums[v as usize];
+            sum.store(sum.load() + f);
+        };
         let border_of = Some((self.topology, per_part));
         let border_known = scatter.border_of == border_of;
         ws.cell_geometry
@@ -284,26 +288,19 @@ impl VertexMesh {
                 let mut next_border = 0;
                 self.scatter_chunks(c0, forces, geometry, scratch, slots, |cell, vs, fs| {
                     let corners = vs.iter().zip(fs);
-                    let test_corners = if !border_known {
-                        true
-                    } else if border.get(next_border) == Some(&(cell as u32)) {
-                        next_border += 1;
-                        true
-                    } else {
-                        false
+                    let test_corners = !border_known || {
+                        let at_border = border.get(next_border) == Some(&(cell as u32));
+                        next_border += usize::from(at_border);
+                        at_border
                     };
                     if !test_corners {
-                        for (&v, &f) in corners {
-                            let sum = &sums[v as usize];
-                            sum.store(sum.load() + f);
-                        }
+                        corners.for_each(|(&v, &f)| add_to_sum(v, f));
                         return;
                     }
                     let late_before = late.len();
                     for (&v, &f) in corners {
                         if self.vertex_slots[v as usize][0] >= owned_from {
-                            let sum = &sums[v as usize];
-                            sum.store(sum.load() + f);
+                            add_to_sum(v, f);
                         } else {
                             late.push((v, f));
                         }

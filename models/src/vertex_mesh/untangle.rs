@@ -115,17 +115,19 @@ impl VertexMesh {
         // The cells of tangles tried since the last one mended.
         let mut waiting: Vec<usize> = Vec::new();
         while let Some(&first) = bad.iter().find(|a| !waiting.contains(a)) {
+            // The tangle's invalid cells, of the last patch tried.
+            let mut seeds = Vec::new();
             let mended = RINGS.iter().find_map(|&rings| {
-                let (seeds, patch) = self.tangle_patch(first, &bad, rings);
+                let patch;
+                (seeds, patch) = self.tangle_patch(first, &bad, rings);
                 let valid = |mesh: &Self, free: &[usize]| mesh.patch_is_valid(&patch, free);
                 self.place_patch(&patch, valid)
-                    .map(|placed| (seeds.len(), placed))
             });
-            let Some((seeds, (vertices, largest_move))) = mended else {
-                waiting.extend(self.tangle_patch(first, &bad, 1).0);
+            let Some((vertices, largest_move)) = mended else {
+                waiting.extend(seeds);
                 continue;
             };
-            done.cells += seeds as u64;
+            done.cells += seeds.len() as u64;
             done.vertices += vertices;
             done.largest_move = done.largest_move.max(largest_move);
             // Only the patch's cells moved, and they are valid now: the
