@@ -111,7 +111,29 @@ pub fn zip_chunks<A: Send, B: Sync>(
 /// of its lowest cell): relaxed atomics, plain loads and stores on x86,
 /// give safe writes by index into one shared array.
 #[derive(Debug, Default)]
+#[repr(transparent)]
 pub(crate) struct SharedVec2([AtomicU64; 2]);
+
+/// `values` as [`SharedVec2`]s, for tasks that write a caller's array by
+/// index (each entry by one task) without a shared array of their own and
+/// a copy of it into the caller's: the vertex models' parallel scatter
+/// writes the velocities so, where a copy of its sums took about 3% of the
+/// two-thread step at N = 100000 (`benchmarks/results/speed.md`, session
+/// 31).
+#[allow(unsafe_code)]
+pub(crate) fn shared_view(values: &mut [Vec2]) -> &[SharedVec2] {
+    const {
+        assert!(std::mem::size_of::<SharedVec2>() == std::mem::size_of::<Vec2>());
+        assert!(std::mem::align_of::<SharedVec2>() <= std::mem::align_of::<Vec2>());
+    }
+    // SAFETY: `SharedVec2` is `[AtomicU64; 2]` (`repr(transparent)`), which
+    // has the layout of `[u64; 2]`; `Vec2` is nalgebra's `repr(C)` matrix
+    // over `[[f64; 2]; 1]`, of the same size and at least the alignment
+    // (both checked above, at compile time), and every bit pattern is
+    // valid for both. The view borrows `values` exclusively for its whole
+    // life, so no other access overlaps the atomic ones.
+    unsafe { std::slice::from_raw_parts(values.as_mut_ptr().cast::<SharedVec2>(), values.len()) }
+}
 
 impl SharedVec2 {
     pub(crate) fn store(&self, v: Vec2) {

@@ -17,7 +17,6 @@
 use super::cell_lanes::ChunkForces;
 use super::VertexMesh;
 use crate::lanes::Groups;
-use crate::par::SharedVec2;
 use crate::pass_clock::{timed, Pass};
 use crate::polygon::{area_gradient, centroid_pull, cross};
 use crate::shape::{ShapeParams, Targets};
@@ -76,13 +75,11 @@ pub struct ForceWorkspace {
     scatter: ScatterScratch,
 }
 
-/// Scratch of [`VertexMesh::velocities_scatter_parallel`]: one sum per
-/// vertex and the parts' buffers; not state (rewritten every evaluation,
-/// the parts' border cells whenever the topology or the parts changed),
-/// so a clone starts empty.
+/// Scratch of [`VertexMesh::velocities_scatter_parallel`]: the parts'
+/// buffers; not state (rewritten every evaluation, the parts' border cells
+/// whenever the topology or the parts changed), so a clone starts empty.
 #[derive(Debug, Default)]
 struct ScatterScratch {
-    sums: Vec<SharedVec2>,
     parts: Vec<ScatterPart>,
     /// The mesh topology and the cells per part for which the parts'
     /// `border` lists are known.
@@ -222,8 +219,9 @@ impl VertexMesh {
 
     /// [`VertexMesh::velocities_scatter`] on several threads: the chunks
     /// in contiguous parts, about two per thread. A vertex belongs to the part
-    /// of its lowest cell, which adds its cells' slots to the vertex's sum
-    /// (a shared array, each entry written by one part); a slot of a later
+    /// of its lowest cell, which adds its cells' slots to the vertex's
+    /// velocity (`out` viewed as shared 2-vectors, [`crate::par::shared_view`],
+    /// each entry written by one part); a slot of a later
     /// part's cell for it is kept in that part's list and added after all
     /// parts, in the parts' order. So every vertex again gets its slots in
     /// ascending order, and the forces are the same bit for bit for any
@@ -252,15 +250,12 @@ impl VertexMesh {
         let chunks = ws.scratch.len();
         let per_part = chunks.div_ceil(2 * rayon::current_num_threads()).max(1);
         let scatter = &mut ws.scatter;
-        scatter.sums.resize_with(out.len(), SharedVec2::default);
         scatter
             .parts
             .resize_with(chunks.div_ceil(per_part), ScatterPart::default);
-        scatter
-            .sums
-            .par_chunks(VERTEX_CHUNK)
-            .for_each(|c| c.iter().for_each(|s| s.store(Vec2::new(-0.0, -0.0))));
-        let sums = &scatter.sums;
+        out.par_chunks_mut(VERTEX_CHUNK)
+            .for_each(|c| c.fill(Vec2::new(-0.0, -0.0)));
+        let sums = crate::par::shared_view(out);
         let add_to_sum = |v: u32, f: Vec2| {
             let sum = &sums[v as usize];
             sum.store(sum.load() + f);
@@ -311,7 +306,6 @@ impl VertexMesh {
                 });
             });
         scatter.border_of = border_of;
-        crate::par::zip_apply(out, sums, VERTEX_CHUNK, |o, s| *o = s.load());
         for &(v, f) in scatter.parts.iter().flat_map(|p| &p.late) {
             out[v as usize] += f;
         }
