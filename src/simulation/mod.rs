@@ -37,7 +37,7 @@ use tissue_models::{Counter, Model, ModelError, Tissue, Vec2};
 
 /// A run stopped because the state became invalid.
 #[derive(Debug, Error)]
-#[error("{phase} step {step} (t = {time}): {source}")]
+#[error("{phase} step {step} (t = {time}): {source}{}", .hint.as_ref().map_or(String::new(), |h| format!("; {h}")))]
 pub struct RunError {
     /// Relaxation or the run proper.
     pub phase: Phase,
@@ -47,6 +47,8 @@ pub struct RunError {
     pub time: f64,
     /// What broke.
     pub source: Failure,
+    /// What the user can change so that it does not, where that is known.
+    pub hint: Option<String>,
 }
 
 /// The part of a run a step belongs to.
@@ -468,7 +470,9 @@ impl Simulation {
                         if self.schedule.untangle && model.untangle() {
                             break;
                         }
-                        return Err(error(&self.scene, Phase::Relaxation, step, source));
+                        let mut e = error(&self.scene, Phase::Relaxation, step, source);
+                        e.hint = Some(relaxation_hint(&self.scene, self.schedule.untangle));
+                        return Err(e);
                     }
                     Err(_) => {}
                 }
@@ -769,6 +773,24 @@ fn error(scene: &Scene, phase: Phase, step: u64, source: impl Into<Failure>) -> 
         step,
         time: step as f64 * scene.run.dt,
         source: source.into(),
+        hint: None,
+    }
+}
+
+/// What to change when the relaxation ends on an invalid mesh: its
+/// descent from the random start had `2 run.relax` (time units) and, where
+/// it was on, the untangling could not mend what was left.
+fn relaxation_hint(scene: &Scene, untangle: bool) -> String {
+    let relax = scene.run.relax;
+    let longer = format!(
+        "the mesh was still invalid after the relaxation's {} time units (twice run.relax = {relax}); \
+         a longer run.relax gives the descent from the random start time to finish",
+        2.0 * relax,
+    );
+    if untangle {
+        longer
+    } else {
+        format!("{longer}, or run.untangle = true (the default) mends what is left where it can")
     }
 }
 
@@ -794,9 +816,48 @@ mod tests {
             format!("run.untangle={untangle}"),
         ]
         .into();
-        let mut scene = Scene::from_text(DEFAULT_SCENE, "test", &o).unwrap();
+        unobserved(&o)
+    }
+
+    /// The default scene with overrides `o`, without observers.
+    fn unobserved(o: &[String]) -> Scene {
+        let mut scene = Scene::from_text(DEFAULT_SCENE, "test", o).unwrap();
         scene.observe = Default::default();
         scene
+    }
+
+    /// A relaxation too short for its random start (found by trying sizes
+    /// and lengths: at N = 1000, s0 = 3.8 a cell is still inverted after
+    /// 0.2 time units) fails with the phase, the step and what to change;
+    /// the untangling, when on, mends the same mesh.
+    #[test]
+    fn a_relaxation_that_ends_invalid_says_to_relax_longer() {
+        let scene = |untangle: bool| {
+            let o: Vec<String> = [
+                "model.n_cells=1000".to_string(),
+                "model.s0=3.8".into(),
+                "run.relax=0.1".into(),
+                "run.duration=0.01".into(),
+                format!("run.untangle={untangle}"),
+            ]
+            .into();
+            unobserved(&o)
+        };
+        let e = Simulation::new(&scene(false))
+            .unwrap()
+            .relax(&mut |_| {})
+            .expect_err("an inverted cell after 0.2 time units");
+        assert_eq!((e.phase, e.step), (Phase::Relaxation, 20));
+        let message = e.to_string();
+        for part in [
+            "twice run.relax = 0.1",
+            "a longer run.relax",
+            "run.untangle = true",
+        ] {
+            assert!(message.contains(part), "{part:?} not in {message:?}");
+        }
+        let mut mended = Simulation::new(&scene(true)).unwrap();
+        assert!(mended.relax(&mut |_| {}).is_ok());
     }
 
     /// The frozen tissue with one vertex moved so far that a cell folds
