@@ -5,10 +5,12 @@
 //! `tissue` crate):
 //!
 //! * [`par`]: parallel searches for the first index that satisfies a test
-//!   and element-wise updates, returning what a serial loop would (imports
-//!   nothing of this crate).
+//!   and element-wise updates, returning what a serial loop would, and a
+//!   view of a caller's 2-vectors for writes by index from several tasks
+//!   (one of the crate's two `unsafe` blocks, a slice cast with its layout
+//!   checked at compile time; imports nothing of this crate but `Vec2`).
 //! * [`lanes`]: four `f64` lanes and the instruction set chosen at run
-//!   time to run them (the one `unsafe` call of this crate, into a kernel
+//!   time to run them (the other `unsafe` call, into a kernel
 //!   compiled with AVX2 once the CPU said it has it; imports nothing of
 //!   this crate).
 //! * [`pass_clock`]: the wall-clock time of each pass of the step, behind
