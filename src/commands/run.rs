@@ -118,10 +118,14 @@ fn report(s: &Summary, out: &Path) -> ExitCode {
         s.steps_per_second,
         s.microseconds_per_cell_step,
     );
-    println!(
-        "end: energy per cell {:.5}, mean shape index {:.4}",
-        s.energy_per_cell, s.mean_shape_index
-    );
+    // A failed run's state is the broken one (summary.json keeps its
+    // figures); its last checked state is in last_valid/.
+    if s.status != Status::Failed {
+        println!(
+            "end: energy per cell {:.5}, mean shape index {:.4}",
+            s.energy_per_cell, s.mean_shape_index
+        );
+    }
     if let Some(st) = &s.observables.stationarity {
         println!("stationarity: {} ({})", st.verdict.name(), st.reason);
     }

@@ -444,6 +444,23 @@ impl Simulation {
         &mut self,
         after_step: &mut dyn FnMut(u64) -> Control,
     ) -> Result<Outcome, RunError> {
+        let result = self.descend(after_step);
+        if !matches!(result, Ok(Outcome::Stopped)) {
+            // The relaxation is over, done or failed: what it counted (its
+            // T1s, its repairs) is not the run proper's.
+            self.state.relax_counters = self
+                .state
+                .model
+                .counters()
+                .into_iter()
+                .map(|(k, v)| (k.name().to_string(), v))
+                .collect();
+        }
+        result
+    }
+
+    /// The steps of [`Simulation::relax_until`], from where it stopped.
+    fn descend(&mut self, after_step: &mut dyn FnMut(u64) -> Control) -> Result<Outcome, RunError> {
         let cap = 0.25 * self.scene.t1.threshold.max(0.01);
         let steps = self.scene.relax_steps();
         let (model, scratch) = (&mut self.state.model, &mut self.scratch);
@@ -484,13 +501,6 @@ impl Simulation {
         }
         self.state.relax_step = 0;
         self.last_valid = Some(self.valid_state(0));
-        self.state.relax_counters = self
-            .state
-            .model
-            .counters()
-            .into_iter()
-            .map(|(k, v)| (k.name().to_string(), v))
-            .collect();
         Ok(Outcome::Complete)
     }
 
@@ -843,11 +853,20 @@ mod tests {
             .into();
             unobserved(&o)
         };
-        let e = Simulation::new(&scene(false))
-            .unwrap()
+        let mut failed = Simulation::new(&scene(false)).unwrap();
+        let e = failed
             .relax(&mut |_| {})
             .expect_err("an inverted cell after 0.2 time units");
         assert_eq!((e.phase, e.step), (Phase::Relaxation, 20));
+        // Its T1s are the relaxation's, not the run proper's.
+        let t1s = |counters: &[(String, u64)]| {
+            let name = tissue_models::Counter::T1Count.name();
+            counters.iter().find(|(k, _)| k == name).map(|&(_, n)| n)
+        };
+        let now = failed.model().counters();
+        let now: Vec<(String, u64)> = now.iter().map(|(k, v)| (k.name().into(), *v)).collect();
+        assert!(t1s(&now).is_some_and(|n| n > 0));
+        assert_eq!(t1s(failed.relax_counters()), t1s(&now));
         let message = e.to_string();
         for part in [
             "twice run.relax = 0.1",
