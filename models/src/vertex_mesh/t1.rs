@@ -299,6 +299,9 @@ impl VertexMesh {
         // (computed again after every fold met, which may have edited it).
         let mut candidates = Vec::new();
         self.fold_candidates(&mut candidates, 0);
+        // The regions of the repairs made: every vertex whose cells' lists
+        // a kept flip edited is in one.
+        let mut touched = Vec::new();
         while let Some(a) = self.next_fold(from, &candidates) {
             from = a + 1;
             let n = self.cell_len[a] as usize;
@@ -377,13 +380,23 @@ impl VertexMesh {
             };
             if done || (middle.len() == 2 && self.double_flip(a, &middle, lambda, in_run)) {
                 repaired += 1;
+                touched.extend_from_slice(&region);
             } else {
                 failed += 1;
             }
             self.refresh_fold_candidates(&region, from, &mut candidates);
         }
-        if repaired > 0 || self.stride != stride {
+        // The gather pattern for the cells around the repairs only (a
+        // refused flip is undone exactly, lists included), or whole when
+        // the stride grew: at N = 30000 the whole rebuild after every pass
+        // that repaired something was 15% of the pass (callgrind,
+        // `benchmarks/results/speed.md`, session 31).
+        if self.stride != stride {
             self.rebuild_vertex_slots();
+        } else if repaired > 0 {
+            touched.sort_unstable();
+            touched.dedup();
+            self.update_vertex_slots_around(&touched);
         }
         FoldRepairs {
             repaired,
@@ -821,6 +834,29 @@ mod tests {
                 assert_eq!(mesh.vertex_slots, rebuilt.vertex_slots, "seed {seed}");
             }
         }
+    }
+
+    /// The fold repair's gather pattern, updated around its repairs only,
+    /// is the full rebuild's: the run's and relaxation's repairs on meshes
+    /// kicked hard enough to fold many cells.
+    #[test]
+    fn slots_updated_around_the_fold_repairs_are_the_full_rebuilds() {
+        use crate::vertex_mesh::test_support::{kick, random_mesh};
+        use rand::SeedableRng;
+        let mut repaired = 0;
+        for seed in 0..4 {
+            for in_run in [false, true] {
+                let mut mesh = random_mesh(300, seed);
+                kick(&mut mesh, 0.3, &mut rand::rngs::StdRng::seed_from_u64(seed));
+                let a0 = vec![1.0; mesh.n_cells()];
+                let pass = mesh.fold_repair_pass(1.5, in_run.then_some(a0.as_slice()));
+                repaired += pass.repaired;
+                let mut rebuilt = mesh.clone();
+                rebuilt.rebuild_vertex_slots();
+                assert_eq!(mesh.vertex_slots, rebuilt.vertex_slots, "seed {seed}");
+            }
+        }
+        assert!(repaired > 20, "only {repaired} repairs");
     }
 
     /// A pass visits the vertices one search found and those a flip gave a
