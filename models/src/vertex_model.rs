@@ -124,9 +124,11 @@ impl VertexModel {
         // A fold can need two exchanges (two vertices of a collapsing wedge
         // crossed): passes go on while they repair something, four at most.
         timed(Pass::FoldRepair, || {
+            // Each pass leaves the candidates of the state it leaves.
+            let mut candidates = Vec::new();
             for _ in 0..4 {
                 let a0 = in_run.then_some(self.targets.a0.as_slice());
-                let pass = self.mesh.fold_repair_pass(lambda, a0);
+                let pass = self.mesh.fold_repair_pass_from(lambda, a0, &mut candidates);
                 self.repairs += pass.repaired;
                 self.crossing_repairs += pass.at_crossing;
                 self.unresolved = pass.failed;

@@ -291,18 +291,36 @@ impl VertexMesh {
     /// Relaxation's passes (`in_run` None) take partial repairs first and
     /// accept a flip when the cells valid before it stay valid.
     pub fn fold_repair_pass(&mut self, lambda: f64, in_run: Option<&[f64]>) -> FoldRepairs {
+        self.fold_repair_pass_from(lambda, in_run, &mut Vec::new())
+    }
+
+    /// [`VertexMesh::fold_repair_pass`] with the fold candidates (the cells
+    /// that are not strictly convex, [`VertexMesh::fold_candidates`]) in
+    /// `candidates`: the ones of the current state, as the previous pass
+    /// left them with nothing moved since, or empty (computed here). They
+    /// are left up to date for the state the pass leaves, so a pass that
+    /// follows at once takes them instead of a scan of every cell (about
+    /// 7 M instructions at N = 30000, a third of a young tissue's repair
+    /// passes by callgrind, `benchmarks/results/speed.md`, session 31).
+    pub(crate) fn fold_repair_pass_from(
+        &mut self,
+        lambda: f64,
+        in_run: Option<&[f64]>,
+        candidates: &mut Vec<bool>,
+    ) -> FoldRepairs {
         let (mut repaired, mut failed, mut at_crossing) = (0, 0, 0);
         let stride = self.stride;
         let mut poly = Vec::new();
         let mut from = 0;
         // The cells that may be folded, for the state the pass has reached
-        // (computed again after every fold met, which may have edited it).
-        let mut candidates = Vec::new();
-        self.fold_candidates(&mut candidates, 0);
+        // (refreshed after every fold met, which may have edited it).
+        if candidates.len() != self.n_cells() {
+            self.fold_candidates(candidates, 0);
+        }
         // The regions of the repairs made: every vertex whose cells' lists
         // a kept flip edited is in one.
         let mut touched = Vec::new();
-        while let Some(a) = self.next_fold(from, &candidates) {
+        while let Some(a) = self.next_fold(from, candidates) {
             from = a + 1;
             let n = self.cell_len[a] as usize;
             if n < 4 {
@@ -384,7 +402,7 @@ impl VertexMesh {
             } else {
                 failed += 1;
             }
-            self.refresh_fold_candidates(&region, from, &mut candidates);
+            self.refresh_fold_candidates(&region, from, candidates);
         }
         // The gather pattern for the cells around the repairs only (a
         // refused flip is undone exactly, lists included), or whole when
@@ -836,27 +854,66 @@ mod tests {
         }
     }
 
+    /// Meshes of 300 cells kicked hard enough (0.3) to fold many of them,
+    /// each with the run's repair (target areas 1) and relaxation's
+    /// (`None`): (seed, mesh, target areas).
+    fn folded_meshes() -> Vec<(u64, crate::vertex_mesh::VertexMesh, Option<Vec<f64>>)> {
+        use crate::vertex_mesh::test_support::{kick, random_mesh};
+        use rand::SeedableRng;
+        let mut cases = Vec::new();
+        for seed in 0..4 {
+            let mut mesh = random_mesh(300, seed);
+            kick(&mut mesh, 0.3, &mut rand::rngs::StdRng::seed_from_u64(seed));
+            let a0 = vec![1.0; mesh.n_cells()];
+            cases.push((seed, mesh.clone(), Some(a0)));
+            cases.push((seed, mesh, None));
+        }
+        cases
+    }
+
     /// The fold repair's gather pattern, updated around its repairs only,
     /// is the full rebuild's: the run's and relaxation's repairs on meshes
     /// kicked hard enough to fold many cells.
     #[test]
     fn slots_updated_around_the_fold_repairs_are_the_full_rebuilds() {
-        use crate::vertex_mesh::test_support::{kick, random_mesh};
-        use rand::SeedableRng;
         let mut repaired = 0;
-        for seed in 0..4 {
-            for in_run in [false, true] {
-                let mut mesh = random_mesh(300, seed);
-                kick(&mut mesh, 0.3, &mut rand::rngs::StdRng::seed_from_u64(seed));
-                let a0 = vec![1.0; mesh.n_cells()];
-                let pass = mesh.fold_repair_pass(1.5, in_run.then_some(a0.as_slice()));
-                repaired += pass.repaired;
-                let mut rebuilt = mesh.clone();
-                rebuilt.rebuild_vertex_slots();
-                assert_eq!(mesh.vertex_slots, rebuilt.vertex_slots, "seed {seed}");
-            }
+        for (seed, mut mesh, a0) in folded_meshes() {
+            repaired += mesh.fold_repair_pass(1.5, a0.as_deref()).repaired;
+            let mut rebuilt = mesh.clone();
+            rebuilt.rebuild_vertex_slots();
+            assert_eq!(mesh.vertex_slots, rebuilt.vertex_slots, "seed {seed}");
         }
         assert!(repaired > 20, "only {repaired} repairs");
+    }
+
+    /// Passes that take the candidates the previous one left do what
+    /// passes that scan every cell do: the same counts and the same mesh
+    /// after each, and the candidates left are a fresh scan's.
+    #[test]
+    fn fold_passes_on_the_candidates_left_are_the_fresh_passes() {
+        let mut repeated = 0;
+        for (seed, mut fresh, a0) in folded_meshes() {
+            let a0 = a0.as_deref();
+            let (mut kept, mut candidates) = (fresh.clone(), Vec::new());
+            for pass in 0..4 {
+                let a = fresh.fold_repair_pass(1.5, a0);
+                let b = kept.fold_repair_pass_from(1.5, a0, &mut candidates);
+                assert_eq!(a, b, "seed {seed}, pass {pass}");
+                assert_eq!(fresh.positions, kept.positions);
+                assert_eq!(fresh.cell_vertices, kept.cell_vertices);
+                let mut scanned = Vec::new();
+                kept.fold_candidates(&mut scanned, 0);
+                assert_eq!(candidates, scanned, "seed {seed}, pass {pass}");
+                if a.repaired == 0 {
+                    break;
+                }
+                repeated += 1;
+            }
+        }
+        assert!(
+            repeated >= 8,
+            "only {repeated} passes after one that repaired"
+        );
     }
 
     /// A pass visits the vertices one search found and those a flip gave a
