@@ -299,9 +299,10 @@ impl VertexMesh {
     /// `candidates`: the ones of the current state, as the previous pass
     /// left them with nothing moved since, or empty (computed here). They
     /// are left up to date for the state the pass leaves, so a pass that
-    /// follows at once takes them instead of a scan of every cell (about
-    /// 7 M instructions at N = 30000, a third of a young tissue's repair
-    /// passes by callgrind, `benchmarks/results/speed.md`, session 31).
+    /// follows at once takes them instead of a scan of every cell (the
+    /// scans the later passes skip were 27% of a young tissue's repair
+    /// instructions at N = 30000, `benchmarks/results/speed.md`, session
+    /// 31).
     pub(crate) fn fold_repair_pass_from(
         &mut self,
         lambda: f64,
