@@ -62,26 +62,16 @@ impl VertexMesh {
     /// `out[a]`: whether cell `a` may be folded (at least four corners and
     /// not strictly convex, the pre-test of [`super::sanity`]'s
     /// `self_intersection`), for every cell: a cell marked false has no
-    /// crossing edges. Only cells from `from` on are sure to be set (the
-    /// chunks that reach them; those before keep their old entries). In
-    /// parallel chunks, four cells per lane group.
-    ///
-    /// The chunks before `from`'s are sliced off, not skipped: rayon's
-    /// `skip` runs the skipped items in a task of their own (for their
-    /// side effects), and that task, taken by the other thread, cost about
-    /// 3 us per call on two threads (the fold pass of an N = 300 AVM took
-    /// 1.1 us per step on one thread and 1.8 on two).
-    pub(crate) fn fold_candidates(&self, out: &mut Vec<bool>, from: usize) {
+    /// crossing edges. In parallel chunks, four cells per lane group.
+    pub(crate) fn fold_candidates(&self, out: &mut Vec<bool>) {
         use rayon::prelude::*;
         out.resize(self.n_cells(), false);
-        let first_chunk = from / FOLD_CHUNK;
-        let rest = &mut out[(first_chunk * FOLD_CHUNK).min(self.n_cells())..];
-        rest.par_chunks_mut(FOLD_CHUNK)
+        out.par_chunks_mut(FOLD_CHUNK)
             .enumerate()
             .for_each(|(c, out)| {
                 crate::lanes::dispatch(FoldCandidates {
                     mesh: self,
-                    first: (first_chunk + c) * FOLD_CHUNK,
+                    first: c * FOLD_CHUNK,
                     out,
                 })
             });
@@ -535,7 +525,7 @@ mod tests {
                 &mut rand::rngs::StdRng::seed_from_u64(seed),
             );
             let mut candidates = Vec::new();
-            mesh.fold_candidates(&mut candidates, 0);
+            mesh.fold_candidates(&mut candidates);
             let mut poly = Vec::new();
             let (mut marked, mut folded) = (0, 0);
             for (a, &marked_a) in candidates.iter().enumerate() {
@@ -552,29 +542,6 @@ mod tests {
             if size > 0.2 {
                 assert!(folded > 0, "kick {size}: no fold");
             }
-        }
-    }
-
-    /// From a cell on, the chunks that reach it get what a whole pass
-    /// gives them, and the entries before keep what they held.
-    #[test]
-    fn fold_candidates_from_a_cell_on() {
-        use crate::vertex_mesh::test_support::kick;
-        use rand::SeedableRng;
-        let mut mesh = random_mesh(1500, 4);
-        kick(&mut mesh, 0.15, &mut rand::rngs::StdRng::seed_from_u64(4));
-        let mut whole = Vec::new();
-        mesh.fold_candidates(&mut whole, 0);
-        assert!(whole.iter().any(|&b| b) && whole.iter().any(|&b| !b));
-        for from in [0, 511, 512, 700, 1499] {
-            let mut part: Vec<bool> = whole.iter().map(|&b| !b).collect();
-            mesh.fold_candidates(&mut part, from);
-            let first = from / FOLD_CHUNK * FOLD_CHUNK;
-            assert_eq!(part[first..], whole[first..], "from {from}");
-            assert!(
-                part[..first].iter().zip(&whole).all(|(p, w)| p != w),
-                "from {from}: an entry before its chunk was set"
-            );
         }
     }
 }

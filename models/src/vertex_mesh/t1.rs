@@ -316,7 +316,7 @@ impl VertexMesh {
         // The cells that may be folded, for the state the pass has reached
         // (refreshed after every fold met, which may have edited it).
         if candidates.len() != self.n_cells() {
-            self.fold_candidates(candidates, 0);
+            self.fold_candidates(candidates);
         }
         // The regions of the repairs made: every vertex whose cells' lists
         // a kept flip edited is in one.
@@ -403,7 +403,7 @@ impl VertexMesh {
             } else {
                 failed += 1;
             }
-            self.refresh_fold_candidates(&region, from, candidates);
+            self.refresh_fold_candidates(&region, candidates);
         }
         // The gather pattern for the cells around the repairs only (a
         // refused flip is undone exactly, lists included), or whole when
@@ -413,8 +413,6 @@ impl VertexMesh {
         if self.stride != stride {
             self.rebuild_vertex_slots();
         } else if repaired > 0 {
-            touched.sort_unstable();
-            touched.dedup();
             self.update_vertex_slots_around(&touched);
         }
         FoldRepairs {
@@ -458,11 +456,12 @@ impl VertexMesh {
     /// of a fold whose [`VertexMesh::fold_region`] was `region`: again for
     /// every cell at a vertex of it (the only cells whose polygons the
     /// repair can change: a flip edits the lists of the four cells at its
-    /// edge's ends, and moves those ends), or from `from` on when the
-    /// number of cells changed.
-    fn refresh_fold_candidates(&self, region: &[usize], from: usize, candidates: &mut Vec<bool>) {
+    /// edge's ends, and moves those ends), or for every cell when the
+    /// number of cells changed: whole either way, since the next pass of
+    /// the same topology pass takes them as they are.
+    fn refresh_fold_candidates(&self, region: &[usize], candidates: &mut Vec<bool>) {
         if candidates.len() != self.n_cells() {
-            return self.fold_candidates(candidates, from);
+            return self.fold_candidates(candidates);
         }
         let mut poly = Vec::new();
         for &v in region {
@@ -903,7 +902,7 @@ mod tests {
                 assert_eq!(fresh.positions, kept.positions);
                 assert_eq!(fresh.cell_vertices, kept.cell_vertices);
                 let mut scanned = Vec::new();
-                kept.fold_candidates(&mut scanned, 0);
+                kept.fold_candidates(&mut scanned);
                 assert_eq!(candidates, scanned, "seed {seed}, pass {pass}");
                 if a.repaired == 0 {
                     break;
