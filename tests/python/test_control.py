@@ -211,16 +211,20 @@ def test_changes_reach_the_state():
 
 
 def test_ctrl_c_during_relaxation_and_relaxation_continues_exactly():
-    scene = small("avm", **{"model.n_cells": 3000, "run.relax": 30.0, "run.duration": 1.0})
+    # A relaxation long enough (6000 steps at N = 3000, a topology pass
+    # after each) that an interrupt after 0.1 s lands inside it: the
+    # earlier 3000 steps, interrupted after 0.3 s, could end first once
+    # the fold repair got faster (a64e6ce's CI run failed so).
+    scene = small("avm", **{"model.n_cells": 3000, "run.relax": 60.0, "run.duration": 1.0})
     sim = tissue.Simulation(scene)
     reference = sim.copy()
-    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer = threading.Timer(0.1, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     start = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
         sim.relax()
     timer.join()
-    assert time.perf_counter() - start < 0.3 + 0.5
+    assert time.perf_counter() - start < 0.1 + 0.5
     assert not sim.relaxed
     sim.relax()
     reference.relax()
