@@ -3,7 +3,9 @@
 
     python3 benchmarks/replica_compare.py OLD_RUN NEW_RUN [LAG ...]
 
-OLD_RUN and NEW_RUN are run directories of `tissue run` with
+OLD_RUN and NEW_RUN are run directories (or several, joined by commas,
+whose replicas are pooled: one scene run with several seeds) of
+`tissue run` with
 `run.replicas = R` (R >= 16 for a change that must move trajectories: the
 developers' guide) and `[observe.dynamics]`. For each replica it reads
 `summary.json` (the energy per cell averaged over the run's last half,
@@ -26,10 +28,12 @@ import sys
 import numpy as np
 
 
-def replicas(run):
-    """Per replica: (energy, tau_alpha, D, lag array, msd array)."""
+def replicas(runs):
+    """Per replica of the comma-separated `runs`: (energy, tau_alpha, D,
+    lag array, msd array)."""
     out = []
-    for r in sorted((pathlib.Path(run) / "replicas").iterdir()):
+    dirs = [r for run in runs.split(",") for r in sorted((pathlib.Path(run) / "replicas").iterdir())]
+    for r in dirs:
         s = json.loads((r / "summary.json").read_text())
         obs = s.get("observables", s)
         fit = obs.get("diffusion_fit") or s.get("diffusion_fit")

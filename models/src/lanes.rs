@@ -61,7 +61,8 @@ pub trait Lanes: Copy {
     /// `d < -side / 2`, else `d`.
     fn fold(self, d: Self::V, side: f64) -> Self::V;
     /// Whether some lane `l` of `a` fails `0 <= a[l] < hi[l]` (a NaN
-    /// fails it): the test of moved points against their box.
+    /// fails it): the test of moved points against their box, and of the
+    /// upkeep's rare wide circles.
     fn any_outside(self, a: Self::V, hi: Self::V) -> bool;
     /// 1.0 in the lanes where `a < b`, else 0.0 (a NaN: 0.0): a test as
     /// a number, which products (and) and sums (counts) combine exactly.

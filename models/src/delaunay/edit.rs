@@ -22,6 +22,7 @@
 //! that the caller can trace again the rings of their corners (the only
 //! rings that changed).
 
+use super::upkeep::{in_circle, wide_circle};
 use super::{PeriodicDelaunay, Side, Triangle};
 use crate::polygon::cross;
 use crate::Vec2;
@@ -306,7 +307,8 @@ impl PeriodicDelaunay {
     }
 
     /// Whether every triangle of `touched` is far smaller than the box:
-    /// edges and circumradius below a quarter of its shorter side. The
+    /// edges and circumradius (through the stored centre, and the true one:
+    /// not [`wide_circle`]) below a quarter of its shorter side. The
     /// edits compute with minimum images, which are the true vectors only
     /// for such triangles (a fresh triangulation tracks the images and has
     /// no such limit); a larger one, which only boxes of a few dozen
@@ -317,7 +319,9 @@ impl PeriodicDelaunay {
         touched.iter().all(|&t| {
             let [a, b, c] = self.corners_of(points, t as usize);
             let r2 = self.radius2(points, t as usize);
-            [a - b, b - c, c - a].iter().all(|e| e.norm() < limit) && r2 < limit * limit
+            [a - b, b - c, c - a].iter().all(|e| e.norm() < limit)
+                && r2 < limit * limit
+                && !wide_circle(bx, b - a, c - a)
         })
     }
 
@@ -340,15 +344,6 @@ impl PeriodicDelaunay {
         let flips = self.repair_by_flips(points, &mut queue, touched)?;
         self.verified(points, touched).then_some(flips)
     }
-}
-
-/// Whether `d` lies strictly inside the circle through the
-/// counter-clockwise `a`, `b`, `c` (the in-circle determinant, on
-/// coordinates relative to `d`).
-fn in_circle(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
-    let (a, b, c) = (a - d, b - d, c - d);
-    let lift = |v: Vec2| v.norm_squared();
-    lift(a) * cross(b, c) + lift(b) * cross(c, a) + lift(c) * cross(a, b) > 0.0
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! Keeping a periodic triangulation Delaunay while its points move: the
-//! in-circle test (written once, with one tolerance), circumcentre updates,
-//! and Lawson's edge flips. The points are the caller's (the Voronoi model's
+//! in-circle test (written once, with one tolerance, through the stored
+//! circumcentres; the determinant for the rare circles too wide for that),
+//! circumcentre updates, and Lawson's edge flips. The points are the caller's (the Voronoi model's
 //! centres, in cell order); the triangulation holds only their indices.
 
 use super::upkeep_lanes::{Circumcentres, FailingEdges};
@@ -85,10 +86,21 @@ impl PeriodicDelaunay {
     }
 
     /// Whether the corner opposite edge `k` of triangle `t`, in the
-    /// neighbouring triangle, lies inside `t`'s circumcircle.
+    /// neighbouring triangle, lies inside `t`'s circumcircle: through the
+    /// stored circumcentre ([`PeriodicDelaunay::in_circumcircle`]), or, for
+    /// a triangle whose circle is wide ([`wide_circle`]: the minimum images
+    /// around its wrapped centre are not the true vectors), by the
+    /// in-circle determinant on the four corners as one periodic copy.
     #[inline]
     pub fn edge_fails(&self, points: &[Vec2], t: usize, k: usize) -> bool {
-        self.in_circumcircle(points, t, points[self.opposite(t, k)])
+        let o = points[self.opposite(t, k)];
+        let [p0, p1, p2] = self.corners_of(points, t);
+        let (b, c) = (p1 - p0, p2 - p0);
+        if wide_circle(self.periodic_box, b, c) {
+            in_circle(p0, p1, p2, p0 + self.periodic_box.delta(p0, o))
+        } else {
+            self.in_circumcircle(points, t, o)
+        }
     }
 
     /// The first edge whose neighbouring corner lies inside the triangle's
@@ -102,11 +114,9 @@ impl PeriodicDelaunay {
             TRIANGLE_CHUNK,
             || (),
             |_, t| {
-                let r2 = self.radius2(points, t);
                 (0..3)
-                    .map(|k| self.opposite(t, k))
-                    .find(|&o| self.inside(t, r2, points[o]))
-                    .map(|o| (t, o))
+                    .find(|&k| self.edge_fails(points, t, k))
+                    .map(|k| (t, self.opposite(t, k)))
             },
         )
     }
@@ -290,6 +300,45 @@ impl PeriodicDelaunay {
     }
 }
 
+/// Whether the circumcircle of the counter-clockwise triangle with corners
+/// `0`, `b`, `c` (relative to its first corner) has a radius of at least a
+/// quarter of the box's shorter side, from `R^2 = |b|^2 |c|^2 |b - c|^2 /
+/// (2 b x c)^2`, with no division. Such a circle is wider than minimum
+/// images can measure from its wrapped centre (a distance past half the
+/// box folds back), so the distance test would call corners far outside
+/// it inside (a dying cell's needle of a triangle, whose circle spans the
+/// box, failed edges that were Delaunay, the flip was refused, and the
+/// whole triangulation was made again: 463 times in a cycling SPV of
+/// N = 300 over 60000 steps). A Delaunay triangle of a tissue of more than
+/// a few dozen cells is never wide; one that was turned over or flattened
+/// (`b x c <= 0`) is not called wide, since the upkeep rebuilds it anyway.
+#[inline]
+pub(super) fn wide_circle(bx: PeriodicBox, b: Vec2, c: Vec2) -> bool {
+    let twice_area = polygon::cross(b, c);
+    twice_area > 0.0
+        && b.norm_squared() * c.norm_squared() * (b - c).norm_squared()
+            >= wide_limit(bx) * twice_area * twice_area
+}
+
+/// `4 (L / 4)^2` for the box's shorter side `L`: [`wide_circle`]'s bound,
+/// written once for the lanes, which test four triangles against it.
+#[inline]
+pub(super) fn wide_limit(bx: PeriodicBox) -> f64 {
+    let quarter = 0.25 * bx.lx().min(bx.ly());
+    4.0 * quarter * quarter
+}
+
+/// Whether `d` lies strictly inside the circle through the
+/// counter-clockwise `a`, `b`, `c` (the in-circle determinant, on
+/// coordinates relative to `d`): the test of wide circles and of the
+/// local edits' ears, which have no stored circumcentre.
+pub(super) fn in_circle(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let (a, b, c) = (a - d, b - d, c - d);
+    let lift = |v: Vec2| v.norm_squared();
+    lift(a) * polygon::cross(b, c) + lift(b) * polygon::cross(c, a) + lift(c) * polygon::cross(a, b)
+        > 0.0
+}
+
 /// The corners `corners` of a triangle as one periodic copy: corners 1 and
 /// 2 as minimum images relative to corner 0.
 #[inline]
@@ -307,4 +356,42 @@ fn corners_at(bx: PeriodicBox, points: &[Vec2], corners: [u32; 3]) -> [Vec2; 3] 
 pub(super) fn circumcentre_at(bx: PeriodicBox, points: &[Vec2], corners: [u32; 3]) -> Vec2 {
     let [p0, p1, p2] = corners_at(bx, points, corners);
     bx.wrap(p0 + circumcentre(p1 - p0, p2 - p0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A needle met in a cycling SPV (N = 300, seed 11, a dying cell's
+    /// triangle `(a, b, c)` and the corner `d` across its edge `a - b`):
+    /// its true circumradius is about 13.6, past half the box (8.66), so
+    /// the distance test through the wrapped centre calls `d` inside;
+    /// exact rational arithmetic puts `d` outside (the in-circle
+    /// determinant is -4.76e-5, its rounding error some 1e-17). The circle
+    /// is wide, and the determinant gives the exact answer.
+    #[test]
+    fn a_wide_circle_is_tested_by_the_determinant() {
+        let l = 300f64.sqrt();
+        let bx = PeriodicBox::new(l, l);
+        let points = [
+            Vec2::new(0.31126565869064127, 12.249145199115572),
+            Vec2::new(0.34890137113704406, 12.257798052438131),
+            Vec2::new(0.2762717505810842, 12.241201216891879),
+            Vec2::new(0.38888603539886824, 11.80181445921253),
+        ];
+        let [a, b, c] = corners_at(bx, &points, [0, 1, 2]);
+        let d = a + bx.delta(a, points[3]);
+        assert!(polygon::cross(b - a, c - a) > 0.0);
+        let h = circumcentre_at(bx, &points, [0, 1, 2]);
+        let r2 = bx.delta(h, a).norm_squared();
+        assert!(bx.delta(h, d).norm_squared() < r2 * (1.0 - IN_CIRCLE_TOLERANCE));
+        assert!(wide_circle(bx, b - a, c - a));
+        assert!(!in_circle(a, b, c, d));
+        // A fat triangle of the same tissue is not wide, and the
+        // determinant agrees with the distance test on it.
+        let fat = [a, a + Vec2::new(1.0, 0.1), a + Vec2::new(0.4, 0.9)];
+        assert!(!wide_circle(bx, fat[1] - a, fat[2] - a));
+        assert!(in_circle(fat[0], fat[1], fat[2], a + Vec2::new(0.5, 0.4)));
+        assert!(!in_circle(fat[0], fat[1], fat[2], a + Vec2::new(1.5, 1.5)));
+    }
 }

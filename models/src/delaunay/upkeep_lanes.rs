@@ -9,9 +9,9 @@
 //! the scalar ones bit for bit (`lanes_are_the_scalar_upkeep` below and
 //! `tests/lanes.rs`); triangles left over take the scalar pass.
 
-use super::upkeep::{circumcentre_at, IN_CIRCLE_TOLERANCE};
+use super::upkeep::{circumcentre_at, wide_limit, IN_CIRCLE_TOLERANCE};
 use super::{PeriodicDelaunay, Triangle};
-use crate::lanes::{Kernel, Lanes, LANES, V4};
+use crate::lanes::{each, Kernel, Lanes, F4, LANES, V4};
 use crate::periodic_box::PeriodicBox;
 use crate::Vec2;
 
@@ -74,6 +74,7 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
     fn run<L: Lanes>(self, lanes: L) -> bool {
         let (dt, points) = (self.delaunay, self.points);
         let bx = dt.periodic_box;
+        let limit = wide_limit(bx);
         let mut inverted = false;
         let mut i = 0;
         while i + LANES <= self.count {
@@ -87,7 +88,18 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
             // orientation: corners 1 and 2 unwrapped around corner 0.
             let b = p0.plus(corner(1).minus(p0).min_image(bx)).minus(p0);
             let c = p0.plus(corner(2).minus(p0).min_image(bx)).minus(p0);
-            let twice_area = (b.x * c.y - b.y * c.x).to_array();
+            let area = b.x * c.y - b.y * c.x;
+            let twice_area = area.to_array();
+            // wide_circle, as the scalar test computes it; one comparison
+            // of the four lanes first, since a wide circle is rare.
+            let spread = b.norm_squared() * c.norm_squared() * b.minus(c).norm_squared();
+            let bound = F4::splat(lanes, limit) * area * area;
+            let wide = if spread.any_outside(bound) {
+                let (spread, bound) = (spread.to_array(), bound.to_array());
+                each(|l| twice_area[l] > 0.0 && spread[l] >= bound[l])
+            } else {
+                [false; LANES]
+            };
             inverted |= twice_area.iter().any(|&a| a <= 0.0);
             let threshold = (r2 * (1.0 - IN_CIRCLE_TOLERANCE)).to_array();
             let mut distances = [[0.0; LANES]; 3];
@@ -99,6 +111,14 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
                     .to_array();
             }
             for l in 0..LANES {
+                if wide[l] {
+                    for k in 0..3 {
+                        if dt.edge_fails(points, t(l), k) {
+                            self.part.push((t(l) as u32, k as u8));
+                        }
+                    }
+                    continue;
+                }
                 for (k, d) in distances.iter().enumerate() {
                     if d[l] < threshold[l] {
                         self.part.push((t(l) as u32, k as u8));
@@ -109,9 +129,8 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
         }
         for i in i..self.count {
             let t = (self.triangle)(i);
-            let r2 = dt.radius2(points, t);
             for k in 0..3 {
-                if dt.inside(t, r2, points[dt.opposite(t, k)]) {
+                if dt.edge_fails(points, t, k) {
                     self.part.push((t as u32, k as u8));
                 }
             }
@@ -123,6 +142,7 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::upkeep::wide_circle;
     use crate::delaunay::PeriodicDelaunay;
     use crate::lanes::{force, Path};
     use crate::{PeriodicBox, Vec2};
@@ -131,11 +151,12 @@ mod tests {
     /// Circumcentres, failing edges and the inverted-triangle flag of the
     /// lanes (over the whole triangulation and over a list) are the scalar
     /// ones, bit for bit, on every path, after moves that leave many edges
-    /// failing and some triangles turned over (so the test sees hits in
-    /// every lane and corner).
+    /// failing, some triangles turned over and some needles whose circles
+    /// are wide (so the test sees hits in every lane and corner, and both
+    /// in-circle tests).
     #[test]
     fn lanes_are_the_scalar_upkeep() {
-        let mut inversions = 0;
+        let (mut inversions, mut wide) = (0, 0);
         for (n, seed) in [(300, 3), (301, 4)] {
             let l = (n as f64).sqrt();
             let bx = PeriodicBox::new(l, l);
@@ -174,6 +195,12 @@ mod tests {
                         }
                     }
                 }
+                wide += (0..dt.triangles.len())
+                    .filter(|&t| {
+                        let [p0, p1, p2] = dt.corners_of(&points, t);
+                        wide_circle(bx, p1 - p0, p2 - p0)
+                    })
+                    .count();
                 let scalar_inverted =
                     |ts: &[usize]| ts.iter().any(|&t| dt.orientation(&points, t) <= 0.0);
                 let inverted = dt.failing_edges(&points, &mut parts, &mut queue);
@@ -207,5 +234,6 @@ mod tests {
             }
         }
         assert!(inversions > 0, "no inverted triangle in any group");
+        assert!(wide > 0, "no wide circle: the lanes' other branch untested");
     }
 }
