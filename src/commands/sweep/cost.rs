@@ -28,9 +28,11 @@ use std::time::Instant;
 /// code (two runs of session 27, of three and four rounds, old and new
 /// alternately, the mean of the two runs' medians; the ratios are what a
 /// shared machine measures reliably); the SPV with cycling by its ratio to
-/// the bare SPV, 1.4 at N = 30000 and tau_delta = 3000 since divisions and
-/// removals are local edits (median of ten rounds,
-/// `benchmarks/results/speed.md`).
+/// the bare SPV at N = 30000 and tau_delta = 3000, 1.3: 1.20 by
+/// instructions since the upkeep tests wide circles exactly (no whole
+/// re-triangulations left), the clock's median of 20 rounds 1.20 but
+/// 0.66-1.70 between rounds, and the clock ran 0.06-0.14 above the
+/// instructions before (`benchmarks/results/speed.md`, sessions 28-32).
 /// No observers, no cycling elsewhere: a lower bound.
 pub fn benchmark_cost(scene: &Scene) -> f64 {
     let spv = 0.29 * 0.57;
@@ -38,7 +40,7 @@ pub fn benchmark_cost(scene: &Scene) -> f64 {
         (ModelKind::Avm, MotilityRule::Centroid) => 0.122 * 0.42,
         (ModelKind::Avm, MotilityRule::VertexMean) => 0.104 * 0.43,
         (ModelKind::Tvm, _) => 0.105 * 0.46,
-        (ModelKind::Spv, _) if scene.cycling.is_some() => spv * 1.4,
+        (ModelKind::Spv, _) if scene.cycling.is_some() => spv * 1.3,
         (ModelKind::Spv, _) => spv,
     }
 }
