@@ -37,7 +37,8 @@ fn scene(kind: &str, seed: u64, duration: f64) -> Scene {
 /// After every step: the sum of target areas is N A0, the cells not dying
 /// (A0 > 0) number N, every tracer is there with its targets untouched;
 /// after every T1 pass the whole state passes its sanity check; every
-/// apoptosis ends in a removal or is still dying. About 200 events per
+/// apoptosis ends in a removal or is still dying; the SPV re-triangulates
+/// whole seldom. About 200 events per
 /// vertex-model run (20 for the SPV), each run a different random sequence
 /// of divisions, deaths and T1s.
 #[test]
@@ -87,6 +88,23 @@ fn invariants_hold_after_every_step_of_fast_cycling() {
             assert!(log
                 .iter()
                 .all(|r| r.tag.is_none_or(|t| tracers.binary_search(&t).is_err())));
+            if kind == "spv" {
+                // A whole re-triangulation is the upkeep's rescue, rare:
+                // before the wide circles of the dying cells' needles were
+                // tested exactly, this run made one per apoptosis (13 for
+                // 14 in the CLI's run of the same scene), now none.
+                let rebuilds = sim
+                    .model()
+                    .counters()
+                    .iter()
+                    .find(|c| c.0 == Counter::DelaunayRebuilds)
+                    .map_or(0, |c| c.1);
+                assert!(
+                    5 * rebuilds as usize <= count(Apoptosis),
+                    "{rebuilds} rebuilds for {} apoptoses",
+                    count(Apoptosis)
+                );
+            }
         }
     }
 }
