@@ -1,8 +1,9 @@
 //! Keeping a periodic triangulation Delaunay while its points move: the
 //! in-circle test (written once, with one tolerance, through the stored
-//! circumcentres; the determinant for the rare circles too wide for that),
-//! circumcentre updates, and Lawson's edge flips. The points are the caller's (the Voronoi model's
-//! centres, in cell order); the triangulation holds only their indices.
+//! circumcentres; the determinant for the rare circles too wide for
+//! that), circumcentre updates, and Lawson's edge flips. The points are
+//! the caller's (the Voronoi model's centres, in cell order); the
+//! triangulation holds only their indices.
 
 use super::upkeep_lanes::{Circumcentres, FailingEdges};
 use super::{circumcentre, PeriodicDelaunay, Side};
@@ -367,8 +368,9 @@ mod tests {
     /// its true circumradius is about 13.6, past half the box (8.66), so
     /// the distance test through the wrapped centre calls `d` inside;
     /// exact rational arithmetic puts `d` outside (the in-circle
-    /// determinant is -4.76e-5, its rounding error some 1e-17). The circle
-    /// is wide, and the determinant gives the exact answer.
+    /// determinant is -4.76e-5, a sum of terms of order 7e-3, far above
+    /// their rounding). The circle is wide, and the determinant in floating
+    /// point gives the exact answer.
     #[test]
     fn a_wide_circle_is_tested_by_the_determinant() {
         let l = 300f64.sqrt();
