@@ -94,13 +94,18 @@ impl PeriodicDelaunay {
     /// in-circle determinant on the four corners as one periodic copy.
     #[inline]
     pub fn edge_fails(&self, points: &[Vec2], t: usize, k: usize) -> bool {
-        let o = points[self.opposite(t, k)];
-        let [p0, p1, p2] = self.corners_of(points, t);
-        let (b, c) = (p1 - p0, p2 - p0);
-        if wide_circle(self.periodic_box, b, c) {
-            in_circle(p0, p1, p2, p0 + self.periodic_box.delta(p0, o))
+        let corners = self.corners_of(points, t);
+        let [p0, p1, p2] = corners;
+        if wide_circle(self.periodic_box, p1 - p0, p2 - p0) {
+            // The opposite corner where the neighbour's own copy puts it
+            // beside the edge (the minimum image from one corner can be
+            // another copy when a triangle spans much of a small box).
+            let (u, m) = self.triangles[t].neighbours[k].get();
+            let q = self.corners_of(points, u as usize);
+            let (m, a) = (m as usize, corners[k]);
+            in_circle(p0, p1, p2, a + (q[(m + 2) % 3] - q[(m + 1) % 3]))
         } else {
-            self.in_circumcircle(points, t, o)
+            self.in_circumcircle(points, t, points[self.opposite(t, k)])
         }
     }
 
@@ -301,32 +306,40 @@ impl PeriodicDelaunay {
     }
 }
 
-/// Whether the circumcircle of the counter-clockwise triangle with corners
-/// `0`, `b`, `c` (relative to its first corner) has a radius of at least a
-/// quarter of the box's shorter side, from `R^2 = |b|^2 |c|^2 |b - c|^2 /
-/// (2 b x c)^2`, with no division. Such a circle is wider than minimum
-/// images can measure from its wrapped centre (a distance past half the
-/// box folds back), so the distance test would call corners far outside
-/// it inside (a dying cell's needle of a triangle, whose circle spans the
-/// box, failed edges that were Delaunay, the flip was refused, and the
-/// whole triangulation was made again: 463 times in a cycling SPV of
-/// N = 300 over 60000 steps). A Delaunay triangle of a tissue of more than
-/// a few dozen cells is never wide; one that was turned over or flattened
-/// (`b x c <= 0`) is not called wide, since the upkeep rebuilds it anyway.
+/// Whether the counter-clockwise triangle with corners `0`, `b`, `c`
+/// (relative to its first corner) is a needle with a wide circle: every
+/// edge shorter than a quarter `q` of the box's shorter side, the
+/// circumradius at least `q` (from `R^2 = |b|^2 |c|^2 |b - c|^2 / (2 b x
+/// c)^2`, with no division). Such a circle is wider than minimum images
+/// can measure from its wrapped centre (a distance past half the box folds
+/// back), so the distance test would call corners far outside it inside
+/// (a dying cell's needle, whose circle spans the box, failed edges that
+/// were Delaunay, the flip was refused, and the whole triangulation was
+/// made again: 463 times in a cycling SPV of N = 300 over 60000 steps),
+/// while its short edges keep the minimum images of its corners and its
+/// neighbours' true. A Delaunay triangle of a tissue of more than a few
+/// dozen cells is never wide; a triangle with a longer edge (a box of a
+/// few cells, where no minimum image is safe) or one turned over or
+/// flattened (`b x c <= 0`, which the upkeep rebuilds anyway) is not
+/// called wide, so the distance test stays theirs.
 #[inline]
 pub(super) fn wide_circle(bx: PeriodicBox, b: Vec2, c: Vec2) -> bool {
+    let q2 = quarter_squared(bx);
     let twice_area = polygon::cross(b, c);
+    let (b2, c2, bc2) = (b.norm_squared(), c.norm_squared(), (b - c).norm_squared());
     twice_area > 0.0
-        && b.norm_squared() * c.norm_squared() * (b - c).norm_squared()
-            >= wide_limit(bx) * twice_area * twice_area
+        && b2 < q2
+        && c2 < q2
+        && bc2 < q2
+        && b2 * c2 * bc2 >= 4.0 * q2 * twice_area * twice_area
 }
 
-/// `4 (L / 4)^2` for the box's shorter side `L`: [`wide_circle`]'s bound,
+/// `(L / 4)^2` for the box's shorter side `L`: [`wide_circle`]'s bound,
 /// written once for the lanes, which test four triangles against it.
 #[inline]
-pub(super) fn wide_limit(bx: PeriodicBox) -> f64 {
+pub(super) fn quarter_squared(bx: PeriodicBox) -> f64 {
     let quarter = 0.25 * bx.lx().min(bx.ly());
-    4.0 * quarter * quarter
+    quarter * quarter
 }
 
 /// Whether `d` lies strictly inside the circle through the
@@ -395,5 +408,13 @@ mod tests {
         assert!(!wide_circle(bx, fat[1] - a, fat[2] - a));
         assert!(in_circle(fat[0], fat[1], fat[2], a + Vec2::new(0.5, 0.4)));
         assert!(!in_circle(fat[0], fat[1], fat[2], a + Vec2::new(1.5, 1.5)));
+        // A triangle of a box of a few cells (40 cells thinned by removals,
+        // `random_insertions_and_removals_keep_it_delaunay`) with a circle
+        // of radius 8.6 and an edge of 6 in a box of 6.3: no minimum image
+        // is safe there, and it keeps the distance test (the determinant
+        // on the images it would take called a Delaunay edge failing).
+        let small = PeriodicBox::new(40f64.sqrt(), 40f64.sqrt());
+        let (b, c) = (Vec2::new(2.2376, -0.5334), Vec2::new(-3.1355, 2.0901));
+        assert!(!wide_circle(small, b, c));
     }
 }

@@ -9,7 +9,7 @@
 //! the scalar ones bit for bit (`lanes_are_the_scalar_upkeep` below and
 //! `tests/lanes.rs`); triangles left over take the scalar pass.
 
-use super::upkeep::{circumcentre_at, wide_limit, IN_CIRCLE_TOLERANCE};
+use super::upkeep::{circumcentre_at, quarter_squared, IN_CIRCLE_TOLERANCE};
 use super::{PeriodicDelaunay, Triangle};
 use crate::lanes::{each, Kernel, Lanes, F4, LANES, V4};
 use crate::periodic_box::PeriodicBox;
@@ -74,7 +74,7 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
     fn run<L: Lanes>(self, lanes: L) -> bool {
         let (dt, points) = (self.delaunay, self.points);
         let bx = dt.periodic_box;
-        let limit = wide_limit(bx);
+        let q2 = quarter_squared(bx);
         let mut inverted = false;
         let mut i = 0;
         while i + LANES <= self.count {
@@ -92,11 +92,23 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
             let twice_area = area.to_array();
             // wide_circle, as the scalar test computes it; one comparison
             // of the four lanes first, since a wide circle is rare.
-            let spread = b.norm_squared() * c.norm_squared() * b.minus(c).norm_squared();
-            let bound = F4::splat(lanes, limit) * area * area;
+            let (b2, c2, bc2) = (
+                b.norm_squared(),
+                c.norm_squared(),
+                b.minus(c).norm_squared(),
+            );
+            let spread = b2 * c2 * bc2;
+            let bound = F4::splat(lanes, 4.0 * q2) * area * area;
             let wide = if spread.any_outside(bound) {
                 let (spread, bound) = (spread.to_array(), bound.to_array());
-                each(|l| twice_area[l] > 0.0 && spread[l] >= bound[l])
+                let (b2, c2, bc2) = (b2.to_array(), c2.to_array(), bc2.to_array());
+                each(|l| {
+                    twice_area[l] > 0.0
+                        && b2[l] < q2
+                        && c2[l] < q2
+                        && bc2[l] < q2
+                        && spread[l] >= bound[l]
+                })
             } else {
                 [false; LANES]
             };
