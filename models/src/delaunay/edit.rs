@@ -312,7 +312,9 @@ impl PeriodicDelaunay {
     /// edits compute with minimum images, which are the true vectors only
     /// for such triangles (a fresh triangulation tracks the images and has
     /// no such limit); a larger one, which only boxes of a few dozen
-    /// cells have, sends the caller to a fresh triangulation.
+    /// cells have (or a needle whose circle is wide, which no Delaunay
+    /// triangle of a larger tissue is), sends the caller to a fresh
+    /// triangulation.
     fn compact(&self, points: &[Vec2], touched: &[u32]) -> bool {
         let bx = self.periodic_box;
         let limit = 0.25 * bx.lx().min(bx.ly());
