@@ -128,7 +128,7 @@ impl VertexModel {
             let mut candidates = Vec::new();
             for _ in 0..4 {
                 let a0 = in_run.then_some(self.targets.a0.as_slice());
-                let pass = self.mesh.fold_repair_pass_from(lambda, a0, &mut candidates);
+                let pass = self.mesh.fold_repair_pass(lambda, a0, &mut candidates);
                 self.repairs += pass.repaired;
                 self.crossing_repairs += pass.at_crossing;
                 self.unresolved = pass.failed;

@@ -290,20 +290,16 @@ impl VertexMesh {
     /// out, is a cell no T1 can reach); the double flip keeps the same rule.
     /// Relaxation's passes (`in_run` None) take partial repairs first and
     /// accept a flip when the cells valid before it stay valid.
-    pub fn fold_repair_pass(&mut self, lambda: f64, in_run: Option<&[f64]>) -> FoldRepairs {
-        self.fold_repair_pass_from(lambda, in_run, &mut Vec::new())
-    }
-
-    /// [`VertexMesh::fold_repair_pass`] with the fold candidates (the cells
-    /// that are not strictly convex, [`VertexMesh::fold_candidates`]) in
-    /// `candidates`: the ones of the current state, as the previous pass
-    /// left them with nothing moved since, or empty (computed here). They
-    /// are left up to date for the state the pass leaves, so a pass that
-    /// follows at once takes them instead of a scan of every cell (the
-    /// scans the later passes skip were 27% of a young tissue's repair
-    /// instructions at N = 30000, `benchmarks/results/speed.md`, session
-    /// 31).
-    pub(crate) fn fold_repair_pass_from(
+    ///
+    /// The fold candidates (the cells that are not strictly convex,
+    /// [`VertexMesh::fold_candidates`]) are in `candidates`: the ones of
+    /// the current state, as the previous pass left them with nothing
+    /// moved since, or empty (computed here). They are left up to date for
+    /// the state the pass leaves, so a pass that follows at once takes them
+    /// instead of a scan of every cell (the scans the later passes skip
+    /// were 27% of a young tissue's repair instructions at N = 30000,
+    /// `benchmarks/results/speed.md`, session 31).
+    pub fn fold_repair_pass(
         &mut self,
         lambda: f64,
         in_run: Option<&[f64]>,
@@ -878,7 +874,9 @@ mod tests {
     fn slots_updated_around_the_fold_repairs_are_the_full_rebuilds() {
         let mut repaired = 0;
         for (seed, mut mesh, a0) in folded_meshes() {
-            repaired += mesh.fold_repair_pass(1.5, a0.as_deref()).repaired;
+            repaired += mesh
+                .fold_repair_pass(1.5, a0.as_deref(), &mut Vec::new())
+                .repaired;
             let mut rebuilt = mesh.clone();
             rebuilt.rebuild_vertex_slots();
             assert_eq!(mesh.vertex_slots, rebuilt.vertex_slots, "seed {seed}");
@@ -896,8 +894,8 @@ mod tests {
             let a0 = a0.as_deref();
             let (mut kept, mut candidates) = (fresh.clone(), Vec::new());
             for pass in 0..4 {
-                let a = fresh.fold_repair_pass(1.5, a0);
-                let b = kept.fold_repair_pass_from(1.5, a0, &mut candidates);
+                let a = fresh.fold_repair_pass(1.5, a0, &mut Vec::new());
+                let b = kept.fold_repair_pass(1.5, a0, &mut candidates);
                 assert_eq!(a, b, "seed {seed}, pass {pass}");
                 assert_eq!(fresh.positions, kept.positions);
                 assert_eq!(fresh.cell_vertices, kept.cell_vertices);
@@ -983,7 +981,8 @@ mod tests {
                 continue;
             }
             folded += 1;
-            let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+            let pass =
+                mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]), &mut Vec::new());
             let (repaired, failed) = (pass.repaired, pass.failed);
             assert_eq!((repaired, failed), (1, 0), "seed {seed}");
             mesh.sanity_check().unwrap();
@@ -1026,13 +1025,20 @@ mod tests {
                     }
                     folded += 1;
                     let mut relaxation = mesh.clone();
-                    if relaxation.fold_repair_pass(2.0, None).failed == 0
+                    if relaxation
+                        .fold_repair_pass(2.0, None, &mut Vec::new())
+                        .failed
+                        == 0
                         && relaxation.sanity_check().is_err()
                     {
                         partial += 1;
                     }
                     let before = mesh.clone();
-                    let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+                    let pass = mesh.fold_repair_pass(
+                        2.0,
+                        Some(&vec![1.0; mesh.n_cells()]),
+                        &mut Vec::new(),
+                    );
                     let (r, failed) = (pass.repaired, pass.failed);
                     if failed == 0 {
                         assert!(
@@ -1093,11 +1099,16 @@ mod tests {
                     folded += 1;
                     let before = mesh.clone();
                     let mut plain = mesh.clone();
-                    if plain.fold_repair_pass(2.0, None).failed == 0 && plain.sanity_check().is_ok()
+                    if plain.fold_repair_pass(2.0, None, &mut Vec::new()).failed == 0
+                        && plain.sanity_check().is_ok()
                     {
                         without += 1;
                     }
-                    let pass = mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+                    let pass = mesh.fold_repair_pass(
+                        2.0,
+                        Some(&vec![1.0; mesh.n_cells()]),
+                        &mut Vec::new(),
+                    );
                     let (r, failed) = (pass.repaired, pass.failed);
                     placed += pass.at_crossing;
                     if failed == 0 && mesh.sanity_check().is_ok() {
@@ -1209,7 +1220,7 @@ mod tests {
                     folded += 1;
                     let before = signed_areas(&mesh);
                     let mut relaxation = mesh.clone();
-                    relaxation.fold_repair_pass(2.0, None);
+                    relaxation.fold_repair_pass(2.0, None, &mut Vec::new());
                     let after = signed_areas(&relaxation);
                     if before
                         .iter()
@@ -1218,7 +1229,7 @@ mod tests {
                     {
                         inverted_by_relaxation += 1;
                     }
-                    mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]));
+                    mesh.fold_repair_pass(2.0, Some(&vec![1.0; mesh.n_cells()]), &mut Vec::new());
                     for (x, (&s, &t)) in before.iter().zip(&signed_areas(&mesh)).enumerate() {
                         assert!(
                             s <= 0.0 || t > 0.0,
