@@ -10,7 +10,9 @@ filter; a benchmark's figure in a round is criterion's point estimate of
 the time per iteration, and the table gives, per benchmark, the median
 over rounds of each binary and the median of the per-round ratios
 new / old (ratios from neighbouring runs, so that the shared machine's
-drifts cancel as far as they can).
+drifts cancel as far as they can), and the ratio of each binary's best
+round (the noise of other tenants only ever adds time, so each binary's
+fastest round is its least disturbed one).
 """
 import re
 import statistics
@@ -47,15 +49,18 @@ def main():
         ratios = ", ".join(f"{n} {w[n] / o[n]:.3f}" for n in sorted(set(o) & set(w)))
         print(f"round {r + 1} of {rounds} done: {ratios}", file=sys.stderr, flush=True)
     names = sorted(set(times["old"][0]) & set(times["new"][0]))
-    print("| benchmark | old (us, median) | new (us, median) | new / old (median of rounds) |")
-    print("| --- | --- | --- | --- |")
+    print(
+        "| benchmark | old (us, median) | new (us, median) "
+        "| new / old (median of rounds) | new / old (best rounds) |"
+    )
+    print("| --- | --- | --- | --- | --- |")
     for n in names:
         o = [t[n] for t in times["old"]]
         w = [t[n] for t in times["new"]]
         ratios = [b / a for a, b in zip(o, w)]
         print(
             f"| {n} | {statistics.median(o):.1f} | {statistics.median(w):.1f} "
-            f"| {statistics.median(ratios):.3f} |"
+            f"| {statistics.median(ratios):.3f} | {min(w) / min(o):.3f} |"
         )
 
 

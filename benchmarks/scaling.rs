@@ -7,7 +7,10 @@
 //! alternately on the same state: each round runs a block of steps with one
 //! thread, then the same block from the same state with two, and the table
 //! gives the medians over rounds of the per-step times and of the per-round
-//! ratios (a ratio measured within one round sees the same machine). Each
+//! ratios (a ratio measured within one round sees the same machine), and
+//! the speed-up of the best blocks (the fastest one-thread block over the
+//! fastest two-thread one: the noise of other tenants only ever adds time,
+//! so the minima are the least disturbed estimate of each). Each
 //! size is warmed up first (`SCALING_WARMUP` time units of motion after the
 //! relaxation, default 20) so that the step is the steady one.
 //!
@@ -92,8 +95,10 @@ fn main() {
         .unwrap_or(20.0);
     let (one, two) = (pool(1), pool(2));
     let mut pass_rows = Vec::new();
-    println!("| model | N | 1 thread (us/cell-step) | 2 threads | speed-up (median of rounds) |");
-    println!("| --- | --- | --- | --- | --- |");
+    println!(
+        "| model | N | 1 thread (us/cell-step) | 2 threads | speed-up (median of rounds) | speed-up (best blocks) |"
+    );
+    println!("| --- | --- | --- | --- | --- | --- |");
     for kind in &models {
         for &n in &sizes {
             let sc = scene(kind, n);
@@ -133,11 +138,13 @@ fn main() {
                 pass_rows.push((kind.clone(), n, passes));
             }
             let per_cell = |t: f64| 1e6 * t / n as f64;
+            let best = |t: &[f64]| t.iter().copied().fold(f64::INFINITY, f64::min);
             println!(
-                "| {kind} | {n} | {:.3} | {:.3} | {:.2} |",
-                per_cell(median(t1)),
-                per_cell(median(t2)),
-                median(ratio)
+                "| {kind} | {n} | {:.3} | {:.3} | {:.2} | {:.2} |",
+                per_cell(median(t1.clone())),
+                per_cell(median(t2.clone())),
+                median(ratio),
+                best(&t1) / best(&t2)
             );
         }
     }
