@@ -139,12 +139,12 @@ fn main() {
             }
             let per_cell = |t: f64| 1e6 * t / n as f64;
             let best = |t: &[f64]| t.iter().copied().fold(f64::INFINITY, f64::min);
+            let best_speed_up = best(&t1) / best(&t2);
             println!(
-                "| {kind} | {n} | {:.3} | {:.3} | {:.2} | {:.2} |",
-                per_cell(median(t1.clone())),
-                per_cell(median(t2.clone())),
-                median(ratio),
-                best(&t1) / best(&t2)
+                "| {kind} | {n} | {:.3} | {:.3} | {:.2} | {best_speed_up:.2} |",
+                per_cell(median(t1)),
+                per_cell(median(t2)),
+                median(ratio)
             );
         }
     }
