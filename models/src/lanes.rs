@@ -709,6 +709,29 @@ mod avx2 {
     }
 }
 
+/// Asks the CPU to bring the cache line at `p` into its L2 cache
+/// (`prefetcht1` on x86-64; nothing elsewhere, where stable Rust has no
+/// prefetch instruction). A hint: it reads no value, changes none and
+/// never faults, whatever `p` points to, so any pointer may be given (one
+/// past an array's end included).
+#[inline(always)]
+pub(crate) fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    // SAFETY: `_mm_prefetch` is `unsafe` only as a function of the `sse`
+    // target feature, which every x86-64 CPU has (the target's baseline);
+    // the instruction dereferences nothing architecturally and cannot
+    // fault, so no requirement on `p` exists. Measured reason for it: the
+    // vertex models' scatter pass at N = 100000 (see
+    // `VertexMesh::scatter_chunks`).
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        _mm_prefetch::<_MM_HINT_T1>(p.cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

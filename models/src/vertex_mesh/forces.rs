@@ -203,12 +203,14 @@ impl VertexMesh {
     fn velocities_scatter(&self, forces: Forces, ws: &mut ForceWorkspace, out: &mut [Vec2]) {
         out.fill(Vec2::new(-0.0, -0.0));
         let (geometry, scratch) = (&mut ws.cell_geometry[..], &mut ws.scratch[..]);
+        let sums_at = out.as_ptr();
         self.scatter_chunks(
             0,
             forces,
             geometry,
             scratch,
             &mut ws.slot_force,
+            sums_at,
             |_, vs, fs| {
                 for (&v, &f) in vs.iter().zip(fs) {
                     out[v as usize] += f;
@@ -281,29 +283,38 @@ impl VertexMesh {
                 }
                 // The next border cell's place in `border` (when known).
                 let mut next_border = 0;
-                self.scatter_chunks(c0, forces, geometry, scratch, slots, |cell, vs, fs| {
-                    let corners = vs.iter().zip(fs);
-                    let test_corners = !border_known || {
-                        let at_border = border.get(next_border) == Some(&(cell as u32));
-                        next_border += usize::from(at_border);
-                        at_border
-                    };
-                    if !test_corners {
-                        corners.for_each(|(&v, &f)| add_to_sum(v, f));
-                        return;
-                    }
-                    let late_before = late.len();
-                    for (&v, &f) in corners {
-                        if self.vertex_slots[v as usize][0] >= owned_from {
-                            add_to_sum(v, f);
-                        } else {
-                            late.push((v, f));
+                let sums_at = sums.as_ptr().cast::<Vec2>();
+                self.scatter_chunks(
+                    c0,
+                    forces,
+                    geometry,
+                    scratch,
+                    slots,
+                    sums_at,
+                    |cell, vs, fs| {
+                        let corners = vs.iter().zip(fs);
+                        let test_corners = !border_known || {
+                            let at_border = border.get(next_border) == Some(&(cell as u32));
+                            next_border += usize::from(at_border);
+                            at_border
+                        };
+                        if !test_corners {
+                            corners.for_each(|(&v, &f)| add_to_sum(v, f));
+                            return;
                         }
-                    }
-                    if !border_known && late.len() > late_before {
-                        border.push(cell as u32);
-                    }
-                });
+                        let late_before = late.len();
+                        for (&v, &f) in corners {
+                            if self.vertex_slots[v as usize][0] >= owned_from {
+                                add_to_sum(v, f);
+                            } else {
+                                late.push((v, f));
+                            }
+                        }
+                        if !border_known && late.len() > late_before {
+                            border.push(cell as u32);
+                        }
+                    },
+                );
             });
         scatter.border_of = border_of;
         for &(v, f) in scatter.parts.iter().flat_map(|p| &p.late) {
@@ -314,7 +325,20 @@ impl VertexMesh {
     /// The per-cell pass over the chunks from `first_chunk` on (`geometry`
     /// and `scratch` their parts of the workspace), each chunk's slots in
     /// `slots` (grown to one chunk), then `add(cell, its vertices, their
-    /// slot forces)` for every cell, in ascending order.
+    /// slot forces)` for every cell, in ascending order; `sums_at` is where
+    /// the vertices' sums that `add` updates lie (read by no one here).
+    ///
+    /// Before each chunk the positions and sums of the next chunk's corners
+    /// are prefetched into the core's L2 cache: about a third of a cell's
+    /// corners are vertices first met far back along the Hilbert order
+    /// (across the curve's folds), out of L2 at N = 100000, where the
+    /// gather of their positions and the update of their sums waited on
+    /// them. With the prefetch the pass took 0.77-0.90 of its time on one
+    /// thread and 0.87-0.90 on two at N = 100000 in a quiet hour, 0.66-0.81
+    /// on a loaded machine (in-process A/B, `benchmarks/results/speed.md`,
+    /// session 33). A prefetch is a hint with no effect on any value, so
+    /// the forces are unchanged.
+    #[allow(clippy::too_many_arguments)]
     fn scatter_chunks(
         &self,
         first_chunk: usize,
@@ -322,13 +346,24 @@ impl VertexMesh {
         geometry: &mut [(f64, f64)],
         scratch: &mut [CellScratch],
         slots: &mut Vec<Vec2>,
+        sums_at: *const Vec2,
         mut add: impl FnMut(usize, &[u32], &[Vec2]),
     ) {
         let stride = self.stride;
         slots.resize(stride * CELL_CHUNK, Vec2::zeros());
+        // The cells of the next chunk of this call, if any.
+        let end = first_chunk * CELL_CHUNK + geometry.len();
         let pieces = geometry.chunks_mut(CELL_CHUNK).zip(scratch);
         for (i, (geometry, scratch)) in pieces.enumerate() {
             let chunk = first_chunk + i;
+            let next = (chunk + 1) * CELL_CHUNK;
+            for cell in next..(next + CELL_CHUNK).min(end) {
+                for &v in self.cell(cell) {
+                    let v = v as usize;
+                    crate::lanes::prefetch(self.positions.as_ptr().wrapping_add(v));
+                    crate::lanes::prefetch(sums_at.wrapping_add(v));
+                }
+            }
             let slots = &mut slots[..geometry.len() * stride];
             self.chunk_pass(chunk, shape, targets, propulsion, scratch, slots, geometry);
             let first = chunk * CELL_CHUNK;
