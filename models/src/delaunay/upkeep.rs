@@ -324,9 +324,15 @@ impl PeriodicDelaunay {
 /// called wide, so the distance test stays theirs.
 #[inline]
 pub(super) fn wide_circle(bx: PeriodicBox, b: Vec2, c: Vec2) -> bool {
-    let q2 = quarter_squared(bx);
-    let twice_area = polygon::cross(b, c);
     let (b2, c2, bc2) = (b.norm_squared(), c.norm_squared(), (b - c).norm_squared());
+    wide_from(polygon::cross(b, c), [b2, c2, bc2], quarter_squared(bx))
+}
+
+/// [`wide_circle`] from the triangle's twice signed area, its squared edges
+/// `[|b|^2, |c|^2, |b - c|^2]` and `q^2` ([`quarter_squared`]): the one
+/// predicate, which the lanes apply lane by lane.
+#[inline]
+pub(super) fn wide_from(twice_area: f64, [b2, c2, bc2]: [f64; 3], q2: f64) -> bool {
     twice_area > 0.0
         && b2 < q2
         && c2 < q2

@@ -9,7 +9,7 @@
 //! the scalar ones bit for bit (`lanes_are_the_scalar_upkeep` below and
 //! `tests/lanes.rs`); triangles left over take the scalar pass.
 
-use super::upkeep::{circumcentre_at, quarter_squared, IN_CIRCLE_TOLERANCE};
+use super::upkeep::{circumcentre_at, quarter_squared, wide_from, IN_CIRCLE_TOLERANCE};
 use super::{PeriodicDelaunay, Triangle};
 use crate::lanes::{each, Kernel, Lanes, F4, LANES, V4};
 use crate::periodic_box::PeriodicBox;
@@ -100,15 +100,8 @@ impl<T: Fn(usize) -> usize> Kernel for FailingEdges<'_, T> {
             let spread = b2 * c2 * bc2;
             let bound = F4::splat(lanes, 4.0 * q2) * area * area;
             let wide = if spread.any_outside(bound) {
-                let (spread, bound) = (spread.to_array(), bound.to_array());
                 let (b2, c2, bc2) = (b2.to_array(), c2.to_array(), bc2.to_array());
-                each(|l| {
-                    twice_area[l] > 0.0
-                        && b2[l] < q2
-                        && c2[l] < q2
-                        && bc2[l] < q2
-                        && spread[l] >= bound[l]
-                })
+                each(|l| wide_from(twice_area[l], [b2[l], c2[l], bc2[l]], q2))
             } else {
                 [false; LANES]
             };
