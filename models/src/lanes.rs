@@ -722,8 +722,8 @@ pub(crate) fn prefetch<T>(p: *const T) {
     // target feature, which every x86-64 CPU has (the target's baseline);
     // the instruction dereferences nothing architecturally and cannot
     // fault, so no requirement on `p` exists. Measured reason for it: the
-    // vertex models' scatter pass at N = 100000 (see
-    // `VertexMesh::scatter_chunks`).
+    // vertex models' scatter and fold-candidate passes at N = 100000 (see
+    // `VertexMesh::scatter_chunks` and `VertexMesh::fold_candidates`).
     unsafe {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
         _mm_prefetch::<_MM_HINT_T1>(p.cast());

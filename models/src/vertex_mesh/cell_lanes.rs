@@ -63,12 +63,20 @@ impl VertexMesh {
     /// not strictly convex, the pre-test of [`super::sanity`]'s
     /// `self_intersection`), for every cell: a cell marked false has no
     /// crossing edges. In parallel chunks, four cells per lane group.
+    ///
+    /// Each chunk first prefetches the corners of the next one
+    /// ([`VertexMesh::prefetch_corners`], as the scatter does): the fold
+    /// repair pass took 0.57-0.73 of its time with it at N = 100000 on one
+    /// and two threads (in-process A/B, `benchmarks/results/speed.md`,
+    /// session 34). A hint: the candidates are unchanged.
     pub(crate) fn fold_candidates(&self, out: &mut Vec<bool>) {
         use rayon::prelude::*;
         out.resize(self.n_cells(), false);
         out.par_chunks_mut(FOLD_CHUNK)
             .enumerate()
             .for_each(|(c, out)| {
+                let next = (c + 1) * FOLD_CHUNK;
+                self.prefetch_corners(next..(next + FOLD_CHUNK).min(self.n_cells()), None);
                 crate::lanes::dispatch(FoldCandidates {
                     mesh: self,
                     first: c * FOLD_CHUNK,

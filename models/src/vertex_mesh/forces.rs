@@ -357,19 +357,35 @@ impl VertexMesh {
         for (i, (geometry, scratch)) in pieces.enumerate() {
             let chunk = first_chunk + i;
             let next = (chunk + 1) * CELL_CHUNK;
-            for cell in next..(next + CELL_CHUNK).min(end) {
-                for &v in self.cell(cell) {
-                    let v = v as usize;
-                    crate::lanes::prefetch(self.positions.as_ptr().wrapping_add(v));
-                    crate::lanes::prefetch(sums_at.wrapping_add(v));
-                }
-            }
+            self.prefetch_corners(next..(next + CELL_CHUNK).min(end), Some(sums_at));
             let slots = &mut slots[..geometry.len() * stride];
             self.chunk_pass(chunk, shape, targets, propulsion, scratch, slots, geometry);
             let first = chunk * CELL_CHUNK;
             for (local, cell_slots) in slots.chunks(stride).enumerate() {
                 let cell = first + local;
                 add(cell, self.cell(cell), cell_slots);
+            }
+        }
+    }
+
+    /// Asks the CPU to bring the positions of the corners of `cells` (and,
+    /// given `sums_at`, the same vertices' entries of the array there) into
+    /// its L2 cache ([`crate::lanes::prefetch`]: a hint, no value read or
+    /// changed). For a pass over cells in order, a chunk ahead: a cell's
+    /// corners shared with cells across the Hilbert curve's folds were
+    /// last met far back along the order, out of L2 at N = 100000.
+    pub(super) fn prefetch_corners(
+        &self,
+        cells: std::ops::Range<usize>,
+        sums_at: Option<*const Vec2>,
+    ) {
+        for cell in cells {
+            for &v in self.cell(cell) {
+                let v = v as usize;
+                crate::lanes::prefetch(self.positions.as_ptr().wrapping_add(v));
+                if let Some(sums) = sums_at {
+                    crate::lanes::prefetch(sums.wrapping_add(v));
+                }
             }
         }
     }
