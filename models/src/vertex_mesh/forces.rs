@@ -329,13 +329,12 @@ impl VertexMesh {
     /// the vertices' sums that `add` updates lie (read by no one here).
     ///
     /// Before each chunk the positions and sums of the next chunk's corners
-    /// are prefetched into the core's L2 cache: a cell's corners shared
-    /// with cells across the Hilbert curve's folds were first met far back
-    /// along the order, out of L2 at N = 100000, and the gather of their
-    /// positions and the update of their sums waited on them (the pass
-    /// streams a few GB/s there, far below the core's bandwidth). With the prefetch the pass took 0.77-0.90 of its time on one
-    /// thread and 0.87-0.90 on two at N = 100000 in a quiet hour, 0.66-0.81
-    /// on a loaded machine (in-process A/B, `benchmarks/results/speed.md`,
+    /// are prefetched ([`VertexMesh::prefetch_corners`]): at N = 100000 the
+    /// gather of those positions and the update of those sums waited on
+    /// memory (the pass streams a few GB/s there, far below the core's
+    /// bandwidth). With the prefetch the pass took 0.77-0.90 of its time
+    /// on one thread and 0.87-0.90 on two in a quiet hour, 0.66-0.81 on a
+    /// loaded machine (in-process A/B, `benchmarks/results/speed.md`,
     /// session 33). A prefetch is a hint with no effect on any value, so
     /// the forces are unchanged.
     #[allow(clippy::too_many_arguments)]
