@@ -13,19 +13,20 @@
 //!   has room for both);
 //! - latency: a pointer chase around a random cycle (Sattolo's shuffle)
 //!   of `MB` per thread, in ns per hop, each of two threads against one
-//!   alone (1 if the caches and the memory serve both as they serve one:
-//!   below the L2 and far beyond the L3 it is about 1; where the two
-//!   threads' data together overflow the cache they share, more).
+//!   alone (about 1 where each thread's data stays in its own core's
+//!   caches, or where both go to memory anyway; more where the two
+//!   threads' data together overflow a cache they share).
 //!
 //! Run: `cargo bench --bench machine`; sizes in MB per thread with
 //! `MACHINE_SIZES=1,4,16,256` (the default), rounds with `MACHINE_ROUNDS`
-//! (default 3). Takes about a minute and 1 GB of memory at 256 MB.
+//! (default 3). Takes about a minute, and 1.3 GB of memory at 256 MB.
 
 use std::hint::black_box;
 use std::time::Instant;
 
-/// Multiply-add chains per thread: enough independent ones to keep every
-/// floating-point pipe busy (latency 4 cycles, two pipes: 8 or more).
+/// Multiply-add chains per thread: enough independent ones to keep the
+/// floating-point pipes busy (a multiply and an add of a few cycles'
+/// latency each, on two or more pipes).
 const CHAINS: usize = 12;
 
 /// `iters` rounds of one multiply-add on each of [`CHAINS`] accumulators.
@@ -123,6 +124,7 @@ fn main() {
         );
     }
     for &mb in &sizes {
+        assert!(mb >= 1, "MACHINE_SIZES: sizes of at least 1 (MB)");
         let n = mb * (1 << 20) / 8;
         let buffers: Vec<Vec<f64>> = (0..2).map(|k| vec![1.0 + k as f64; n]).collect();
         let reps = (4096 / mb).max(1);
