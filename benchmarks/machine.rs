@@ -100,7 +100,11 @@ fn env_list(name: &str, default: &str) -> Vec<usize> {
         .unwrap_or_else(|_| default.into())
         .split(',')
         .filter(|s| !s.trim().is_empty())
-        .map(|s| s.trim().parse().expect("a list of numbers"))
+        .map(|s| {
+            s.trim()
+                .parse()
+                .unwrap_or_else(|_| panic!("{name}: whole numbers separated by commas, not {s:?}"))
+        })
         .collect()
 }
 
