@@ -112,10 +112,11 @@ fn main() {
     // `cargo bench` passes `--bench`; nothing else is read from the
     // command line.
     let sizes = env_list("MACHINE_SIZES", "1,4,16,256");
-    let rounds = env_list("MACHINE_ROUNDS", "3")
-        .first()
-        .copied()
-        .unwrap_or(3);
+    let rounds: usize = std::env::var("MACHINE_ROUNDS").map_or(3, |s| {
+        s.trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("MACHINE_ROUNDS: a whole number, not {s:?}"))
+    });
 
     println!("| test | MB per thread | 1 thread | 2 threads | 2 / 1 |");
     println!("| --- | --- | --- | --- | --- |");
